@@ -1,0 +1,42 @@
+# mocapshape: every target makes and uses a local virtual environment (.venv) with only python3 present.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+BLENDER_VENV ?= .venv-blender
+OUT ?= out
+FIX := data/fixtures
+
+.PHONY: install demo test test-blender bench lint clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $@
+
+install: $(VENV)/.installed
+
+demo: install
+	mkdir -p $(OUT)
+	$(VENV)/bin/mocapshape info $(FIX)/cmu_131_01_walk.bvh
+	$(VENV)/bin/mocapshape convert $(FIX)/cmu_12_01_walk.bvh --frames 1: -o $(OUT)/walk_no_tpose.bvh
+	$(VENV)/bin/mocapshape convert $(FIX)/cmu_12_01_walk.bvh --frames 1: -o $(OUT)/walk_positions.csv
+	@echo "demo outputs are in $(OUT)/"
+
+test: install
+	$(PY) -m pytest -q
+
+# Blender's importer lives in its own environment (bpy pins its own numpy); tests call it as a subprocess.
+$(BLENDER_VENV)/.installed:
+	$(PYTHON) -m venv $(BLENDER_VENV)
+	$(BLENDER_VENV)/bin/python -m pip install --quiet bpy
+	touch $@
+
+test-blender: install $(BLENDER_VENV)/.installed
+	MOCAPSHAPE_BLENDER_PYTHON=$(BLENDER_VENV)/bin/python $(PY) -m pytest -q -m blender
+
+bench: install
+	$(PY) -m pip install --quiet -e '.[test,bench]'
+	$(PY) bench/bench_parse.py
+
+clean:
+	rm -rf $(VENV) $(BLENDER_VENV) $(OUT) .pytest_cache

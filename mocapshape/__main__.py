@@ -1,0 +1,5 @@
+"""``python -m mocapshape`` runs the command line."""
+
+from mocapshape.cli import main
+
+main()

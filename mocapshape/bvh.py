@@ -1,0 +1,371 @@
+"""BVH file I/O: ``read_bvh(path) -> Motion``, ``write_bvh(motion, path)``, and their text forms.
+
+Reading accepts the grammar real files use (see ../shared/docs/BVH.md): several ROOTs, End Sites, any number and
+order of channels per joint, case-insensitive keywords, CRLF/tabs/blank lines/no final newline, every float
+spelling Python and C accept, names with ``:`` or spaces. The MOTION block is parsed with numpy in one pass.
+
+Policies
+- ``Frames:`` disagreeing with the number of frame rows: the complete rows are read and a warning names both
+  numbers; ``strict=True`` refuses instead.
+- Anything else malformed raises :class:`BvhSyntaxError` whose message is ``path:line: problem``.
+- Values are kept exactly as read (degrees for angles); writing uses the shortest decimal that reads back to the same
+  float, so read -> write -> read is bit-identical. Keywords are written canonically (``End Site``), one tab per
+  level, no trailing spaces, Frame Time at full precision.
+
+Public functions: read_bvh, parse_bvh, write_bvh, format_bvh.
+"""
+
+import re
+import warnings as _warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BvhSyntaxError, InputNotFoundError
+from .motion import Motion
+from .output import atomic_write
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
+
+_CHANNEL_NAMES = {name.lower(): name for name in POSITION_CHANNELS + ROTATION_CHANNELS}
+_FRAMES = re.compile(r"^\s*frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
+_FRAME_TIME = re.compile(r"^\s*frame\s*time\s*:\s*(\S*)\s*$", re.IGNORECASE)
+
+
+class BvhWarning(UserWarning):
+    """A file that was read, but with a documented repair (e.g. a wrong ``Frames:`` count)."""
+
+
+def read_bvh(path, *, strict: bool = False, warnings: list | None = None) -> Motion:
+    """Read a BVH file.
+
+    Parameters
+    ----------
+    path : str or Path
+    strict : bool
+        Refuse files whose ``Frames:`` count disagrees with the rows, instead of warning.
+    warnings : list, optional
+        Warning messages (``path:line: text``) are appended here; without it they go to Python's warnings.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InputNotFoundError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise InputNotFoundError(f"{path}: is a directory, not a BVH file") from None
+    except OSError as error:
+        raise InputNotFoundError(f"{path}: cannot read ({error.strerror})") from None
+    return parse_bvh(data, source=str(path), strict=strict, warnings=warnings)
+
+
+def parse_bvh(data: bytes | str, *, source: str = "<bvh>", strict: bool = False, warnings: list | None = None):
+    """Parse BVH text (bytes or str) into a :class:`Motion`; see :func:`read_bvh`."""
+    text = _decode(data, source)
+    lines = text.split("\n")
+    motion_line = next((n for n, line in enumerate(lines) if line.strip().upper() == "MOTION"), None)
+    skeleton = _HierarchyParser(lines, motion_line, source).parse()
+    values, frame_time, notes = _parse_motion(lines, motion_line, skeleton.channel_count, source, strict)
+    for note in notes:
+        if warnings is not None:
+            warnings.append(note)
+        else:
+            _warnings.warn(note, BvhWarning, stacklevel=2)
+    return Motion(skeleton, values, frame_time, source)
+
+
+def _decode(data: bytes | str, source: str) -> str:
+    if isinstance(data, str):
+        return data
+    if not data.strip():
+        raise BvhSyntaxError("empty file; a BVH file starts with HIERARCHY", source, 1)
+    if b"\x00" in data:
+        line = data[: data.index(b"\x00")].count(b"\n") + 1
+        raise BvhSyntaxError("binary data (NUL byte) in what should be a BVH text file", source, line)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+class _HierarchyParser:
+    """Token-by-token reader of the HIERARCHY section (lines before MOTION)."""
+
+    def __init__(self, lines: list[str], motion_line: int | None, source: str):
+        self.source = source
+        end = len(lines) if motion_line is None else motion_line
+        self.tokens = [
+            (token, number + 1)
+            for number, line in enumerate(lines[:end])
+            for token in line.replace("{", " { ").replace("}", " } ").split()
+        ]
+        self.position = 0
+        self.motion_line = motion_line
+        self.last_line = max((n + 1 for n, line in enumerate(lines[:end]) if line.strip()), default=1)
+        self.names, self.parents, self.offsets, self.channels, self.end_sites = [], [], [], [], []
+        self.joint_lines = []
+
+    def error(self, problem: str, line: int | None = None):
+        raise BvhSyntaxError(problem, self.source, line if line is not None else self.line())
+
+    def line(self) -> int:
+        if self.position < len(self.tokens):
+            return self.tokens[self.position][1]
+        return self.last_line
+
+    def peek(self) -> str | None:
+        return self.tokens[self.position][0] if self.position < len(self.tokens) else None
+
+    def take(self, what: str) -> tuple[str, int]:
+        if self.position >= len(self.tokens):
+            where = "before MOTION" if self.motion_line is not None else "at end of file"
+            self.error(f"expected {what}, found nothing {where}")
+        token = self.tokens[self.position]
+        self.position += 1
+        return token
+
+    def expect(self, keyword: str) -> int:
+        token, line = self.take(repr(keyword))
+        if token.upper() != keyword.upper():
+            self.error(f"expected {keyword!r}, found {token!r}", line)
+        return line
+
+    def parse(self) -> Skeleton:
+        token, line = self.take("HIERARCHY")
+        if token.upper() != "HIERARCHY":
+            self.error(f"expected 'HIERARCHY' at the start of a BVH file, found {token[:40]!r}", line)
+        if self.peek() is None:
+            self.error("no ROOT joint after HIERARCHY")
+        while self.peek() is not None:
+            token, line = self.take("ROOT")
+            if token.upper() != "ROOT":
+                extra = " (one '}' too many above?)" if token == "}" else ""
+                self.error(f"expected 'ROOT', found {token[:40]!r}{extra}", line)
+            self.joint(parent=-1, line=line)
+        if self.motion_line is None:
+            self.error("no MOTION section after the hierarchy", self.last_line)
+        return Skeleton(tuple(self.names), np.array(self.parents, int), np.array(self.offsets).reshape(-1, 3),
+                        tuple(self.channels), tuple(self.end_sites))
+
+    def name(self, keyword_line: int) -> str:
+        parts = []
+        while self.peek() not in (None, "{") and self.tokens[self.position][1] == keyword_line:
+            parts.append(self.take("name")[0])
+        if not parts:
+            self.error("joint without a name", keyword_line)
+        return " ".join(parts)
+
+    def offset(self) -> tuple[float, float, float]:
+        line = self.expect("OFFSET")
+        numbers = []
+        for _ in range(3):
+            token, token_line = self.take("an OFFSET value")
+            try:
+                numbers.append(float(token))
+            except ValueError:
+                self.error(f"OFFSET needs three numbers, found {token[:40]!r}", token_line)
+        if not all(np.isfinite(numbers)):
+            self.error("OFFSET values must be finite", line)
+        return tuple(numbers)
+
+    def channel_list(self) -> tuple[str, ...]:
+        line = self.expect("CHANNELS")
+        token, _ = self.take("a channel count")
+        if not token.isdigit():
+            self.error(f"CHANNELS needs a count, found {token[:40]!r}", line)
+        names = []
+        for _ in range(int(token)):
+            if self.peek() is None or self.tokens[self.position][1] != line and self.peek().lower() not in _CHANNEL_NAMES:
+                self.error(f"CHANNELS declares {token} channels but lists {len(names)}", line)
+            name, name_line = self.take("a channel name")
+            if name.lower() not in _CHANNEL_NAMES:
+                self.error(
+                    f"unknown channel {name[:40]!r}; expected one of {', '.join(POSITION_CHANNELS + ROTATION_CHANNELS)}"
+                    + (f" (CHANNELS declares {token} but lists {len(names)})" if name in "{}" or name.upper() in ("JOINT", "END", "OFFSET") else ""),
+                    name_line,
+                )
+            names.append(_CHANNEL_NAMES[name.lower()])
+        if any(names.count(n) > 1 for n in POSITION_CHANNELS if n in names):
+            self.error("a position channel is listed twice", line)
+        if self.peek() is not None and self.tokens[self.position][1] == line and self.peek().lower() in _CHANNEL_NAMES:
+            self.error(f"CHANNELS declares {token} channels but lists more", line)
+        return tuple(names)
+
+    def joint(self, parent: int, line: int) -> None:
+        """Read one ROOT/JOINT block, with its children, iteratively (no recursion limit on deep files)."""
+        stack = [self.open_joint(parent, line)]
+        while stack:
+            current = stack[-1]
+            if self.peek() is None:
+                where = "before MOTION" if self.motion_line is not None else "at end of file"
+                self.error(f"joint {self.names[current]!r} (line {self.joint_lines[current]}) is not closed {where}; "
+                           "a '}' is missing")
+            token, line = self.take("'}'")
+            keyword = token.upper()
+            if keyword == "}":
+                stack.pop()
+            elif keyword == "JOINT":
+                stack.append(self.open_joint(current, line))
+            elif keyword == "END":
+                site, site_line = self.take("'Site'")
+                if site.upper() != "SITE":
+                    self.error(f"expected 'End Site', found 'End {site[:40]}'", site_line)
+                self.expect("{")
+                self.end_sites.append(EndSite(current, self.offset()))
+                self.expect("}")
+            elif keyword == "ROOT":
+                self.error(f"ROOT inside joint {self.names[current]!r}: a '}}' is missing before it", line)
+            else:
+                self.error(f"unexpected {token[:40]!r} in joint {self.names[current]!r}", line)
+
+    def open_joint(self, parent: int, line: int) -> int:
+        name = self.name(line)
+        self.expect("{")
+        index = len(self.names)
+        self.names.append(name)
+        self.joint_lines.append(line)
+        self.parents.append(parent)
+        self.offsets.append(self.offset())
+        self.channels.append(self.channel_list() if (self.peek() or "").upper() == "CHANNELS" else ())
+        return index
+
+
+def _parse_motion(lines, motion_line, channel_count, source, strict):
+    """Parse the MOTION section: returns (values (frames, channels), frame_time, warnings)."""
+    cursor = motion_line + 1
+    while cursor < len(lines) and not lines[cursor].strip():
+        cursor += 1
+    frames_match = _FRAMES.match(lines[cursor]) if cursor < len(lines) else None
+    if frames_match is None:
+        raise BvhSyntaxError("expected 'Frames: N' after MOTION", source, min(cursor, len(lines) - 1) + 1)
+    frames_line = cursor + 1
+    try:
+        declared = int(frames_match.group(1))
+        if declared < 0:
+            raise ValueError
+    except ValueError:
+        raise BvhSyntaxError(f"'Frames:' needs a whole number, found {frames_match.group(1)[:40]!r}", source,
+                             frames_line) from None
+    cursor += 1
+    while cursor < len(lines) and not lines[cursor].strip():
+        cursor += 1
+    time_match = _FRAME_TIME.match(lines[cursor]) if cursor < len(lines) else None
+    if time_match is None:
+        raise BvhSyntaxError("expected 'Frame Time: seconds' after the Frames line", source,
+                             min(cursor, len(lines) - 1) + 1)
+    try:
+        frame_time = float(time_match.group(1))
+        if not (np.isfinite(frame_time) and frame_time > 0):
+            raise ValueError
+    except ValueError:
+        raise BvhSyntaxError(f"'Frame Time:' needs a positive number of seconds, found {time_match.group(1)[:40]!r}",
+                             source, cursor + 1) from None
+    first_data_line = cursor + 2  # 1-based number of the first line after Frame Time
+    values, row_lines = _parse_rows("\n".join(lines[cursor + 1:]), channel_count, source, first_data_line)
+    notes = []
+    if channel_count == 0:
+        values = np.zeros((declared, 0))
+    rows = len(values)
+    if rows == 0:
+        problem = "'Frames: 0': the file has no motion" if declared == 0 else f"'Frames: {declared}' but no frame rows follow"
+        raise BvhSyntaxError(problem, source, frames_line)
+    if rows != declared:
+        message = f"'Frames: {declared}' but {rows} frame rows follow"
+        if strict:
+            raise BvhSyntaxError(message + " (strict mode)", source, frames_line)
+        notes.append(f"{source}:{frames_line}: {message}; read {rows} frames")
+    bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+    if len(bad):
+        column = int(np.flatnonzero(~np.isfinite(values[bad[0]]))[0])
+        raise BvhSyntaxError(f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame {bad[0]}",
+                             source, int(row_lines[bad[0]]))
+    return values, frame_time, notes
+
+
+def _parse_rows(block: str, channel_count: int, source: str, first_line: int):
+    """Numbers of the frame rows, (rows, channels), and each row's 1-based line number; vectorized."""
+    raw = np.frombuffer(block.encode("utf-8"), dtype=np.uint8)
+    if raw.size == 0:
+        return np.zeros((0, channel_count)), np.zeros(0, int)
+    space = raw <= 32
+    starts = np.flatnonzero(space[:-1] & ~space[1:]) + 1
+    if not space[0]:
+        starts = np.concatenate(([0], starts))
+    newlines = np.flatnonzero(raw == 10)
+    token_lines = np.searchsorted(newlines, starts)
+    counts = np.bincount(token_lines, minlength=len(newlines) + 1)
+    row_lines = np.flatnonzero(counts)
+    row_counts = counts[row_lines]
+    wrong = np.flatnonzero(row_counts != channel_count)
+    if len(wrong) and channel_count > 0:
+        k = wrong[0]
+        problem = f"frame row has {row_counts[k]} values, expected {channel_count} (one per declared channel)"
+        if k + 1 < len(row_counts) and row_counts[k] + row_counts[k + 1] == channel_count:
+            problem += "; it looks like one frame wrapped over two lines"
+        raise BvhSyntaxError(problem, source, int(row_lines[k]) + first_line)
+    try:
+        with _warnings.catch_warnings():
+            _warnings.simplefilter("ignore")
+            numbers = np.fromstring(block, dtype=np.float64, sep=" ")
+    except ValueError:
+        numbers = np.zeros(0)
+    if numbers.size != len(starts):
+        _raise_bad_token(block, starts, token_lines, source, first_line)
+    return numbers.reshape(len(row_lines), channel_count), row_lines + first_line
+
+
+def _raise_bad_token(block, starts, token_lines, source, first_line):
+    """Find the first token that is not a number (slow path, only on error)."""
+    for token, line in zip(block.split(), token_lines):
+        try:
+            float(token)
+        except ValueError:
+            raise BvhSyntaxError(f"{token[:40]!r} is not a number", source, int(line) + first_line) from None
+    raise BvhSyntaxError("unreadable number in the MOTION block", source, first_line)
+
+
+def format_bvh(motion: Motion) -> str:
+    """The BVH text of ``motion``: canonical keywords, tab indents, shortest round-trip numbers."""
+    skeleton = motion.skeleton
+    out = ["HIERARCHY"]
+    ends = {}
+    for end in skeleton.end_sites:
+        ends.setdefault(end.parent, []).append(end)
+    # Depth-first with an explicit stack (no recursion limit on deep skeletons). An item is a joint to open, or
+    # (joint, depth) to close after its children: End Sites, then the brace.
+    stack = [(int(root), 0, "open") for root in np.flatnonzero(skeleton.parents < 0)][::-1]
+    while stack:
+        joint, depth, action = stack.pop()
+        indent = "\t" * depth
+        if action == "close":
+            for end in ends.get(joint, []):
+                out += [f"{indent}\tEnd Site", f"{indent}\t{{", f"{indent}\t\tOFFSET {_numbers(end.offset)}",
+                        f"{indent}\t}}"]
+            out.append(indent + "}")
+            continue
+        keyword = "ROOT" if skeleton.parents[joint] < 0 else "JOINT"
+        out += [f"{indent}{keyword} {skeleton.joint_names[joint]}", indent + "{",
+                f"{indent}\tOFFSET {_numbers(skeleton.offsets[joint])}"]
+        if skeleton.channels[joint]:
+            out.append(f"{indent}\tCHANNELS {len(skeleton.channels[joint])} {' '.join(skeleton.channels[joint])}")
+        stack.append((joint, depth, "close"))
+        stack += [(child, depth + 1, "open") for child in reversed(skeleton.children(joint))]
+    out += ["MOTION", f"Frames: {motion.frame_count}", f"Frame Time: {_number(motion.frame_time)}"]
+    header = "\n".join(out) + "\n"
+    values = motion.channel_values
+    if values.shape[1] == 0:
+        return header + "\n" * motion.frame_count
+    row = " ".join(["%r"] * values.shape[1]) + "\n"
+    return header + (row * len(values)) % tuple(values.ravel().tolist())
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+def _numbers(values) -> str:
+    return " ".join(_number(v) for v in values)
+
+
+def write_bvh(motion: Motion, path) -> None:
+    """Write ``motion`` to ``path`` atomically (temp file, then rename); ``"-"`` writes to stdout."""
+    atomic_write(path, format_bvh(motion))

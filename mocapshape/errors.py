@@ -1,0 +1,55 @@
+"""Exceptions of mocapshape and the exit codes the command line maps them to.
+
+Every mocapshape error subclasses :class:`MocapshapeError` and also the builtin it resembles, so library users can
+keep ``except ValueError``. Exit codes follow BSD ``sysexits.h``:
+
+====  ==========================================================
+0     success
+1     other mocapshape error
+2     command-line usage error (click)
+65    bad input data (malformed BVH, incompatible skeletons)   EX_DATAERR
+66    an input file does not exist or cannot be read           EX_NOINPUT
+73    an output file cannot be created                         EX_CANTCREAT
+====  ==========================================================
+"""
+
+
+class MocapshapeError(Exception):
+    """Base class of every error mocapshape raises on purpose."""
+
+    exit_code = 1
+
+
+class BvhSyntaxError(MocapshapeError, ValueError):
+    """A BVH file that cannot be read; the message is ``path:line: problem``."""
+
+    exit_code = 65
+
+    def __init__(self, problem: str, path: str | None = None, line: int | None = None):
+        self.problem, self.path, self.line = problem, path, line
+        where = ":".join(str(part) for part in (path, line) if part is not None)
+        super().__init__(f"{where}: {problem}" if where else problem)
+
+
+class SkeletonMismatchError(MocapshapeError, ValueError):
+    """Two motions that an operation needs on one skeleton do not share it."""
+
+    exit_code = 65
+
+
+class MotionDataError(MocapshapeError, ValueError):
+    """Motion data that an operation cannot use (too few frames, a channel it cannot write, ...)."""
+
+    exit_code = 65
+
+
+class InputNotFoundError(MocapshapeError, FileNotFoundError):
+    """An input path that does not exist or cannot be read."""
+
+    exit_code = 66
+
+
+class OutputError(MocapshapeError, OSError):
+    """An output file that cannot be written (or would overwrite an input)."""
+
+    exit_code = 73

@@ -1,0 +1,166 @@
+"""A motion: a skeleton, its channel values over frames, and the frame time.
+
+Conventions
+- ``channel_values`` (frames, channels) holds the numbers of the MOTION block as read: positions in the file's
+  length unit, angles in degrees. Keeping them is what lets unchanged channels be written back bit for bit.
+- ``rotations()`` gives each rotation joint's local rotation (joint frame to parent frame) as matrices;
+  ``positions()`` gives each position joint's translation, which replaces its OFFSET (missing axes are 0).
+- ``with_pose`` builds a new motion from rotations and positions, converting back to each joint's own Euler order
+  and choosing the triple nearest the previous frame.
+
+Public names: Motion.
+"""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import so3
+from .errors import MotionDataError
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """Channel values of a skeleton over frames.
+
+    Attributes
+    ----------
+    skeleton : Skeleton
+    channel_values : ndarray, shape (frames, channels)
+        File units: lengths as in the file, angles in degrees.
+    frame_time : float
+        Seconds per frame.
+    source : str or None
+        Where it was read from, for messages.
+    """
+
+    skeleton: Skeleton
+    channel_values: np.ndarray
+    frame_time: float
+    source: str | None = None
+
+    def __post_init__(self):
+        values = np.asarray(self.channel_values, dtype=float)
+        if values.ndim != 2 or values.shape[1] != self.skeleton.channel_count:
+            raise ValueError(
+                f"expected channel_values of shape (frames, {self.skeleton.channel_count}), got {values.shape}"
+            )
+        values.setflags(write=False)
+        object.__setattr__(self, "channel_values", values)
+
+    @property
+    def frame_count(self) -> int:
+        return self.channel_values.shape[0]
+
+    @property
+    def fps(self) -> float:
+        return 1.0 / self.frame_time
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first frame to the last."""
+        return max(self.frame_count - 1, 0) * self.frame_time
+
+    def frames(self, start: int | None = None, stop: int | None = None) -> "Motion":
+        """The motion restricted to frames ``start:stop`` (Python slice semantics)."""
+        values = self.channel_values[start:stop]
+        if len(values) == 0:
+            raise MotionDataError(f"frame range {start}:{stop} of a {self.frame_count}-frame motion is empty")
+        return replace(self, channel_values=values)
+
+    def _columns(self, joint: int, names: tuple[str, ...]) -> list[tuple[int, int]]:
+        """(column, axis) of the joint's channels among ``names``, in channel order."""
+        start = self.skeleton.channel_starts[joint]
+        return [(start + k, names.index(n)) for k, n in enumerate(self.skeleton.channels[joint]) if n in names]
+
+    def positions(self) -> np.ndarray:
+        """Translations (frames, position joints, 3) of the joints with position channels, file units."""
+        joints = self.skeleton.position_joints
+        result = np.zeros((self.frame_count, len(joints), 3))
+        for slot, joint in enumerate(joints):
+            for column, axis in self._columns(joint, POSITION_CHANNELS):
+                result[:, slot, axis] = self.channel_values[:, column]
+        return result
+
+    def rotations(self) -> np.ndarray:
+        """Local rotations (frames, rotation joints, 3, 3) of the joints with rotation channels."""
+        joints = self.skeleton.rotation_joints
+        result = np.empty((self.frame_count, len(joints), 3, 3))
+        for slot, joint in enumerate(joints):
+            columns = [column for column, _ in self._columns(joint, ROTATION_CHANNELS)]
+            angles = np.radians(self.channel_values[:, columns])
+            result[:, slot] = so3.from_euler(self.skeleton.rotation_order(joint), angles)
+        return result
+
+    def with_pose(
+        self,
+        positions: np.ndarray,
+        rotations: np.ndarray,
+        *,
+        frame_time: float | None = None,
+        reference_frames: np.ndarray | None = None,
+    ) -> "Motion":
+        """A new motion of this skeleton with the given positions (frames, P, 3) and rotations (frames, R, 3, 3).
+
+        Euler angles are chosen continuous over frames; the first frame's triple is the one nearest this motion's
+        frame ``reference_frames[0]`` (default frame 0), so results stay close to the source's own angle ranges.
+        """
+        frames = len(rotations)
+        skeleton = self.skeleton
+        values = np.zeros((frames, skeleton.channel_count))
+        reference_row = self.channel_values[0 if reference_frames is None else int(reference_frames[0])]
+        for slot, joint in enumerate(skeleton.position_joints):
+            for column, axis in self._columns(joint, POSITION_CHANNELS):
+                values[:, column] = positions[:, slot, axis]
+        for slot, joint in enumerate(skeleton.rotation_joints):
+            columns = [column for column, _ in self._columns(joint, ROTATION_CHANNELS)]
+            order = skeleton.rotation_order(joint)
+            reference = np.radians(reference_row[columns])
+            if len(order) == 3 and len(set(order)) == 3:
+                angles = so3.to_euler(order, rotations[:, slot], reference=reference)
+            elif len(order) == 1:
+                angles = _single_axis_angles(order, rotations[:, slot], reference)
+            else:
+                raise MotionDataError(
+                    f"joint {skeleton.joint_names[joint]!r} has rotation channels {order!r}; only joints with "
+                    "one or three distinct rotation axes can be written from computed rotations"
+                )
+            values[:, columns] = np.degrees(angles)
+        return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)
+
+    def world_positions(self) -> np.ndarray:
+        """Forward kinematics: world positions (frames, joints + end sites, 3), file units.
+
+        ``world_j = world_parent @ Translate(offset_j or position channels) @ R_j``; End Sites follow joints.
+        """
+        skeleton = self.skeleton
+        frames = self.frame_count
+        local_rotations = np.broadcast_to(np.eye(3), (frames, skeleton.joint_count, 3, 3)).copy()
+        local_rotations[:, skeleton.rotation_joints] = self.rotations()
+        translations = np.broadcast_to(skeleton.offsets, (frames, skeleton.joint_count, 3)).copy()
+        translations[:, skeleton.position_joints] = self.positions()
+        world_rotations = np.empty_like(local_rotations)
+        world_positions = np.empty((frames, skeleton.joint_count + len(skeleton.end_sites), 3))
+        for joint, parent in enumerate(skeleton.parents):
+            if parent < 0:
+                world_positions[:, joint] = translations[:, joint]
+                world_rotations[:, joint] = local_rotations[:, joint]
+            else:
+                world_positions[:, joint] = world_positions[:, parent] + np.einsum(
+                    "fij,fj->fi", world_rotations[:, parent], translations[:, joint]
+                )
+                world_rotations[:, joint] = world_rotations[:, parent] @ local_rotations[:, joint]
+        for k, end in enumerate(skeleton.end_sites):
+            world_positions[:, skeleton.joint_count + k] = world_positions[:, end.parent] + np.einsum(
+                "fij,j->fi", world_rotations[:, end.parent], np.asarray(end.offset)
+            )
+        return world_positions
+
+
+def _single_axis_angles(order: str, rotations: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Angles (frames, 1) about the single axis ``order`` of rotations about that axis, continuous over frames."""
+    axis = "XYZ".index(order)
+    angles = np.unwrap(so3.log(rotations)[:, axis])
+    angles += 2 * np.pi * np.round((reference[0] - angles[0]) / (2 * np.pi))
+    return angles[:, None]

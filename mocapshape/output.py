@@ -1,0 +1,61 @@
+"""Writing output files safely: atomically (temporary file, then rename), never over an input unless asked.
+
+Public functions: atomic_write, check_outputs.
+"""
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from .errors import OutputError
+
+
+def atomic_write(path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename; ``"-"`` means stdout.
+
+    A failure leaves any existing file at ``path`` untouched and no partial file behind.
+    """
+    if str(path) == "-":
+        if isinstance(data, bytes):
+            sys.stdout.buffer.write(data)
+        else:
+            sys.stdout.write(data)
+        sys.stdout.flush()
+        return
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
+    mode = "wb" if isinstance(data, bytes) else "w"
+    try:
+        handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as error:
+        raise OutputError(f"{path}: cannot write ({error.strerror})") from None
+    try:
+        with os.fdopen(handle, mode, **({} if mode == "wb" else {"encoding": "utf-8", "newline": "\n"})) as stream:
+            stream.write(data)
+        os.chmod(temporary, 0o666 & ~_umask())
+        os.replace(temporary, target)
+    except OSError as error:
+        Path(temporary).unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write ({error.strerror})") from None
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_outputs(outputs, inputs, *, force: bool = False) -> None:
+    """Refuse to write an output over one of the inputs unless ``force``."""
+    resolved_inputs = {Path(p).resolve() for p in inputs if str(p) != "-"}
+    for output in outputs:
+        if output is None or str(output) == "-":
+            continue
+        if Path(output).resolve() in resolved_inputs and not force:
+            raise OutputError(f"{output}: would overwrite an input file; choose another -o or pass --force")

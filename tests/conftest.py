@@ -1,0 +1,53 @@
+"""Shared test helpers: where the fixtures and the real-file corpus are, and a tiny valid BVH text."""
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FIXTURES = ROOT / "data" / "fixtures"
+SHARED_BVH = ROOT.parent / "shared" / "bvh"
+BLENDER_REFERENCES = Path(__file__).resolve().parent / "data" / "blender"
+
+SHARED_FILES = sorted(SHARED_BVH.glob("*/*.bvh")) if SHARED_BVH.is_dir() else []
+FIXTURE_FILES = sorted(FIXTURES.glob("*.bvh"))
+
+
+def shared(relative: str) -> Path:
+    """A file of the real-file corpus ../shared/bvh/, or skip the test where that folder is absent."""
+    path = SHARED_BVH / relative
+    if not path.is_file():
+        pytest.skip(f"real-file corpus not present ({path}); it exists beside the repo in CI")
+    return path
+
+
+def corpus_files():
+    """Parametrize over every real file, or one skipped case where the corpus is absent."""
+    if SHARED_FILES:
+        return [pytest.param(p, id=f"{p.parent.name}/{p.name}") for p in SHARED_FILES]
+    return [pytest.param(None, marks=pytest.mark.skip(reason=f"real-file corpus {SHARED_BVH} not present"))]
+
+
+# Two joints and an End Site; line numbers matter to the malformed-input tests.
+TINY_BVH = """HIERARCHY
+ROOT Hips
+{
+\tOFFSET 0 0 0
+\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+\tJOINT Chest
+\t{
+\t\tOFFSET 0 10 0
+\t\tCHANNELS 3 Zrotation Xrotation Yrotation
+\t\tEnd Site
+\t\t{
+\t\t\tOFFSET 0 5 0
+\t\t}
+\t}
+}
+MOTION
+Frames: 3
+Frame Time: 0.0333333
+0 90 0 0 0 0 0 0 0
+1 90 0 10 0 0 5 0 0
+2 90 0 20 0 0 10 0 0
+"""

@@ -1,0 +1,164 @@
+"""BVH reading and writing: the grammar real files use, bit-identical round trips, and clear errors."""
+
+import numpy as np
+import pytest
+
+from mocapshape.bvh import format_bvh, parse_bvh, read_bvh, write_bvh
+from mocapshape.errors import BvhSyntaxError, InputNotFoundError, OutputError
+
+from conftest import FIXTURE_FILES, TINY_BVH, corpus_files
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal as float64 bit patterns (so -0.0 differs from 0.0 and NaN equals itself)."""
+    return a.shape == b.shape and np.array_equal(np.ascontiguousarray(a).view(np.int64),
+                                                 np.ascontiguousarray(b).view(np.int64))
+
+
+def assert_same_motion(first, second):
+    a, b = first.skeleton, second.skeleton
+    assert a.joint_names == b.joint_names
+    assert np.array_equal(a.parents, b.parents)
+    assert same_bits(a.offsets, b.offsets)
+    assert a.channels == b.channels
+    assert a.end_sites == b.end_sites
+    assert first.frame_time == second.frame_time
+    assert same_bits(first.channel_values, second.channel_values)
+
+
+@pytest.mark.parametrize("path", corpus_files())
+def test_every_real_file_round_trips_bit_identically(path, tmp_path):
+    notes = []
+    motion = read_bvh(path, warnings=notes)
+    out = tmp_path / "copy.bvh"
+    write_bvh(motion, out)
+    again = read_bvh(out)
+    assert_same_motion(motion, again)
+    assert motion.frame_count > 0 and motion.skeleton.joint_count > 0
+
+
+@pytest.mark.parametrize("path", FIXTURE_FILES, ids=lambda p: p.name)
+def test_fixtures_round_trip_and_writing_is_deterministic_and_idempotent(path, tmp_path):
+    motion = read_bvh(path)
+    text = format_bvh(motion)
+    assert format_bvh(parse_bvh(text)) == text
+    assert format_bvh(read_bvh(path)) == text
+    assert_same_motion(motion, parse_bvh(text))
+
+
+def test_written_text_is_canonical():
+    text = format_bvh(parse_bvh(TINY_BVH.replace("End Site", "end site").replace("ROOT", "root")))
+    assert "End Site" in text and "end site" not in text and "ROOT Hips" in text
+    assert all(line == line.rstrip() for line in text.split("\n"))
+    assert "Frame Time: 0.0333333\n" in text
+
+
+def test_frame_time_keeps_full_precision():
+    text = TINY_BVH.replace("Frame Time: 0.0333333", "Frame Time: .0083333")
+    motion = parse_bvh(text)
+    assert motion.frame_time == 0.0083333
+    assert "Frame Time: 0.0083333\n" in format_bvh(motion)
+
+
+def test_real_file_quirks_are_read():
+    """CRLF, tabs, blank lines, lower-case keywords, odd float spellings, names with ':' and spaces, no final newline."""
+    text = (TINY_BVH.replace("ROOT Hips", "root mixamorig:Hips").replace("JOINT Chest", "joint Bip01 Spine")
+            .replace("End Site", "End site").replace("MOTION", "\nMOTION").replace("\n", "\r\n")
+            .replace("0 90 0 0 0 0 0 0 0", ".5 +3 1e-05 -0.000000 0 0 0 0 0").rstrip())
+    motion = parse_bvh(text)
+    assert motion.skeleton.joint_names == ("mixamorig:Hips", "Bip01 Spine")
+    assert motion.frame_count == 3
+    assert same_bits(motion.channel_values[0, :4], np.array([0.5, 3.0, 1e-05, -0.0]))
+    assert same_bits(parse_bvh(format_bvh(motion)).channel_values, motion.channel_values)
+
+
+def test_several_roots_and_joints_without_channels():
+    second_root = "ROOT Prop\n{\n\tOFFSET 1 2 3\n\tEnd Site\n\t{\n\t\tOFFSET 0 1 0\n\t}\n}\n"
+    text = TINY_BVH.replace("MOTION", second_root + "MOTION")
+    motion = parse_bvh(text)
+    assert motion.skeleton.joint_names == ("Hips", "Chest", "Prop")
+    assert list(motion.skeleton.parents) == [-1, 0, -1]
+    assert motion.skeleton.channels[2] == ()
+    assert_same_motion(motion, parse_bvh(format_bvh(motion)))
+    # The prop stands still at its offset; its End Site one unit above it.
+    positions = motion.world_positions()
+    np.testing.assert_allclose(positions[:, 2], [[1, 2, 3]] * 3)
+
+
+def test_frames_count_disagreeing_with_rows_warns_or_refuses_in_strict_mode():
+    text = TINY_BVH.replace("Frames: 3", "Frames: 5")
+    notes = []
+    motion = parse_bvh(text, source="x.bvh", warnings=notes)
+    assert motion.frame_count == 3
+    assert notes == ["x.bvh:17: 'Frames: 5' but 3 frame rows follow; read 3 frames"]
+    with pytest.raises(BvhSyntaxError, match=r"^x\.bvh:17: 'Frames: 5' but 3 frame rows follow"):
+        parse_bvh(text, source="x.bvh", strict=True)
+
+
+def lines_replaced(number: int, *new_lines: str) -> str:
+    """TINY_BVH with 1-based line ``number`` replaced by ``new_lines`` (none: deleted)."""
+    lines = TINY_BVH.split("\n")
+    return "\n".join(lines[: number - 1] + list(new_lines) + lines[number:])
+
+
+MALFORMED = {
+    "short row": (lines_replaced(20, "1 90 0 10 0 0 5 0"), 20, "frame row has 8 values, expected 9"),
+    "long row": (lines_replaced(20, "1 90 0 10 0 0 5 0 0 7"), 20, "frame row has 10 values, expected 9"),
+    "wrapped row": (lines_replaced(20, "1 90 0 10", "0 0 5 0 0"), 20, "wrapped over two lines"),
+    "no MOTION": ("\n".join(TINY_BVH.split("\n")[:15]) + "\n", 15, "no MOTION section"),
+    "no Frame Time": (lines_replaced(18), 18, "expected 'Frame Time: seconds'"),
+    "no Frames line": (lines_replaced(17), 17, "expected 'Frames: N' after MOTION"),
+    "nan value": (lines_replaced(21, "2 90 0 20 nan 0 10 0 0"), 21, "non-finite value nan in channel 5 of frame 2"),
+    "inf value": (lines_replaced(19, "0 90 0 0 0 0 0 0 -inf"), 19, "non-finite value -inf"),
+    "not a number": (lines_replaced(20, "1 90 0 10 0 0 5,0 0 0"), 20, "'5,0' is not a number"),
+    "unknown channel": (lines_replaced(9, "\t\tCHANNELS 3 Zrotation Xrotation Yrot"), 9, "unknown channel 'Yrot'"),
+    "channel count too high": (lines_replaced(9, "\t\tCHANNELS 4 Zrotation Xrotation Yrotation"), 9,
+                               "CHANNELS declares 4 channels but lists 3"),
+    "channel count too low": (lines_replaced(9, "\t\tCHANNELS 2 Zrotation Xrotation Yrotation"), 9,
+                              "CHANNELS declares 2 channels but lists more"),
+    "missing brace": (lines_replaced(14), 14, "joint 'Hips' (line 2) is not closed before MOTION"),
+    "extra brace": (lines_replaced(14, "\t}", "\t}"), 16, "expected 'ROOT', found '}'"),
+    "Frames: 0": (lines_replaced(17, "Frames: 0").split("0 90 0")[0], 17, "'Frames: 0': the file has no motion"),
+    "bad offset": (lines_replaced(8, "\t\tOFFSET 0 ten 0"), 8, "OFFSET needs three numbers, found 'ten'"),
+    "zero frame time": (lines_replaced(18, "Frame Time: 0"), 18, "'Frame Time:' needs a positive number"),
+    "not BVH": ("hello world\n", 1, "expected 'HIERARCHY' at the start"),
+    "empty": ("", 1, "empty file"),
+}
+
+
+@pytest.mark.parametrize("name", MALFORMED)
+def test_malformed_input_names_file_and_line(name, tmp_path):
+    text, line, problem = MALFORMED[name]
+    path = tmp_path / "bad.bvh"
+    path.write_bytes(text.encode())
+    with pytest.raises(BvhSyntaxError) as caught:
+        read_bvh(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}:{line}: "), message
+    assert problem in message
+    assert caught.value.exit_code == 65
+
+
+def test_binary_garbage_is_refused_without_hanging(tmp_path):
+    path = tmp_path / "garbage.bvh"
+    path.write_bytes(np.random.default_rng(0).integers(0, 256, 5000, dtype=np.uint8).tobytes())
+    with pytest.raises(BvhSyntaxError, match="binary data"):
+        read_bvh(path)
+    path.write_bytes(bytes(range(128, 256)) * 10)
+    with pytest.raises(BvhSyntaxError, match="expected 'HIERARCHY'"):
+        read_bvh(path)
+
+
+def test_missing_file_is_input_not_found(tmp_path):
+    with pytest.raises(InputNotFoundError) as caught:
+        read_bvh(tmp_path / "nope.bvh")
+    assert caught.value.exit_code == 66
+
+
+def test_failed_write_leaves_existing_file_untouched(tmp_path):
+    target = tmp_path / "keep.bvh"
+    target.write_text("precious")
+    with pytest.raises(OutputError):
+        write_bvh(parse_bvh(TINY_BVH), tmp_path / "missing-folder" / "x.bvh")
+    assert target.read_text() == "precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.bvh"]
