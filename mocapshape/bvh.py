@@ -29,6 +29,7 @@ from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
 _CHANNEL_NAMES = {name.lower(): name for name in POSITION_CHANNELS + ROTATION_CHANNELS}
 _FRAMES = re.compile(r"^\s*frames\s*:\s*(\S*)\s*$", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"^\s*frame\s*time\s*:\s*(\S*)\s*$", re.IGNORECASE)
+_MOTION_LINE = re.compile(rb"^[ \t]*MOTION[ \t]*\r?$", re.IGNORECASE | re.MULTILINE)
 
 
 class BvhWarning(UserWarning):
@@ -59,12 +60,25 @@ def read_bvh(path, *, strict: bool = False, warnings: list | None = None) -> Mot
 
 
 def parse_bvh(data: bytes | str, *, source: str = "<bvh>", strict: bool = False, warnings: list | None = None):
-    """Parse BVH text (bytes or str) into a :class:`Motion`; see :func:`read_bvh`."""
-    text = _decode(data, source)
-    lines = text.split("\n")
-    motion_line = next((n for n, line in enumerate(lines) if line.strip().upper() == "MOTION"), None)
+    """Parse BVH text (bytes or str) into a :class:`Motion`; see :func:`read_bvh`.
+
+    Only the hierarchy is decoded as text; the MOTION block is parsed from the bytes in chunks of about 1 MB, so the
+    peak memory stays near twice the file size.
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    if not data.strip():
+        raise BvhSyntaxError("empty file; a BVH file starts with HIERARCHY", source, 1)
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        raise BvhSyntaxError("binary data (NUL byte) in what should be a BVH text file", source,
+                             data.count(b"\n", 0, nul) + 1)
+    motion = _MOTION_LINE.search(data)
+    lines = _decode(data[: motion.start()] if motion else data).split("\n")
+    motion_line = len(lines) - 1 if motion else None  # 0-based index of the MOTION line
     skeleton = _HierarchyParser(lines, motion_line, source).parse()
-    values, frame_time, notes = _parse_motion(lines, motion_line, skeleton.channel_count, source, strict)
+    values, frame_time, notes = _parse_motion(data, motion.end(), motion_line + 1, skeleton.channel_count,
+                                              source, strict)
     for note in notes:
         if warnings is not None:
             warnings.append(note)
@@ -73,14 +87,7 @@ def parse_bvh(data: bytes | str, *, source: str = "<bvh>", strict: bool = False,
     return Motion(skeleton, values, frame_time, source)
 
 
-def _decode(data: bytes | str, source: str) -> str:
-    if isinstance(data, str):
-        return data
-    if not data.strip():
-        raise BvhSyntaxError("empty file; a BVH file starts with HIERARCHY", source, 1)
-    if b"\x00" in data:
-        line = data[: data.index(b"\x00")].count(b"\n") + 1
-        raise BvhSyntaxError("binary data (NUL byte) in what should be a BVH text file", source, line)
+def _decode(data: bytes) -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -229,15 +236,26 @@ class _HierarchyParser:
         return index
 
 
-def _parse_motion(lines, motion_line, channel_count, source, strict):
-    """Parse the MOTION section: returns (values (frames, channels), frame_time, warnings)."""
-    cursor = motion_line + 1
-    while cursor < len(lines) and not lines[cursor].strip():
-        cursor += 1
-    frames_match = _FRAMES.match(lines[cursor]) if cursor < len(lines) else None
+def _next_line(data: bytes, position: int, number: int):
+    """The next non-blank line at or after ``position``: (text, its 1-based number, position after it)."""
+    while position < len(data):
+        end = data.find(b"\n", position)
+        end = len(data) if end < 0 else end + 1
+        text = data[position:end].decode("latin-1").strip()
+        if text:
+            return text, number, end
+        position, number = end, number + 1
+    return None, number, position
+
+
+def _parse_motion(data, position, motion_line, channel_count, source, strict):
+    """Parse what follows the MOTION line: returns (values (frames, channels), frame_time, warnings)."""
+    position = data.find(b"\n", position)
+    position = len(data) if position < 0 else position + 1
+    text, frames_line, position = _next_line(data, position, motion_line + 1)
+    frames_match = _FRAMES.match(text or "")
     if frames_match is None:
-        raise BvhSyntaxError("expected 'Frames: N' after MOTION", source, min(cursor, len(lines) - 1) + 1)
-    frames_line = cursor + 1
+        raise BvhSyntaxError("expected 'Frames: N' after MOTION", source, frames_line if text else motion_line)
     try:
         declared = int(frames_match.group(1))
         if declared < 0:
@@ -245,25 +263,23 @@ def _parse_motion(lines, motion_line, channel_count, source, strict):
     except ValueError:
         raise BvhSyntaxError(f"'Frames:' needs a whole number, found {frames_match.group(1)[:40]!r}", source,
                              frames_line) from None
-    cursor += 1
-    while cursor < len(lines) and not lines[cursor].strip():
-        cursor += 1
-    time_match = _FRAME_TIME.match(lines[cursor]) if cursor < len(lines) else None
+    text, time_line, position = _next_line(data, position, frames_line + 1)
+    time_match = _FRAME_TIME.match(text or "")
     if time_match is None:
         raise BvhSyntaxError("expected 'Frame Time: seconds' after the Frames line", source,
-                             min(cursor, len(lines) - 1) + 1)
+                             time_line if text else frames_line)
     try:
         frame_time = float(time_match.group(1))
         if not (np.isfinite(frame_time) and frame_time > 0):
             raise ValueError
     except ValueError:
         raise BvhSyntaxError(f"'Frame Time:' needs a positive number of seconds, found {time_match.group(1)[:40]!r}",
-                             source, cursor + 1) from None
-    first_data_line = cursor + 2  # 1-based number of the first line after Frame Time
-    values, row_lines = _parse_rows("\n".join(lines[cursor + 1:]), channel_count, source, first_data_line)
-    notes = []
+                             source, time_line) from None
     if channel_count == 0:
-        values = np.zeros((declared, 0))
+        values, row_lines = np.zeros((declared, 0)), np.zeros(declared, int)
+    else:
+        values, row_lines = _parse_rows(data, position, channel_count, source, time_line + 1)
+    notes = []
     rows = len(values)
     if rows == 0:
         problem = "'Frames: 0': the file has no motion" if declared == 0 else f"'Frames: {declared}' but no frame rows follow"
@@ -276,46 +292,62 @@ def _parse_motion(lines, motion_line, channel_count, source, strict):
     bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
     if len(bad):
         column = int(np.flatnonzero(~np.isfinite(values[bad[0]]))[0])
-        raise BvhSyntaxError(f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame {bad[0]}",
-                             source, int(row_lines[bad[0]]))
+        raise BvhSyntaxError(f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame "
+                             f"{bad[0]}", source, int(row_lines[bad[0]]))
     return values, frame_time, notes
 
 
-def _parse_rows(block: str, channel_count: int, source: str, first_line: int):
-    """Numbers of the frame rows, (rows, channels), and each row's 1-based line number; vectorized."""
-    raw = np.frombuffer(block.encode("utf-8"), dtype=np.uint8)
-    if raw.size == 0:
-        return np.zeros((0, channel_count)), np.zeros(0, int)
-    space = raw <= 32
-    starts = np.flatnonzero(space[:-1] & ~space[1:]) + 1
-    if not space[0]:
-        starts = np.concatenate(([0], starts))
-    newlines = np.flatnonzero(raw == 10)
-    token_lines = np.searchsorted(newlines, starts)
-    counts = np.bincount(token_lines, minlength=len(newlines) + 1)
-    row_lines = np.flatnonzero(counts)
-    row_counts = counts[row_lines]
-    wrong = np.flatnonzero(row_counts != channel_count)
-    if len(wrong) and channel_count > 0:
-        k = wrong[0]
-        problem = f"frame row has {row_counts[k]} values, expected {channel_count} (one per declared channel)"
-        if k + 1 < len(row_counts) and row_counts[k] + row_counts[k + 1] == channel_count:
-            problem += "; it looks like one frame wrapped over two lines"
-        raise BvhSyntaxError(problem, source, int(row_lines[k]) + first_line)
-    try:
-        with _warnings.catch_warnings():
-            _warnings.simplefilter("ignore")
-            numbers = np.fromstring(block, dtype=np.float64, sep=" ")
-    except ValueError:
-        numbers = np.zeros(0)
-    if numbers.size != len(starts):
-        _raise_bad_token(block, starts, token_lines, source, first_line)
-    return numbers.reshape(len(row_lines), channel_count), row_lines + first_line
+_CHUNK_BYTES = 1 << 20
 
 
-def _raise_bad_token(block, starts, token_lines, source, first_line):
+def _parse_rows(data: bytes, position: int, channel_count: int, source: str, first_line: int):
+    """Frame rows from ``data[position:]``: values (rows, channels) and each row's 1-based line number.
+
+    Vectorized per chunk of about 1 MB of whole lines: token starts from a whitespace mask, tokens per line by
+    bincount, numbers by ``np.fromstring``; values go straight into one preallocated array.
+    """
+    values = np.empty((data.count(b"\n", position) + 1, channel_count))
+    line_numbers = np.empty(len(values), dtype=np.int64)
+    rows, line = 0, first_line
+    while position < len(data):
+        end = data.find(b"\n", position + _CHUNK_BYTES)
+        end = len(data) if end < 0 else end + 1
+        chunk = data[position:end]
+        raw = np.frombuffer(chunk, dtype=np.uint8)
+        space = raw <= 32
+        starts = np.flatnonzero(space[:-1] & ~space[1:]) + 1
+        if not space[0]:
+            starts = np.concatenate(([0], starts))
+        newlines = np.flatnonzero(raw == 10)
+        counts = np.bincount(np.searchsorted(newlines, starts), minlength=len(newlines) + 1)
+        row_lines = np.flatnonzero(counts)
+        row_counts = counts[row_lines]
+        wrong = np.flatnonzero(row_counts != channel_count)
+        if len(wrong):
+            k = wrong[0]
+            problem = f"frame row has {row_counts[k]} values, expected {channel_count} (one per declared channel)"
+            if k + 1 < len(row_counts) and row_counts[k] + row_counts[k + 1] == channel_count:
+                problem += "; it looks like one frame wrapped over two lines"
+            raise BvhSyntaxError(problem, source, int(row_lines[k]) + line)
+        try:
+            with _warnings.catch_warnings():
+                _warnings.simplefilter("ignore")
+                numbers = np.fromstring(chunk, dtype=np.float64, sep=" ")
+        except ValueError:
+            numbers = np.zeros(0)
+        if numbers.size != len(starts):
+            _raise_bad_token(chunk, np.searchsorted(newlines, starts), source, line)
+        values[rows:rows + len(row_lines)] = numbers.reshape(len(row_lines), channel_count)
+        line_numbers[rows:rows + len(row_lines)] = row_lines + line
+        rows += len(row_lines)
+        line += len(newlines)
+        position = end
+    return values[:rows], line_numbers[:rows]
+
+
+def _raise_bad_token(chunk: bytes, token_lines, source, first_line):
     """Find the first token that is not a number (slow path, only on error)."""
-    for token, line in zip(block.split(), token_lines):
+    for token, line in zip(chunk.decode("latin-1").split(), token_lines):
         try:
             float(token)
         except ValueError:

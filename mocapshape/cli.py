@@ -12,10 +12,11 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
+from .analysis import Settings, align_time, distance_report, read_joint_weights, report_csv, warp_report
 from .bvh import read_bvh, write_bvh
 from .errors import MocapshapeError
 from .export import EXPORT_SUFFIXES, describe, export_positions
-from .output import check_outputs
+from .output import atomic_write, check_outputs
 
 EXIT_CODES_HELP = "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output."
 
@@ -131,6 +132,122 @@ def convert(source, output, frames, strict, force):
         export_positions(motion, output)
     else:
         write_bvh(motion, output)
+
+
+def analysis_options(function):
+    """Options shared by the commands that compare motions; they become a Settings object."""
+    options = [
+        click.option("--frames", type=FRAMES, help="Use frames START:END of every input (1: drops a CMU T-pose)."),
+        click.option("--joints", help="Comma-separated joints to compare (default: all)."),
+        click.option("--exclude", help="Comma-separated joints to leave out."),
+        click.option("--joint-weights", type=click.Path(dir_okay=False),
+                     help="JSON {joint: weight} or lines 'joint,weight' (default weight 1)."),
+        click.option("--translation-weight", type=click.FloatRange(min=0),
+                     help="Weight of translations (default 1/L^2, L the rest-pose span; 0 ignores the root path)."),
+        click.option("--max-step", type=click.IntRange(1, 20), default=7, show_default=True,
+                     help="Warp steps (a, b) coprime with a, b <= this (7 gives 35 slopes)."),
+        click.option("--exact", is_flag=True, help="Always solve the full DP table (no coarse-to-fine)."),
+        strict_option,
+    ]
+    for option in reversed(options):
+        function = option(function)
+    return function
+
+
+def settings_from(options: dict, align: bool = True) -> Settings:
+    split = lambda text: tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
+    return Settings(
+        translation_weight=options["translation_weight"],
+        joint_weights=read_joint_weights(options["joint_weights"]) if options["joint_weights"] else {},
+        joints=split(options["joints"]),
+        exclude=split(options["exclude"]) or (),
+        align=align,
+        max_step=options["max_step"],
+        coarse_to_fine=not options["exact"],
+    )
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
+@click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
+@click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
+@click.option("-o", "--output", help="Write the report here instead of stdout (.json or .csv by suffix).")
+@analysis_options
+def distance(files, no_align, as_json, as_csv, output, **options):
+    """Elastic (reparametrization-invariant) distances between BVH FILES of one skeleton.
+
+    Reports the symmetric elastic distance (mean of both warp directions), the unaligned SRV distance, and for a
+    pair each joint's share of the squared distance.
+    """
+    if len(files) < 2:
+        raise click.UsageError("distance needs at least two files")
+    if as_json and as_csv:
+        raise click.UsageError("choose one of --json and --csv")
+    motions = [read_motion(path, options["strict"], options["frames"]) for path in files]
+    report = distance_report(motions, settings_from(options, align=not no_align))
+    if output and not (as_json or as_csv):
+        as_csv = output.lower().endswith(".csv")
+        as_json = not as_csv
+    if as_json or as_csv:
+        text = report_csv(report) if as_csv else json.dumps(report, indent=2) + "\n"
+        atomic_write(output or "-", text)
+    else:
+        _print_distance_tables(report)
+
+
+def _print_distance_tables(report: dict) -> None:
+    console = Console(highlight=False)
+    labels = [_short(f) for f in report["files"]]
+    for key, title in (("distance", "elastic distance (symmetric)"), ("unaligned", "unaligned SRV distance d_P")):
+        table = Table(title=title, title_justify="left")
+        table.add_column("")
+        for label in labels:
+            table.add_column(label, justify="right")
+        for label, row in zip(labels, report[key]):
+            table.add_row(label, *(f"{v:.4f}" for v in row))
+        console.print(table)
+    if "pair" in report:
+        table = Table(title=f"per-joint share of the squared distance ({labels[1]} warped onto {labels[0]})",
+                      title_justify="left")
+        for column in ("joint", "squared", "share"):
+            table.add_column(column, justify="left" if column == "joint" else "right")
+        for row in report["pair"]["per_joint"][:12]:
+            table.add_row(row["joint"], f"{row['squared']:.4g}", f"{100 * row['share']:.1f}%")
+        console.print(table)
+
+
+def _short(path) -> str:
+    from pathlib import Path as _Path
+    return _Path(str(path)).stem
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("reference", type=click.Path(dir_okay=False))
+@click.argument("moving", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, help="The retimed MOVING motion as BVH ('-' for stdout).")
+@click.option("--warp", "warp_path", help="Write the warp (fractional frame of MOVING per frame of REFERENCE) as JSON.")
+@click.option("--json", "as_json", is_flag=True, help="Print the warp report as JSON on stdout.")
+@force_option
+@analysis_options
+def align(reference, moving, output, warp_path, as_json, force, **options):
+    """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
+    if as_json and output == "-":
+        raise click.UsageError("--json and -o - would both use stdout")
+    check_outputs([output, warp_path], [reference, moving], force=force)
+    first = read_motion(reference, options["strict"], options["frames"])
+    second = read_motion(moving, options["strict"], options["frames"])
+    settings = settings_from(options)
+    aligned, frames_of_moving, pair = align_time(first, second, settings)
+    report = warp_report(first, second, frames_of_moving, pair, settings)
+    write_bvh(aligned, output)
+    if warp_path:
+        atomic_write(warp_path, json.dumps(report, indent=2) + "\n")
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    else:
+        stderr.print(f"aligned {moving} onto {reference}: {aligned.frame_count} frames at {aligned.fps:.6g} fps; "
+                     f"distance {pair.unaligned:.4f} before, {pair.forward.distance:.4f} after")
 
 
 def main():

@@ -1,0 +1,121 @@
+"""The distance and align subcommands end to end: reports, BVH output, options and errors."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mocapshape.bvh import read_bvh
+from mocapshape.cli import cli
+
+from conftest import FIXTURES, shared
+
+WALK = FIXTURES / "cmu_131_01_walk.bvh"
+HOP = FIXTURES / "cmu_131_03_hop.bvh"
+OTHER_SKELETON = FIXTURES / "cmu_12_01_walk.bvh"
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def test_distance_json_report_is_symmetric_with_zero_diagonal_and_names_its_settings(tmp_path):
+    short = []
+    for name, frames in (("a", "1:300"), ("b", "300:600"), ("c", "600:")):
+        out = tmp_path / f"{name}.bvh"
+        assert run("convert", WALK, "--frames", frames, "-o", out).exit_code == 0
+        short.append(out)
+    result = run("distance", *short, "--json")
+    assert result.exit_code == 0, result.stderr
+    report = json.loads(result.stdout)
+    matrix = np.array(report["distance"])
+    assert report["version"] == 1 and report["files"] == [str(p) for p in short]
+    np.testing.assert_allclose(matrix, matrix.T)
+    assert np.all(np.diag(matrix) == 0) and np.all(matrix[~np.eye(3, dtype=bool)] > 0)
+    assert np.all(matrix <= np.array(report["unaligned"]) + 1e-12)
+    assert "direction" in report["settings"] and report["settings"]["align"] is True
+    forward = np.array(report["forward"])
+    np.testing.assert_allclose(matrix, (forward + forward.T) / 2)
+
+
+def test_distance_pair_has_per_joint_shares_summing_to_one_and_csv_matrix(tmp_path):
+    result = run("distance", WALK, HOP, "--frames", "1:400", "--json")
+    report = json.loads(result.stdout)
+    shares = [row["share"] for row in report["pair"]["per_joint"]]
+    assert sum(shares) == pytest.approx(1.0)
+    assert report["pair"]["forward"] == pytest.approx(report["forward"][0][1])
+    csv = run("distance", WALK, HOP, "--frames", "1:400", "--csv").stdout.splitlines()
+    assert csv[0] == f"file,{WALK},{HOP}"
+    assert float(csv[1].split(",")[2]) == pytest.approx(report["distance"][0][1])
+
+
+def test_distance_options_change_what_is_compared(tmp_path):
+    base = ("distance", WALK, HOP, "--frames", "1:300", "--json")
+    full = json.loads(run(*base).stdout)
+    no_align = json.loads(run(*base, "--no-align").stdout)
+    assert no_align["distance"][0][1] == pytest.approx(full["unaligned"][0][1])
+    legs = json.loads(run(*base, "--joints", "LeftHip,LeftKnee,RightHip,RightKnee").stdout)
+    assert {row["joint"] for row in legs["pair"]["per_joint"] if row["squared"] > 0} <= {
+        "LeftHip", "LeftKnee", "RightHip", "RightKnee"}
+    weights = tmp_path / "weights.csv"
+    weights.write_text("# joint,weight\nRThumb,0\nLThumb,0\n")
+    no_thumbs = json.loads(run(*base, "--joint-weights", weights).stdout)
+    excluded = json.loads(run(*base, "--exclude", "RThumb,LThumb").stdout)
+    assert no_thumbs["distance"][0][1] == pytest.approx(excluded["distance"][0][1])
+    assert no_thumbs["distance"][0][1] < full["distance"][0][1]
+    no_root = json.loads(run(*base, "--translation-weight", "0").stdout)
+    assert no_root["settings"]["translation_weight"] == 0
+    assert run(*base, "--joints", "Nobody").exit_code == 65
+
+
+def test_distance_between_different_skeletons_names_the_first_difference():
+    result = run("distance", WALK, OTHER_SKELETON)
+    assert result.exit_code == 65
+    assert result.stderr == (f"Error: {WALK} and {OTHER_SKELETON} do not share a skeleton: joint 2 is 'LeftHip' in "
+                             "one and 'LeftUpLeg' in the other\n")
+
+
+def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_path):
+    out, warp = tmp_path / "hop_on_walk.bvh", tmp_path / "warp.json"
+    result = run("align", WALK, HOP, "-o", out, "--warp", warp, "--frames", "1:500")
+    assert result.exit_code == 0, result.stderr
+    aligned, reference, moving = read_bvh(out), read_bvh(WALK).frames(1, 500), read_bvh(HOP).frames(1, 500)
+    assert aligned.frame_count == reference.frame_count and aligned.frame_time == reference.frame_time
+    assert aligned.skeleton.channels == moving.skeleton.channels
+    assert aligned.skeleton.joint_names == moving.skeleton.joint_names
+    np.testing.assert_array_equal(aligned.skeleton.offsets, moving.skeleton.offsets)
+    report = json.loads(warp.read_text())
+    frames = np.array(report["frames_of_moving"])
+    assert len(frames) == reference.frame_count and frames[0] == 0 and frames[-1] == moving.frame_count - 1
+    assert np.all(np.diff(frames) >= 0)
+    assert report["distance_after"] <= report["distance_before"]
+    # Euler angles of the output are continuous: no 360-degree jumps.
+    assert np.max(np.abs(np.diff(aligned.channel_values[:, 3:], axis=0))) < 180
+
+
+def test_align_of_a_motion_onto_itself_is_the_identity(tmp_path):
+    out = tmp_path / "same.bvh"
+    assert run("align", WALK, WALK, "-o", out, "--frames", "1:200").exit_code == 0
+    np.testing.assert_allclose(read_bvh(out).channel_values, read_bvh(WALK).frames(1, 200).channel_values,
+                               atol=1e-9)
+
+
+def test_align_refuses_to_overwrite_inputs_and_bad_usage(tmp_path):
+    assert run("align", WALK, HOP, "-o", HOP).exit_code == 73
+    assert run("align", WALK, HOP, "-o", "-", "--json").exit_code == 2
+    assert run("distance", WALK).exit_code == 2
+
+
+def test_align_across_frame_rates(tmp_path):
+    """A 30 fps copy of a 120 fps motion aligns onto the 120 fps grid and frame time."""
+    motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
+    slow = tmp_path / "slow.bvh"
+    from mocapshape.bvh import write_bvh
+    write_bvh(type(motion)(motion.skeleton, motion.channel_values[::4], motion.frame_time * 4), slow)
+    out = tmp_path / "out.bvh"
+    assert run("align", shared("xia_dme/neutral_01_000.bvh"), slow, "-o", out).exit_code == 0
+    aligned = read_bvh(out)
+    assert aligned.frame_count == motion.frame_count and aligned.frame_time == motion.frame_time
+    np.testing.assert_allclose(aligned.world_positions(), motion.world_positions(), atol=0.05 *
+                               motion.skeleton.characteristic_length())
