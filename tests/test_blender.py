@@ -1,0 +1,68 @@
+"""What mocapshape writes, read back by Blender's importer: right frame count, world positions our FK predicts.
+
+Needs a Python with ``bpy`` named by MOCAPSHAPE_BLENDER_PYTHON (``make test-blender`` sets it up); skipped otherwise.
+"""
+
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mocapshape.bvh import read_bvh
+from mocapshape.cli import cli
+
+from conftest import FIXTURES, shared
+
+pytestmark = pytest.mark.blender
+BLENDER_PYTHON = os.environ.get("MOCAPSHAPE_BLENDER_PYTHON")
+READBACK = Path(__file__).with_name("blender_readback.py")
+
+
+def blender_reads(path: Path, tmp_path: Path) -> dict:
+    if not BLENDER_PYTHON:
+        pytest.skip("MOCAPSHAPE_BLENDER_PYTHON is not set; run `make test-blender`")
+    out = tmp_path / (path.stem + ".blender.json")
+    completed = subprocess.run([BLENDER_PYTHON, str(READBACK), str(path), str(out)], capture_output=True, text=True,
+                               timeout=600)
+    assert completed.returncode == 0, completed.stderr[-2000:]
+    return json.loads(out.read_text())
+
+
+def assert_blender_agrees(path: Path, tmp_path: Path) -> None:
+    motion = read_bvh(path)
+    seen = blender_reads(path, tmp_path)
+    assert seen["frames"] == motion.frame_count
+    assert seen["fps"] == pytest.approx(motion.fps, rel=1e-3)
+    columns = [motion.skeleton.index(name) for name in seen["joints"]]
+    ours = motion.world_positions()[:, columns]
+    np.testing.assert_allclose(np.array(seen["positions"]), ours, rtol=0,
+                               atol=1e-5 * motion.skeleton.characteristic_length())
+
+
+def run(*args):
+    result = CliRunner().invoke(cli, [str(a) for a in args])
+    assert result.exit_code == 0, result.stderr
+    return result
+
+
+def test_blender_reads_converted_fixture(tmp_path):
+    out = tmp_path / "walk.bvh"
+    run("convert", FIXTURES / "cmu_12_01_walk.bvh", "--frames", "1:", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_align_output_mixed_orders(tmp_path):
+    out = tmp_path / "hop_on_walk.bvh"
+    run("align", FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh", "--frames", "1:400", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_align_output_six_channels_per_joint(tmp_path):
+    out = tmp_path / "aligned.bvh"
+    run("align", shared("bandai1/dataset-1_walk_normal_001.bvh"), shared("bandai1/dataset-1_walk_happy_001.bvh"),
+        "-o", out)
+    assert_blender_agrees(out, tmp_path)
