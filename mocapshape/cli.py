@@ -13,7 +13,9 @@ from rich.table import Table
 
 from . import __version__
 from .analysis import Settings, align_time, distance_report, read_joint_weights, report_csv, warp_report
+from .blend import blend_series
 from .bvh import read_bvh, write_bvh
+from .close import ROOT_MODES, close_loop
 from .errors import MocapshapeError
 from .export import EXPORT_SUFFIXES, describe, export_positions
 from .output import atomic_write, check_outputs
@@ -121,7 +123,8 @@ def _info_table(report: dict) -> Table:
 @cli.command(epilog=EXIT_CODES_HELP)
 @click.argument("source", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, help=f"BVH file, '-' for stdout, or positions as {', '.join(EXPORT_SUFFIXES)}.")
-@click.option("--frames", type=FRAMES, help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.")
+@click.option("--frames", "--range", "frames", type=FRAMES,
+              help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.")
 @strict_option
 @force_option
 def convert(source, output, frames, strict, force):
@@ -137,7 +140,8 @@ def convert(source, output, frames, strict, force):
 def analysis_options(function):
     """Options shared by the commands that compare motions; they become a Settings object."""
     options = [
-        click.option("--frames", type=FRAMES, help="Use frames START:END of every input (1: drops a CMU T-pose)."),
+        click.option("--frames", "--range", "frames", type=FRAMES,
+                     help="Use frames START:END of every input (1: drops a CMU T-pose)."),
         click.option("--joints", help="Comma-separated joints to compare (default: all)."),
         click.option("--exclude", help="Comma-separated joints to leave out."),
         click.option("--joint-weights", type=click.Path(dir_okay=False),
@@ -248,6 +252,76 @@ def align(reference, moving, output, warp_path, as_json, force, **options):
     else:
         stderr.print(f"aligned {moving} onto {reference}: {aligned.frame_count} frames at {aligned.fps:.6g} fps; "
                      f"distance {pair.unaligned:.4f} before, {pair.forward.distance:.4f} after")
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("first", type=click.Path(dir_okay=False))
+@click.argument("second", type=click.Path(dir_okay=False))
+@click.option("-w", "--weight", "weights", type=click.FloatRange(0, 1), multiple=True, default=(0.5,),
+              show_default=True, help="Blend weight s (0 gives FIRST, 1 SECOND); repeat for a series.")
+@click.option("-o", "--output", required=True,
+              help="Output BVH; with several weights it must contain {w}, e.g. out_{w}.bvh ('-' for one weight).")
+@click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
+@click.option("--frames", "frame_count", type=click.IntRange(min=2), help="Frame count of the blend (default from the interpolated duration).")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), help="Frame rate of the blend (default FIRST's).")
+@click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
+@strict_option
+@force_option
+def blend(first, second, weights, output, no_align, frame_count, fps, frame_range, strict, force):
+    """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
+    if len(weights) > 1 and "{w}" not in output:
+        raise click.UsageError("with several --weight values, -o must contain {w}, e.g. blend_{w}.bvh")
+    outputs = [output.replace("{w}", f"{w:g}") for w in weights]
+    check_outputs(outputs, [first, second], force=force)
+    motions = [read_motion(path, strict, frame_range) for path in (first, second)]
+    results = blend_series(*motions, weights, Settings(align=not no_align), frames=frame_count,
+                           frame_time=1 / fps if fps else None)
+    for path, motion, w in zip(outputs, results, weights):
+        write_bvh(motion, path)
+        if path != "-":
+            stderr.print(f"wrote {path}: weight {w:g}, {motion.frame_count} frames at {motion.fps:.6g} fps")
+
+
+@cli.command(name="close", epilog=EXIT_CODES_HELP)
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, help="The looped motion as BVH ('-' for stdout).")
+@click.option("--root", type=click.Choice(ROOT_MODES), default="travel", show_default=True,
+              help="travel: close the root's vertical position only (a walk walks on when repeated); "
+                   "closed: close its whole translation (loop in place); free: leave translations open.")
+@click.option("--up", type=click.Choice(["auto", "X", "Y", "Z"]), default="auto", show_default=True,
+              help="Up axis for --root travel (auto: from the rest pose, root to head).")
+@click.option("--keep-last", is_flag=True, help="Keep the last frame (it repeats the first); by default it is dropped "
+                                                "so the loop plays seamlessly.")
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=1e-7, show_default=True,
+              help="Stop when every joint's closure gap is at most this many radians.")
+@click.option("--max-iterations", type=click.IntRange(min=0), default=2000, show_default=True)
+@click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
+@click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
+@click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
+@strict_option
+@force_option
+def close_command(source, output, root, up, keep_last, tolerance, max_iterations, report_path, as_json, frame_range,
+                  strict, force):
+    """Close SOURCE into a seamless loop: gradient flow of its SRV onto the closed curves."""
+    if as_json and output == "-":
+        raise click.UsageError("--json and -o - would both use stdout")
+    check_outputs([output, report_path], [source], force=force)
+    motion = read_motion(source, strict, frame_range)
+    result = close_loop(motion, root=root, up=None if up == "auto" else "XYZ".index(up), tolerance=tolerance,
+                        max_iterations=max_iterations, keep_last=keep_last)
+    report = {"source": source, "output": output, "root": root, **result.report()}
+    write_bvh(result.motion, output)
+    if report_path:
+        atomic_write(report_path, json.dumps(report, indent=2) + "\n")
+    if as_json:
+        click.echo(json.dumps(report, indent=2))
+    else:
+        stderr.print(f"closed {source} in {result.iterations} iterations: largest joint gap "
+                     f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
+                     f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames")
+    if not result.converged:
+        raise _Failure(f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
+                       "iterations (the output was written; see the report)", 1)
 
 
 def main():

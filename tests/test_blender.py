@@ -66,3 +66,20 @@ def test_blender_reads_align_output_six_channels_per_joint(tmp_path):
     run("align", shared("bandai1/dataset-1_walk_normal_001.bvh"), shared("bandai1/dataset-1_walk_happy_001.bvh"),
         "-o", out)
     assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_blend_output(tmp_path):
+    out = tmp_path / "blend_{w}.bvh"
+    run("blend", shared("xia_dme/neutral_01_000.bvh"), shared("xia_dme/angry_13_000.bvh"), "-w", "0.3", "-w", "0.7",
+        "-o", out)
+    for weight in ("0.3", "0.7"):
+        assert_blender_agrees(tmp_path / f"blend_{weight}.bvh", tmp_path)
+
+
+def test_blender_reads_close_output(tmp_path):
+    out = tmp_path / "loop.bvh"
+    run("close", FIXTURES / "cmu_12_01_walk.bvh", "--range", "1:", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+    out = tmp_path / "cartwheel_loop.bvh"
+    run("close", shared("sfu_beeveeh/0007_Cartwheel001.bvh"), "-o", out, "--root", "closed")
+    assert_blender_agrees(out, tmp_path)

@@ -1,0 +1,156 @@
+"""Blending and loop closing: known endpoints, invariants on real motions, the exact closure gradient."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from mocapshape import so3
+from mocapshape.analysis import Settings, motion_curve
+from mocapshape.blend import blend_series
+from mocapshape.bvh import read_bvh
+from mocapshape.cli import cli
+from mocapshape.close import close_loop, closure_error_and_gradient, up_axis
+from mocapshape.groupcurve import GroupCurve, increments, sample
+
+from conftest import FIXTURES, corpus_files, shared
+
+
+def run(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+def wrapped_degrees(a, b):
+    return (a - b + 180.0) % 360.0 - 180.0
+
+
+def joint_steps(motion) -> np.ndarray:
+    """Per-frame rotation change of every rotation joint, radians, shape (frames - 1, joints)."""
+    curve = GroupCurve(motion.positions(), motion.rotations())
+    steps = increments(curve)[:, 3 * len(motion.skeleton.position_joints):]
+    return np.linalg.norm(steps.reshape(len(steps), -1, 3), axis=-1)
+
+
+@pytest.fixture(scope="module")
+def walk_and_run():
+    return read_bvh(shared("xia_dme/neutral_01_000.bvh")), read_bvh(shared("xia_dme/angry_13_000.bvh"))
+
+
+def test_blend_weight_zero_reproduces_the_first_motion(walk_and_run):
+    walk, run_ = walk_and_run
+    blended = blend_series(walk, run_, [0.0])[0]
+    assert blended.frame_count == walk.frame_count and blended.frame_time == walk.frame_time
+    assert np.max(np.abs(wrapped_degrees(blended.channel_values, walk.channel_values))) < 1e-6
+
+
+def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_and_run):
+    walk, run_ = walk_and_run
+    blended = blend_series(walk, run_, [1.0])[0]
+    assert blended.frame_count == run_.frame_count  # its duration at the first motion's (equal) frame rate
+    reference = sample(GroupCurve(run_.positions(), run_.rotations()),
+                       np.linspace(0, run_.frame_count - 1, blended.frame_count))
+    gaps = np.degrees(np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference.rotations, -1, -2)), axis=-1))
+    assert np.mean(gaps) < 0.05 and np.max(gaps) < 0.5
+
+
+def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and_run):
+    walk, run_ = walk_and_run
+    for blended in blend_series(walk, run_, [0.25, 0.5, 0.75]):
+        positions = blended.world_positions()
+        skeleton = blended.skeleton
+        for joint in range(1, skeleton.joint_count):
+            lengths = np.linalg.norm(positions[:, joint] - positions[:, skeleton.parents[joint]], axis=-1)
+            np.testing.assert_allclose(lengths, np.linalg.norm(skeleton.offsets[joint]), atol=1e-9)
+        bound = np.maximum(joint_steps(walk).max(axis=0), joint_steps(run_).max(axis=0))
+        assert np.all(joint_steps(blended).max(axis=0) <= bound + 1e-9)
+    durations = [m.duration for m in blend_series(walk, run_, [0.0, 0.5, 1.0])]
+    assert durations[1] == pytest.approx((durations[0] + durations[2]) / 2, abs=walk.frame_time)
+
+
+def test_blend_without_alignment_differs_and_frame_options_apply(walk_and_run):
+    walk, run_ = walk_and_run
+    aligned = blend_series(walk, run_, [0.5], frames=200, frame_time=1 / 60)[0]
+    plain = blend_series(walk, run_, [0.5], Settings(align=False), frames=200, frame_time=1 / 60)[0]
+    assert aligned.frame_count == plain.frame_count == 200 and aligned.frame_time == 1 / 60
+    assert not np.allclose(aligned.channel_values, plain.channel_values)
+
+
+def test_blend_cli_writes_a_series_and_refuses_a_bad_template(tmp_path):
+    first, second = FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh"
+    out = tmp_path / "blend_{w}.bvh"
+    result = run("blend", first, second, "-w", "0.25", "-w", "0.75", "-o", out, "--range", "1:300")
+    assert result.exit_code == 0, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blend_0.25.bvh", "blend_0.75.bvh"]
+    assert read_bvh(tmp_path / "blend_0.25.bvh").skeleton.channels == read_bvh(first).skeleton.channels
+    assert run("blend", first, second, "-w", "0.2", "-w", "0.3", "-o", tmp_path / "x.bvh").exit_code == 2
+    assert run("blend", first, FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "y.bvh").exit_code == 65
+    assert not (tmp_path / "y.bvh").exists()
+
+
+def test_closure_gradient_matches_finite_differences():
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 300)
+    prepared = motion_curve(motion, Settings())
+    weights, u = prepared.coordinate_weights, prepared.q
+    closed = np.ones(len(weights), bool)
+    closed[[0, 2]] = False  # travel mode: horizontal root axes open
+    phi, gradient = closure_error_and_gradient(u, weights, 1, closed)
+    direction = np.random.default_rng(5).normal(size=u.shape)
+    eps = 1e-6
+    plus = closure_error_and_gradient(u + eps * direction, weights, 1, closed)[0]
+    minus = closure_error_and_gradient(u - eps * direction, weights, 1, closed)[0]
+    numeric = (plus - minus) / (2 * eps)
+    assert abs(numeric - np.sum(gradient * direction)) < 1e-5 * abs(numeric)
+
+
+@pytest.mark.parametrize("relative, frames", [("cmu_pybvh/cmu_12_01_walk.bvh", "1:"),
+                                              ("sfu_beeveeh/0007_Cartwheel001.bvh", "0:")])
+def test_close_reaches_1e_6_rad_on_every_joint(relative, frames, tmp_path):
+    out, report_path = tmp_path / "loop.bvh", tmp_path / "report.json"
+    result = run("close", shared(relative), "--range", frames, "-o", out, "--report", report_path, "--keep-last")
+    assert result.exit_code == 0, result.stderr
+    report = json.loads(report_path.read_text())
+    assert report["converged"] and report["max_rotation_error_after"] <= 1e-6
+    assert report["max_rotation_error_before"] > 1e-2 and 0 < report["relative_change"] < 0.1
+    looped = read_bvh(out)
+    rotations = looped.rotations()
+    gaps = np.linalg.norm(so3.log(rotations[-1] @ np.swapaxes(rotations[0], -1, -2)), axis=-1)
+    assert gaps.max() <= 1e-6
+    up = up_axis(looped)
+    assert abs(looped.positions()[-1, 0, up] - looped.positions()[0, 0, up]) <= 1e-6 * \
+        looped.skeleton.characteristic_length()
+
+
+def test_closed_loop_has_no_seam_jump_when_repeated():
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
+    looped = close_loop(motion).motion  # last frame dropped
+    assert looped.frame_count == motion.frame_count - 1
+    repeated = type(looped)(looped.skeleton, np.vstack([looped.channel_values, looped.channel_values[:1]]),
+                            looped.frame_time)
+    steps = joint_steps(repeated)
+    typical = np.percentile(joint_steps(motion), 99, axis=0)
+    assert np.all(steps[-1] <= np.maximum(typical, 1e-9))
+
+
+def test_an_already_closed_motion_comes_back_unchanged():
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
+    loop = close_loop(motion, keep_last=True).motion
+    again = close_loop(loop, keep_last=True)
+    assert again.iterations == 0
+    np.testing.assert_allclose(again.motion.rotations(), loop.rotations(), atol=1e-9)
+    np.testing.assert_allclose(again.motion.positions(), loop.positions(), atol=1e-9)
+
+
+def test_close_root_modes():
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
+    travel = close_loop(motion, root="travel", keep_last=True).motion.positions()[:, 0]
+    closed = close_loop(motion, root="closed", keep_last=True).motion.positions()[:, 0]
+    assert np.linalg.norm(travel[-1] - travel[0]) > 0.3 * np.linalg.norm(motion.positions()[-1, 0] - motion.positions()[0, 0])
+    np.testing.assert_allclose(closed[-1], closed[0], atol=1e-6 * motion.skeleton.characteristic_length())
+
+
+@pytest.mark.parametrize("path", corpus_files())
+def test_up_axis_is_found_on_every_real_file(path):
+    """All the corpus is Y-up except pybvh's test clip, which is Z-up (its spine offsets point along +Z)."""
+    expected = 2 if path.name == "bvh_test1.bvh" else 1
+    assert up_axis(read_bvh(path, warnings=[])) == expected
