@@ -22,8 +22,10 @@ from functools import lru_cache
 from math import gcd
 
 import numpy as np
+from numba import njit
+from numpy.lib.stride_tricks import sliding_window_view
 
-FULL_TABLE_CELLS = 400 * 400  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
+FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 
 
 @dataclass(frozen=True)
@@ -72,66 +74,123 @@ def _prefix_energy(q: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(np.einsum("nk,k,nk->n", q, weights, q)) / len(q)))
 
 
-def _dp_cost_table(gram, energy0, energy1, max_step, lower, upper, block_rows=32):
-    """Minimal costs of warps from (0, 0) to each cell, inside the band lower[i] <= j <= upper[i].
-
-    One Python loop over rows (the DP recursion), vectorized over the band's columns and all slopes; the stencil
-    cross terms are precomputed per block of rows with whole-array slices. O(N0 * band * slopes) time,
-    O(N0 * band) memory. Returns (cost (N0 + 1, width), choice (N0 + 1, width) slope index, -1 unreachable).
-    """
-    n0, n1 = gram.shape
+def _stencil_tables(max_step: int):
+    """Slopes and their stencils as flat arrays for the kernel: stencil s is entries start[s]:start[s + 1]."""
     steps = slopes(max_step)
-    step_a = np.array([a for a, _ in steps])
-    step_b = np.array([b for _, b in steps])
-    root_m = np.sqrt(step_b * n0 / (step_a * n1))
-    width = int(np.max(upper - lower)) + 1
+    alpha, beta, length, start = [], [], [], [0]
+    for a, b in steps:
+        pieces = _stencil(a, b)
+        alpha += list(pieces[0])
+        beta += list(pieces[1])
+        length += list(pieces[2])
+        start.append(len(alpha))
+    return (np.array(steps, dtype=np.int64), np.array(start, dtype=np.int64), np.array(alpha, dtype=np.int64),
+            np.array(beta, dtype=np.int64), np.array(length, dtype=float))
+
+
+@njit(cache=True)
+def _gram_band(q0w, q1, first, last):
+    """Entries ``<q0_r, q1_c>`` for columns first[r]..last[r] of each row r; shape (N0, max width)."""
+    rows, dimension = q0w.shape
+    width = 1
+    for r in range(rows):
+        width = max(width, last[r] - first[r] + 1)
+    gram = np.zeros((rows, width))
+    for r in range(rows):
+        for c in range(first[r], last[r] + 1):
+            total = 0.0
+            for k in range(dimension):
+                total += q0w[r, k] * q1[c, k]
+            gram[r, c - first[r]] = total
+    return gram
+
+
+@njit(cache=True)
+def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, alpha, beta, length, lower, upper):
+    """The DP table inside the band lower[i] <= j <= upper[i], compiled.
+
+    cost[i, j - lower[i]] is the least cost of a warp from (0, 0) to (i, j); choice holds its last step's index.
+    Row by row (a row depends only on earlier rows); within a row, slope by slope, the stencil's cross terms are
+    accumulated over all the row's columns at once (contiguous, SIMD-friendly). O(cells * stencil terms).
+    """
+    n0, n1 = gram.shape[0], energy1.shape[0] - 1
+    width = 1
+    for i in range(n0 + 1):
+        width = max(width, upper[i] - lower[i] + 1)
     cost = np.full((n0 + 1, width), np.inf)
-    choice = np.full((n0 + 1, width), -1, dtype=np.int8)
-    cost[0, 0 - lower[0]] = 0.0
-    pad = int(max(step_a.max(), step_b.max()))
-    padded = np.zeros((n0 + pad, n1 + pad))
-    padded[pad:, pad:] = gram
-    widths = upper - lower + 1
-    for r0 in range(1, n0 + 1, block_rows):
-        r1 = min(r0 + block_rows, n0 + 1)
-        c0, c1 = int(lower[r0:r1].min()), int(upper[r0:r1].max()) + 1
-        rows, columns = np.arange(r0, r1), np.arange(c0, c1)
-        edge = np.empty((len(steps), r1 - r0, c1 - c0))
-        for s, (a, b) in enumerate(steps):
-            cross = np.zeros((r1 - r0, c1 - c0))
-            for alpha, beta, length in zip(*_stencil(a, b)):
-                top, left = r0 - a + alpha + pad, c0 - b + beta + pad
-                cross += length * padded[top:top + r1 - r0, left:left + c1 - c0]
-            e0 = energy0[rows] - energy0[np.maximum(rows - a, 0)]
-            e1 = energy1[columns] - energy1[np.maximum(columns - b, 0)]
-            edge[s] = e0[:, None] + e1[None, :] - 2.0 * root_m[s] * (a / n0) * cross
-        for i in rows:
-            j = np.arange(lower[i], upper[i] + 1)
-            previous = i - step_a
-            usable = previous >= 0
-            previous = np.maximum(previous, 0)
-            column = j[None, :] - step_b[:, None] - lower[previous][:, None]
-            valid = usable[:, None] & (column >= 0) & (column < widths[previous][:, None])
-            before = np.where(valid, cost[previous[:, None], np.clip(column, 0, width - 1)], np.inf)
-            total = before + edge[:, i - r0, j - c0]
-            best = np.argmin(total, axis=0)
-            cost[i, : len(j)] = total[best, np.arange(len(j))]
-            choice[i, : len(j)] = np.where(np.isfinite(cost[i, : len(j)]), best, -1)
+    choice = np.full((n0 + 1, width), -1, dtype=np.int16)
+    cost[0, 0] = 0.0
+    best = np.empty(width)
+    cross = np.empty(width)
+    for i in range(1, n0 + 1):
+        low, high = lower[i], upper[i]
+        best[:] = np.inf
+        for s in range(steps.shape[0]):
+            a, b = steps[s, 0], steps[s, 1]
+            pi = i - a
+            if pi < 0:
+                continue
+            j_low = max(low, lower[pi] + b)
+            j_high = min(high, upper[pi] + b)
+            if j_low > j_high:
+                continue
+            count = j_high - j_low + 1
+            cross[:count] = 0.0
+            for t in range(start[s], start[s + 1]):
+                r = pi + alpha[t]
+                shift = j_low - b + beta[t] - gram_first[r]
+                weight = length[t]
+                for k in range(count):
+                    cross[k] += weight * gram[r, shift + k]
+            scale = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
+            e0 = energy0[i] - energy0[pi]
+            for k in range(count):
+                j = j_low + k
+                total = cost[pi, j - b - lower[pi]] + e0 + energy1[j] - energy1[j - b] - scale * cross[k]
+                if total < best[j - low]:
+                    best[j - low] = total
+                    choice[i, j - low] = s
+        for k in range(high - low + 1):
+            cost[i, k] = best[k]
     return cost, choice
 
 
-def _backtrack(choice, lower, max_step):
-    steps = slopes(max_step)
-    i, j = choice.shape[0] - 1, None
-    path_i, path_j = [], []
-    j = int(lower[i] + np.flatnonzero(choice[i] >= 0)[-1]) if np.any(choice[i] >= 0) else None
+def _dp_cost_table(q0, q1, weights, max_step, lower, upper):
+    """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the slopes used.
+
+    Only the Gram entries the band's stencils touch are computed: rows r need columns from the band of rows
+    r + 1 .. r + max_step, shifted by up to max_step. A full band uses one matrix product instead.
+    """
+    n0, n1 = len(q0), len(q1)
+    steps, start, alpha, beta, length = _stencil_tables(max_step)
+    reach = int(steps.max())
+    # window over rows r + 1 .. r + reach (padded past the last row with its own values)
+    padded_lower = np.concatenate([lower[1:], np.full(reach, lower[-1])])
+    padded_upper = np.concatenate([upper[1:], np.full(reach, upper[-1])])
+    ahead_lower = sliding_window_view(padded_lower, reach)[:n0].min(axis=1)
+    ahead_upper = sliding_window_view(padded_upper, reach)[:n0].max(axis=1)
+    first = np.clip(ahead_lower - reach, 0, n1 - 1).astype(np.int64)
+    last = np.clip(ahead_upper - 1, 0, n1 - 1).astype(np.int64)
+    q0w = np.ascontiguousarray(q0 * weights)
+    if np.all(first == 0) and np.all(last == n1 - 1):
+        gram = q0w @ np.ascontiguousarray(q1).T
+    else:
+        gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)
+    cost, choice = _dp_kernel(gram, first, _prefix_energy(q0, weights), _prefix_energy(q1, weights), steps, start,
+                              alpha, beta, length, lower.astype(np.int64), upper.astype(np.int64))
+    return cost, choice, steps
+
+
+def _backtrack(choice, lower, steps):
+    """Grid points (i, j) of the optimal path, from (0, 0) to the last row's last reachable column."""
+    i = choice.shape[0] - 1
+    j = int(lower[i] + np.flatnonzero(choice[i] >= 0)[-1])
+    path_i, path_j = [i], [j]
     while i > 0:
-        path_i.append(i)
-        path_j.append(j)
         a, b = steps[choice[i, j - lower[i]]]
         i, j = i - a, j - b
-    path_i.append(0)
-    path_j.append(0)
+        path_i.append(i)
+        path_j.append(j)
     return np.array(path_i[::-1]), np.array(path_j[::-1])
 
 
@@ -158,18 +217,21 @@ def _band_around(path_t, path_phi, n0, n1, band):
     return lower, upper
 
 
+COARSE_MAX_STEP = 4  # slopes used on the coarse levels, which only guide the band (11 slopes instead of 35)
+
+
 def _solve(q0, q1, weights, max_step, band, coarse_to_fine):
     n0, n1 = len(q0), len(q1)
     if coarse_to_fine and (n0 + 1) * (n1 + 1) > FULL_TABLE_CELLS and min(n0, n1) > 4 * max_step:
-        coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), weights, max_step, band, coarse_to_fine)
+        coarse_step = min(max_step, COARSE_MAX_STEP)
+        coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), weights, coarse_step, band, coarse_to_fine)
         lower, upper = _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band)
     else:
         lower, upper = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
-    gram = (q0 * weights) @ q1.T
-    _, choice = _dp_cost_table(gram, _prefix_energy(q0, weights), _prefix_energy(q1, weights), max_step, lower, upper)
+    _, choice, steps = _dp_cost_table(q0, q1, weights, max_step, lower, upper)
     if choice[n0, n1 - lower[n0]] < 0:
         raise ValueError("no warp reaches the end; the band is too narrow")
-    return _backtrack(choice, lower, max_step)
+    return _backtrack(choice, lower, steps)
 
 
 def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool = True, band: int = 12):

@@ -17,9 +17,8 @@ from conftest import FIXTURES, shared
 def full_table(q0, q1, weights, max_step):
     n0, n1 = len(q0), len(q1)
     lower, upper = np.zeros(n0 + 1, int), np.full(n0 + 1, n1)
-    cost, choice = elastic._dp_cost_table((q0 * weights) @ q1.T, elastic._prefix_energy(q0, weights),
-                                          elastic._prefix_energy(q1, weights), max_step, lower, upper)
-    return cost, choice, lower
+    cost, choice, steps = elastic._dp_cost_table(q0, q1, weights, max_step, lower, upper)
+    return cost, choice, lower, steps
 
 
 def test_slope_set_is_the_coprime_steps():
@@ -30,8 +29,8 @@ def test_slope_set_is_the_coprime_steps():
 def test_dp_table_value_equals_exact_cost_of_its_warp():
     rng = np.random.default_rng(1)
     q0, q1, weights = rng.normal(size=(40, 6)), rng.normal(size=(55, 6)), rng.uniform(0.5, 2, 6)
-    cost, choice, lower = full_table(q0, q1, weights, 7)
-    path_i, path_j = elastic._backtrack(choice, lower, 7)
+    cost, choice, lower, steps = full_table(q0, q1, weights, 7)
+    path_i, path_j = elastic._backtrack(choice, lower, steps)
     exact = warp_cost(q0, q1, weights, Warp(path_i / 40, path_j / 55)).sum()
     assert cost[40, 55] == pytest.approx(exact, rel=1e-12)
 
@@ -57,7 +56,7 @@ def test_dp_is_optimal_against_brute_force_on_a_tiny_grid():
                 options.append(best(i - a, j - b) + edge)
         return min(options)
 
-    cost, _, _ = full_table(q0, q1, weights, max_step)
+    cost = full_table(q0, q1, weights, max_step)[0]
     assert cost[n0, n1] == pytest.approx(best(n0, n1), rel=1e-9)
 
 
