@@ -15,11 +15,18 @@ $(VENV)/.installed: pyproject.toml
 
 install: $(VENV)/.installed
 
+MS := $(VENV)/bin/mocapshape
+WALK := $(FIX)/cmu_131_01_walk.bvh
+HOP := $(FIX)/cmu_131_03_hop.bvh
+
 demo: install
 	mkdir -p $(OUT)
-	$(VENV)/bin/mocapshape info $(FIX)/cmu_131_01_walk.bvh
-	$(VENV)/bin/mocapshape convert $(FIX)/cmu_12_01_walk.bvh --frames 1: -o $(OUT)/walk_no_tpose.bvh
-	$(VENV)/bin/mocapshape convert $(FIX)/cmu_12_01_walk.bvh --frames 1: -o $(OUT)/walk_positions.csv
+	$(MS) info $(WALK)
+	$(MS) convert $(FIX)/cmu_12_01_walk.bvh --frames 1: -o $(OUT)/walk_positions.csv
+	$(MS) distance $(WALK) $(HOP) --frames 1:
+	$(MS) align $(WALK) $(HOP) --frames 1: -o $(OUT)/hop_on_walk.bvh --warp $(OUT)/hop_on_walk_warp.json --force
+	$(MS) blend $(WALK) $(HOP) --range 1: -w 0.25 -w 0.5 -w 0.75 -o $(OUT)/walk_hop_{w}.bvh --force
+	$(MS) close $(FIX)/cmu_12_01_walk.bvh --range 1: -o $(OUT)/walk_loop.bvh --report $(OUT)/walk_loop.json --force
 	@echo "demo outputs are in $(OUT)/"
 
 test: install
@@ -37,6 +44,8 @@ test-blender: install $(BLENDER_VENV)/.installed
 bench: install
 	$(PY) -m pip install --quiet -e '.[test,bench]'
 	$(PY) bench/bench_parse.py
+	$(PY) bench/bench_align.py
+	$(PY) bench/bench_close.py
 
 clean:
 	rm -rf $(VENV) $(BLENDER_VENV) $(OUT) .pytest_cache
