@@ -11,7 +11,7 @@ What is closed (``root``): every joint rotation always, and for joints with posi
 ``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
 ``"closed"`` the whole translation (a loop in place); ``"free"`` none.
 
-Public names: close_loop, CloseResult, closure_errors, closure_error_and_gradient, up_axis, ROOT_MODES.
+Public names: close_loop, CloseResult, closure_errors, closure_error_and_gradient, ROOT_MODES.
 """
 
 from dataclasses import dataclass
@@ -26,24 +26,6 @@ from .motion import Motion
 from .srv import srv_inverse, weighted_norm
 
 ROOT_MODES = ("travel", "closed", "free")
-
-
-def up_axis(motion: Motion) -> int:
-    """The file's up axis (0, 1, 2 for X, Y, Z), from the motion itself: the main direction from the body's centroid
-    to the head on average over the frames (the head is the joint named like "head", else "neck"; without one, the
-    root's direction to the points, since legs hang below it and the trunk rises above it).
-    """
-    positions = motion.world_positions()
-    relative = positions - positions.mean(axis=1, keepdims=True)
-    names = [name.lower() for name in motion.skeleton.joint_names]
-    for keyword in ("head", "neck"):
-        matches = [k for k, name in enumerate(names) if keyword in name]
-        if matches:
-            direction = relative[:, matches].mean(axis=(0, 1))
-            break
-    else:
-        direction = (positions - positions[:, :1]).mean(axis=(0, 1))
-    return int(np.argmax(np.abs(direction)))
 
 
 def _closed_mask(skeleton, root: str, up: int) -> np.ndarray:
@@ -138,7 +120,7 @@ def close_loop(motion: Motion, *, root: str = "travel", up: int | None = None, t
     Parameters
     ----------
     root : "travel", "closed" or "free"; what is closed of joints with position channels (module docstring)
-    up : int, optional; up axis (0 X, 1 Y, 2 Z) for "travel", default :func:`up_axis`
+    up : int, optional; up axis (0 X, 1 Y, 2 Z) for "travel", default ``motion.up_axis()``
     tolerance : float; stop when every joint's rotation gap is at most this (radians) and every closed translation
         gap at most ``tolerance * L`` (L the rest-pose span)
     keep_last : bool; keep the last frame (equal to the first on closed factors); by default it is dropped so that
@@ -149,7 +131,7 @@ def close_loop(motion: Motion, *, root: str = "travel", up: int | None = None, t
     weights, q0 = prepared.coordinate_weights, prepared.q
     skeleton = motion.skeleton
     count = len(skeleton.position_joints)
-    closed = _closed_mask(skeleton, root, up_axis(motion) if up is None else up)
+    closed = _closed_mask(skeleton, root, motion.up_axis() if up is None else up)
     length = skeleton.characteristic_length()
     metric_inverse = np.divide(1.0, weights, out=np.zeros_like(weights), where=weights > 0)
 

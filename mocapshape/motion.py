@@ -129,6 +129,25 @@ class Motion:
             values[:, columns] = np.degrees(angles)
         return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)
 
+    def up_axis(self) -> int:
+        """The file's up axis (0, 1, 2 for X, Y, Z), found from the motion itself.
+
+        It is the main direction from the body's centroid to the head on average over the frames (the head is the
+        joint named like "head", else "neck"; without one, the root's direction to the points, since legs hang below
+        it and the trunk rises above it).
+        """
+        positions = self.world_positions()
+        relative = positions - positions.mean(axis=1, keepdims=True)
+        names = [name.lower() for name in self.skeleton.joint_names]
+        for keyword in ("head", "neck"):
+            matches = [k for k, name in enumerate(names) if keyword in name]
+            if matches:
+                direction = relative[:, matches].mean(axis=(0, 1))
+                break
+        else:
+            direction = (positions - positions[:, :1]).mean(axis=(0, 1))
+        return int(np.argmax(np.abs(direction)))
+
     def world_positions(self) -> np.ndarray:
         """Forward kinematics: world positions (frames, joints + end sites, 3), file units.
 

@@ -11,7 +11,7 @@ from mocapshape.analysis import Settings, motion_curve
 from mocapshape.blend import blend_series
 from mocapshape.bvh import read_bvh
 from mocapshape.cli import cli
-from mocapshape.close import close_loop, closure_error_and_gradient, up_axis
+from mocapshape.close import close_loop, closure_error_and_gradient
 from mocapshape.groupcurve import GroupCurve, increments, sample
 
 from conftest import FIXTURES, corpus_files, shared
@@ -116,7 +116,7 @@ def test_close_reaches_1e_6_rad_on_every_joint(relative, frames, tmp_path):
     rotations = looped.rotations()
     gaps = np.linalg.norm(so3.log(rotations[-1] @ np.swapaxes(rotations[0], -1, -2)), axis=-1)
     assert gaps.max() <= 1e-6
-    up = up_axis(looped)
+    up = looped.up_axis()
     assert abs(looped.positions()[-1, 0, up] - looped.positions()[0, 0, up]) <= 1e-6 * \
         looped.skeleton.characteristic_length()
 
@@ -153,4 +153,4 @@ def test_close_root_modes():
 def test_up_axis_is_found_on_every_real_file(path):
     """All the corpus is Y-up except pybvh's test clip, which is Z-up (its spine offsets point along +Z)."""
     expected = 2 if path.name == "bvh_test1.bvh" else 1
-    assert up_axis(read_bvh(path, warnings=[])) == expected
+    assert read_bvh(path, warnings=[]).up_axis() == expected
