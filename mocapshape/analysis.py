@@ -10,7 +10,8 @@ Conventions
 - Warps act on the second motion: ``distance(a, b)`` finds phi with ``b o phi`` nearest ``a``. The symmetric
   value is the mean of both directions.
 
-Public names: Settings, MotionCurve, motion_curve, compare, distance_matrix, align_time, PairResult.
+Public names: Settings, MotionCurve, motion_curve, compare, per_joint, align_time, PairResult, warp_report,
+read_joint_weights.
 """
 
 import json
@@ -24,6 +25,8 @@ from .errors import InputNotFoundError, MotionDataError, SkeletonMismatchError
 from .groupcurve import GroupCurve, sample
 from .motion import Motion
 from .srv import srv_transform
+
+REPORT_VERSION = 1  # of every JSON report mocapshape writes
 
 
 @dataclass(frozen=True)
@@ -145,18 +148,6 @@ def per_joint(result: ElasticResult, skeleton) -> list[dict]:
     return sorted(rows, key=lambda row: -row["squared"])
 
 
-def distance_matrix(curves: list[MotionCurve], settings: Settings) -> dict:
-    """All pairs: 'distance' (symmetric mean), 'forward' (row's motion fixed, column's warped), 'unaligned'."""
-    n = len(curves)
-    forward, unaligned = np.zeros((n, n)), np.zeros((n, n))
-    for i in range(n):
-        for j in range(i + 1, n):
-            pair = compare(curves[i], curves[j], settings)
-            forward[i, j], forward[j, i] = pair.forward.distance, pair.backward.distance
-            unaligned[i, j] = unaligned[j, i] = pair.unaligned
-    return {"distance": 0.5 * (forward + forward.T), "forward": forward, "unaligned": unaligned}
-
-
 def align_time(reference: Motion, moving: Motion, settings: Settings):
     """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal warp.
 
@@ -203,45 +194,6 @@ def read_joint_weights(path) -> dict:
             raise MotionDataError(f"{where}: weight of {name!r} must be a non-negative number, got {value!r}") from None
         result[name] = weight
     return result
-
-
-REPORT_VERSION = 1
-
-
-def distance_report(motions: list[Motion], settings: Settings) -> dict:
-    """Distances between all pairs of ``motions`` (one skeleton) as a JSON-ready report.
-
-    ``distance`` is the symmetric elastic distance (mean of both warp directions; unaligned when
-    ``settings.align`` is off), ``forward[i][j]`` warps motion j onto motion i, ``unaligned`` is d_P. For two
-    motions, ``pair`` adds each joint's share of the squared forward distance.
-    """
-    if len(motions) < 2:
-        raise MotionDataError("distance needs at least two motions")
-    for other in motions[1:]:
-        check_same_skeleton(motions[0], other)
-    skeleton = motions[0].skeleton
-    curves = [motion_curve(m, settings, skeleton=skeleton) for m in motions]
-    matrices = distance_matrix(curves, settings)
-    report = {
-        "version": REPORT_VERSION,
-        "files": [m.source for m in motions],
-        "frames": [m.frame_count for m in motions],
-        "settings": settings.describe(skeleton),
-        **{name: matrix.tolist() for name, matrix in matrices.items()},
-    }
-    if len(motions) == 2:
-        forward = compare(curves[0], curves[1], settings, both_directions=False).forward
-        report["pair"] = {"forward": forward.distance, "per_joint": per_joint(forward, skeleton)}
-    return report
-
-
-def report_csv(report: dict, key: str = "distance") -> str:
-    """The ``key`` matrix of a distance report as CSV, with the file names as header and first column."""
-    names = [str(f) for f in report["files"]]
-    quote = lambda text: '"' + text.replace('"', '""') + '"' if any(c in text for c in ',"\n') else text
-    lines = [",".join(["file"] + [quote(n) for n in names])]
-    lines += [",".join([quote(name)] + [repr(float(v)) for v in row]) for name, row in zip(names, report[key])]
-    return "\n".join(lines) + "\n"
 
 
 def warp_report(reference: Motion, moving: Motion, frames_of_moving: np.ndarray, pair: PairResult,

@@ -5,6 +5,7 @@ Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 7
 """
 
 import json
+import os
 import sys
 
 import click
@@ -12,7 +13,8 @@ from rich.console import Console
 from rich.table import Table
 
 from . import __version__
-from .analysis import Settings, align_time, distance_report, read_joint_weights, report_csv, warp_report
+from .analysis import Settings, align_time, read_joint_weights, warp_report
+from .batch import Entry, collect_inputs, distance_report, report_csv
 from .blend import blend_series
 from .bvh import read_bvh, write_bvh
 from .close import ROOT_MODES, close_loop
@@ -172,24 +174,55 @@ def settings_from(options: dict, align: bool = True) -> Settings:
 
 
 @cli.command(epilog=EXIT_CODES_HELP)
-@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("inputs", nargs=-1)
+@click.option("--list", "list_file", type=click.Path(dir_okay=False), help="File with one BVH path per line, "
+              "optionally followed by a tab or comma and a class label.")
+@click.option("--reference", type=click.Path(dir_okay=False), help="Compare this motion against every input "
+              "(one against many) instead of all pairs.")
+@click.option("--label-pattern", help="Regular expression on file names whose first group is the class label, "
+              "e.g. 'dataset-2_([^_]+)_'.")
+@click.option("--nearest", type=click.IntRange(min=0), default=0, help="List each file's K nearest neighbours.")
 @click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
 @click.option("-o", "--output", help="Write the report here instead of stdout (.json or .csv by suffix).")
+@click.option("--jsonl", type=click.Path(dir_okay=False), help="Stream every finished pair to this JSON Lines file.")
+@click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Cache SRVs here, keyed by file "
+              "content and settings, so re-runs skip reading and transforming.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=os.cpu_count() or 1, show_default="all cores",
+              help="Local worker processes (or Dask workers with --dask local).")
+@click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
+@click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
+@click.option("--skip-bad", is_flag=True, help="Skip unreadable files (reported by name) instead of failing "
+              "before any work.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @analysis_options
-def distance(files, no_align, as_json, as_csv, output, **options):
-    """Elastic (reparametrization-invariant) distances between BVH FILES of one skeleton.
+def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_json, as_csv, output, jsonl, resume,
+             cache_dir, jobs, scheduler, dask, skip_bad, quiet, **options):
+    """Elastic (reparametrization-invariant) distances between motions of one skeleton.
 
-    Reports the symmetric elastic distance (mean of both warp directions), the unaligned SRV distance, and for a
-    pair each joint's share of the squared distance.
+    INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
+    (mean of both warp directions), the unaligned SRV distance, for a pair each joint's share, and with labels the
+    leave-one-out 1-nearest-neighbour accuracy and confusion matrix.
     """
-    if len(files) < 2:
-        raise click.UsageError("distance needs at least two files")
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
-    motions = [read_motion(path, options["strict"], options["frames"]) for path in files]
-    report = distance_report(motions, settings_from(options, align=not no_align))
+    if resume and not jsonl:
+        raise click.UsageError("--resume needs --jsonl FILE")
+    if scheduler and dask:
+        raise click.UsageError("choose one of --scheduler and --dask")
+    entries = collect_inputs(inputs, list_file, label_pattern)
+    if len(entries) + bool(reference) < 2:
+        raise click.UsageError("distance needs at least two motions")
+    check_outputs([output, jsonl], [e.path for e in entries] + ([reference] if reference else []))
+    with _progress(quiet) as advance:
+        report = distance_report(
+            entries, settings_from(options, align=not no_align), frame_range=options["frames"],
+            reference=Entry(reference) if reference else None, jobs=jobs, scheduler=scheduler or dask, jsonl=jsonl,
+            resume=resume, cache_dir=cache_dir, skip_bad=skip_bad, nearest=nearest, on_progress=advance)
+    for skipped in report["skipped"]:
+        stderr.print(f"skipped: {skipped['error']}")
     if output and not (as_json or as_csv):
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
@@ -200,17 +233,60 @@ def distance(files, no_align, as_json, as_csv, output, **options):
         _print_distance_tables(report)
 
 
+class _progress:
+    """A rich progress bar on stderr (pairs, rate, ETA), only when stderr is a terminal and not --quiet."""
+
+    def __init__(self, quiet: bool):
+        self.enabled = not quiet and stderr.is_terminal
+        self.bar = None
+
+    def __enter__(self):
+        if not self.enabled:
+            return None
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        self.bar = Progress(TextColumn("pairs"), BarColumn(), MofNCompleteColumn(),
+                            TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=stderr)
+        self.bar.start()
+        self.task = self.bar.add_task("pairs", total=None, rate="")
+        self.started = None
+        return self.advance
+
+    def advance(self, done: int, total: int) -> None:
+        import time
+        now = time.perf_counter()
+        if self.started is None:
+            self.started, self.first = now, done
+        rate = (done - self.first) / (now - self.started) if now > self.started else 0.0
+        self.bar.update(self.task, completed=done, total=total, rate=f"{rate:.1f} pairs/s")
+
+    def __exit__(self, *exc):
+        if self.bar:
+            self.bar.stop()
+
+
 def _print_distance_tables(report: dict) -> None:
     console = Console(highlight=False)
     labels = [_short(f) for f in report["files"]]
-    for key, title in (("distance", "elastic distance (symmetric)"), ("unaligned", "unaligned SRV distance d_P")):
-        table = Table(title=title, title_justify="left")
-        table.add_column("")
-        for label in labels:
-            table.add_column(label, justify="right")
-        for label, row in zip(labels, report[key]):
-            table.add_row(label, *(f"{v:.4f}" for v in row))
+    if "reference" in report:
+        table = Table(title=f"distances from {report['reference']}", title_justify="left")
+        for column in ("file", "elastic", "unaligned"):
+            table.add_column(column, justify="left" if column == "file" else "right")
+        for label, d, u in zip(labels, report["distance"], report["unaligned"]):
+            table.add_row(label, f"{d:.4f}", f"{u:.4f}")
         console.print(table)
+        return
+    if len(labels) <= 8:
+        for key, title in (("distance", "elastic distance (symmetric)"), ("unaligned", "unaligned SRV distance d_P")):
+            table = Table(title=title, title_justify="left")
+            table.add_column("")
+            for label in labels:
+                table.add_column(label, justify="right")
+            for label, row in zip(labels, report[key]):
+                table.add_row(label, *(f"{v:.4f}" for v in row))
+            console.print(table)
+    else:
+        click.echo(f"{len(labels)} motions, {len(labels) * (len(labels) - 1) // 2} pairs; "
+                   "use --json or --csv for the matrices")
     if "pair" in report:
         table = Table(title=f"per-joint share of the squared distance ({labels[1]} warped onto {labels[0]})",
                       title_justify="left")
@@ -219,6 +295,12 @@ def _print_distance_tables(report: dict) -> None:
         for row in report["pair"]["per_joint"][:12]:
             table.add_row(row["joint"], f"{row['squared']:.4g}", f"{100 * row['share']:.1f}%")
         console.print(table)
+    for name, summary in report.get("classification", {}).items():
+        click.echo(f"leave-one-out 1-NN accuracy ({name}): {100 * summary['accuracy']:.1f}% over "
+                   f"{sum(map(sum, summary['confusion']))} labelled motions")
+    for item in report.get("nearest", []):
+        click.echo(f"{_short(item['file'])}: " + ", ".join(f"{_short(n['file'])} {n['distance']:.4f}"
+                                                            for n in item["neighbours"]))
 
 
 def _short(path) -> str:

@@ -74,6 +74,7 @@ def _prefix_energy(q: np.ndarray, weights: np.ndarray) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(np.einsum("nk,k,nk->n", q, weights, q)) / len(q)))
 
 
+@lru_cache(maxsize=None)
 def _stencil_tables(max_step: int):
     """Slopes and their stencils as flat arrays for the kernel: stencil s is entries start[s]:start[s + 1]."""
     steps = slopes(max_step)
@@ -182,7 +183,7 @@ def _dp_cost_table(q0, q1, weights, max_step, lower, upper):
 
 
 def _backtrack(choice, lower, steps):
-    """Grid points (i, j) of the optimal path, from (0, 0) to the last row's last reachable column."""
+    """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (which must be reachable)."""
     i = choice.shape[0] - 1
     j = int(lower[i] + np.flatnonzero(choice[i] >= 0)[-1])
     path_i, path_j = [i], [j]
@@ -221,20 +222,27 @@ COARSE_MAX_STEP = 4  # slopes used on the coarse levels, which only guide the ba
 
 
 def _solve(q0, q1, weights, max_step, band, coarse_to_fine):
+    """Grid path (i, j) of the optimal warp: coarse-to-fine in a band when the table is large, else the full table.
+
+    If the band admits no path to the end, the full table is solved; if even that has none (frame counts further
+    apart than the slopes allow), the straight path from (0, 0) to (N0, N1) is returned.
+    """
     n0, n1 = len(q0), len(q1)
+    full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
+    bands = [full]
     if coarse_to_fine and (n0 + 1) * (n1 + 1) > FULL_TABLE_CELLS and min(n0, n1) > 4 * max_step:
         coarse_step = min(max_step, COARSE_MAX_STEP)
         coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), weights, coarse_step, band, coarse_to_fine)
-        lower, upper = _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band)
-    else:
-        lower, upper = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
-    _, choice, steps = _dp_cost_table(q0, q1, weights, max_step, lower, upper)
-    if choice[n0, n1 - lower[n0]] < 0:
-        raise ValueError("no warp reaches the end; the band is too narrow")
-    return _backtrack(choice, lower, steps)
+        bands.insert(0, _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band))
+    for lower, upper in bands:
+        _, choice, steps = _dp_cost_table(q0, q1, weights, max_step, lower, upper)
+        if choice[n0, n1 - lower[n0]] >= 0:
+            return _backtrack(choice, lower, steps)
+    return np.array([0, n0]), np.array([0, n1])
 
 
-def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool = True, band: int = 12):
+def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool = True, band: int = 12,
+                     identity_cost: np.ndarray | None = None):
     """The elastic distance from q0 (N0, d) to q1 (N1, d), the warp acting on q1.
 
     Parameters
@@ -244,6 +252,7 @@ def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool
     max_step : int; steps (a, b) with a, b <= max_step
     coarse_to_fine : bool; use the banded coarse-to-fine DP on large tables (else always the full table)
     band : int; half-width, in grid cells, of the band around the coarse path
+    identity_cost : ndarray, optional; ``warp_cost`` of the identity warp if already known (it is symmetric)
 
     Returns
     -------
@@ -253,7 +262,9 @@ def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool
     path_i, path_j = _solve(np.asarray(q0, float), np.asarray(q1, float), weights, max_step, band, coarse_to_fine)
     found = Warp(path_i / len(q0), path_j / len(q1))
     # The straight warp is not on the grid's slope set when N0 != N1; never return worse than it.
-    candidates = [(warp_cost(q0, q1, weights, w), w) for w in (found, Warp.identity())]
+    if identity_cost is None:
+        identity_cost = warp_cost(q0, q1, weights, Warp.identity())
+    candidates = [(warp_cost(q0, q1, weights, found), found), (identity_cost, Warp.identity())]
     per_coordinate, warp = min(candidates, key=lambda pair: pair[0].sum())
     return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), warp, per_coordinate)
 

@@ -72,8 +72,8 @@ def test_distance_options_change_what_is_compared(tmp_path):
 def test_distance_between_different_skeletons_names_the_first_difference():
     result = run("distance", WALK, OTHER_SKELETON)
     assert result.exit_code == 65
-    assert result.stderr == (f"Error: {WALK} and {OTHER_SKELETON} do not share a skeleton: joint 2 is 'LeftHip' in "
-                             "one and 'LeftUpLeg' in the other\n")
+    assert result.stderr == (f"Error: {OTHER_SKELETON}: its skeleton differs from that of {WALK} (the first input): "
+                             "joint 2 is 'LeftHip' in one and 'LeftUpLeg' in the other\n")
 
 
 def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_path):

@@ -165,3 +165,21 @@ def test_different_frame_rates_and_counts_work():
     near = compare(motion_curve(motion, settings), motion_curve(half, settings), settings).distance
     assert motion_curve(motion, settings).q.shape[0] != motion_curve(half, settings).q.shape[0]
     assert near < 0.5 * compare(motion_curve(motion, settings), motion_curve(other, settings), settings).distance
+
+
+def test_frame_counts_further_apart_than_the_slopes_fall_back_to_the_straight_warp():
+    rng = np.random.default_rng(7)
+    q0, q1, weights = rng.normal(size=(10, 3)), rng.normal(size=(90, 3)), np.ones(3)
+    result = elastic_distance(q0, q1, weights, max_step=3)
+    assert result.distance == pytest.approx(parametrized_distance(q0, q1, weights))
+    assert elastic_distance(q0, q1, weights, max_step=10).distance <= result.distance
+
+
+def test_a_band_without_a_path_falls_back_to_the_full_table():
+    """Long motions of very different lengths: the coarse band can miss; the answer must still be a real warp."""
+    rng = np.random.default_rng(8)
+    q0 = np.cumsum(rng.normal(size=(200, 3)), axis=0) * 0.1
+    q1 = np.cumsum(rng.normal(size=(1100, 3)), axis=0) * 0.1
+    banded = elastic_distance(q0, q1, np.ones(3)).distance
+    full = elastic_distance(q0, q1, np.ones(3), coarse_to_fine=False).distance
+    assert full <= banded <= parametrized_distance(q0, q1, np.ones(3))

@@ -1,0 +1,348 @@
+"""Stick-figure pictures of motions: an animated GIF, an MP4 (needs ffmpeg) or a PNG contact sheet.
+
+Conventions
+- Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the image; pixel column i covers
+  x in [i, i + 1). :func:`project` maps world points (file units) to them.
+- The camera is fixed and orthographic, the same for every frame: it looks at the motion from a 3/4 view,
+  ``AZIMUTH`` degrees round from the side view of the main horizontal direction of the motion (its travel; the
+  walk goes left to right, the camera stands a little in front of the body) and ``ELEVATION`` degrees from above.
+  The file's up axis (``Motion.up_axis``) is up on screen; both screen axes have one scale (no squashing). The world
+  is taken to be right-handed, as BVH files are (otherwise the picture is mirrored).
+- Several motions are drawn side by side, one panel each, one view direction and one scale (pixels per file unit)
+  for all panels; each panel is framed on its own motion (all frames and its ground grid fit).
+- Timing: the animation plays in real time. Its rate is ``fps`` (default: the first motion's frame rate), at most
+  the slowest motion's rate; for GIF a rate above ``GIF_MAX_FPS`` (50: GIF delays are whole centiseconds and
+  viewers slow down faster GIFs) is divided by ``k = ceil(rate / 50)``, i.e. every k-th frame is shown: 120 fps
+  becomes 40 fps. Output frame j shows frame ``round(j * fps_m / rate)`` of motion m (its last frame once it has
+  ended), so a GIF has ``1 + floor(max_m (frames_m - 1) / fps_m * rate)`` frames: ``ceil(frames / k)`` for one
+  motion; 500 frames at 120 fps give 167 GIF frames at 40 fps. :func:`frame_plan` computes it.
+- A PNG is a contact sheet of ``min(SHEET_FRAMES, frames)`` evenly spaced frames of that timeline (first and last
+  included), each a ``size`` cell, 4 per row for one motion and one per row (its panels side by side) for several,
+  with 1-pixel grey rules between cells: 8 frames of one motion at 640 x 480 make a 2560 x 960 sheet, of three
+  motions a 640 x 3840 one; a single frame is exactly ``size``.
+
+Public names: Camera, project, fit_cameras, frame_plan, render_motions, Rendered, ffmpeg_available.
+"""
+
+import io
+import math
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from PIL import Image
+
+from .errors import OutputError
+from .output import atomic_write
+
+GIF_MAX_FPS = 50.0
+SHEET_FRAMES = 8
+AZIMUTH, ELEVATION = 30.0, 15.0
+JOINT_COLOR = "#d62728"
+BONE_COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#17becf", "#e377c2")
+GRID_COLOR = "#cfcfcf"
+_DPI = 100
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A fixed orthographic view: world point ``center`` lands on pixel ``pixel``.
+
+    Attributes
+    ----------
+    right, up : ndarray, shape (3,)
+        Orthonormal world directions shown to the right and up on screen.
+    center : ndarray, shape (3,)
+        World point (file units) at the middle of the panel.
+    scale : float
+        Pixels per file unit.
+    pixel : tuple of float
+        (x, y) pixel coordinates of ``center``.
+    """
+
+    right: np.ndarray
+    up: np.ndarray
+    center: np.ndarray
+    scale: float
+    pixel: tuple[float, float]
+
+
+class Rendered(NamedTuple):
+    """What :func:`render_motions` wrote: frames in the file (cells of a sheet) and the playback rate."""
+
+    frames: int
+    fps: float
+
+
+def project(points, camera: Camera) -> np.ndarray:
+    """Pixel coordinates (..., 2) (x right, y down) of world points (..., 3) in file units."""
+    relative = np.asarray(points, dtype=float) - camera.center
+    x = camera.pixel[0] + camera.scale * (relative @ camera.right)
+    y = camera.pixel[1] - camera.scale * (relative @ camera.up)
+    return np.stack([x, y], axis=-1)
+
+
+def _layout(size, panels):
+    """Font size (points) and the panel rectangles (x0, y0, width, height) in pixels."""
+    width, height = size
+    font = float(np.clip(min(height / 40, width / panels / 30), 7, 13))
+    font_px = font * _DPI / 72
+    top, bottom = 1.9 * font_px, 1.7 * font_px
+    panel_width = width / panels
+    return font, [(k * panel_width, top, panel_width, height - top - bottom) for k in range(panels)]
+
+
+def _view(positions, up):
+    """Screen right and screen up world directions shared by all motions (see the module docstring)."""
+    vertical = np.eye(3)[up]
+    horizontal = [a for a in range(3) if a != up]
+    spread = np.concatenate([(p - p.mean(axis=(0, 1)))[..., horizontal].reshape(-1, 2) for p in positions])
+    _, vectors = np.linalg.eigh(spread.T @ spread)
+    travel = np.zeros(3)
+    travel[horizontal] = vectors[:, -1]
+    if sum(float((p[-1, 0] - p[0, 0]) @ travel) for p in positions) < 0:
+        travel = -travel
+    side = np.cross(vertical, travel)
+    azimuth, elevation = np.radians(AZIMUTH), np.radians(ELEVATION)
+    forward = np.cos(elevation) * (np.cos(azimuth) * side - np.sin(azimuth) * travel) - np.sin(elevation) * vertical
+    right = np.cross(forward, vertical)
+    right /= np.linalg.norm(right)
+    return right, np.cross(right, forward / np.linalg.norm(forward))
+
+
+def _grid(points, up):
+    """Ground grid segments (lines, 2, 3) on the plane through the lowest point, perpendicular to ``up``."""
+    horizontal = [a for a in range(3) if a != up]
+    flat = points.reshape(-1, 3)
+    low, high = flat[:, horizontal].min(axis=0), flat[:, horizontal].max(axis=0)
+    extent = max(float(np.max(high - low)), 1e-9)
+    low, high = low - 0.08 * extent, high + 0.08 * extent
+    raw = extent / 8
+    step = min((m * 10 ** math.floor(math.log10(raw)) for m in (1, 2, 5, 10)), key=lambda s: abs(s - raw))
+    ticks = [np.arange(math.floor(lo / step), math.ceil(hi / step) + 1) * step for lo, hi in zip(low, high)]
+    level = float(flat[:, up].min())
+    segments = []
+    for axis in (0, 1):
+        other = ticks[1 - axis]
+        for value in ticks[axis]:
+            a, b = np.zeros(3), np.zeros(3)
+            a[up] = b[up] = level
+            a[horizontal[axis]] = b[horizontal[axis]] = value
+            a[horizontal[1 - axis]], b[horizontal[1 - axis]] = other[0], other[-1]
+            segments.append((a, b))
+    return np.array(segments)
+
+
+def fit_cameras(positions, up: int, size=(640, 480)) -> list[Camera]:
+    """One camera per motion, as :func:`render_motions` uses them.
+
+    Parameters
+    ----------
+    positions : list of ndarray, shape (frames, points, 3)
+        ``Motion.world_positions()`` of each motion (after any frame range), file units.
+    up : int
+        The up axis, 0/1/2 (the renderer takes the first motion's ``up_axis()``).
+    size : (int, int)
+        Width and height of one frame in pixels.
+    """
+    right, screen_up = _view(positions, up)
+    _, panels = _layout(size, len(positions))
+    fits = []
+    for points, (x0, y0, width, height) in zip(positions, panels):
+        cloud = np.concatenate([points.reshape(-1, 3), _grid(points, up).reshape(-1, 3)])
+        x, y = cloud @ right, cloud @ screen_up
+        pad = 0.04 * min(width, height)
+        extent_x, extent_y = max(np.ptp(x), 1e-9), max(np.ptp(y), 1e-9)
+        scale = min((width - 2 * pad) / extent_x, (height - 2 * pad) / extent_y)
+        center = (x.min() + x.max()) / 2 * right + (y.min() + y.max()) / 2 * screen_up
+        fits.append((scale, center, (x0 + width / 2, y0 + height / 2)))
+    scale = min(f[0] for f in fits)
+    return [Camera(right, screen_up, center, scale, pixel) for _, center, pixel in fits]
+
+
+def frame_plan(motions, fps: float | None = None, *, gif: bool = True) -> tuple[float, np.ndarray]:
+    """The playback rate and, per output frame, the frame shown of each motion: shape (output frames, motions).
+
+    See the module docstring for the rule; ``gif`` applies the ``GIF_MAX_FPS`` cap.
+    """
+    rate = min(float(fps) if fps else motions[0].fps, min(m.fps for m in motions))
+    if rate <= 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    if gif and rate > GIF_MAX_FPS + 1e-9:
+        rate /= math.ceil(rate / GIF_MAX_FPS - 1e-9)
+    count = 1 + max(math.floor((m.frame_count - 1) / m.fps * rate + 1e-6) for m in motions)
+    steps = np.arange(count)[:, None] * (np.array([m.fps for m in motions]) / rate)
+    return rate, np.minimum(np.round(steps).astype(np.int64), [m.frame_count - 1 for m in motions])
+
+
+def ffmpeg_available() -> bool:
+    return shutil.which("ffmpeg") is not None
+
+
+class _Scene:
+    """A figure with one panel per motion whose line data are updated for each frame."""
+
+    def __init__(self, motions, labels, starts, size):
+        self.size = size
+        self.positions = [m.world_positions() for m in motions]
+        up = motions[0].up_axis()
+        cameras = fit_cameras(self.positions, up, size)
+        font, panels = _layout(size, len(motions))
+        self.figure = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI, facecolor="white")
+        self.canvas = FigureCanvasAgg(self.figure)
+        axes = self.figure.add_axes((0, 0, 1, 1))
+        axes.set_xlim(0, size[0])
+        axes.set_ylim(size[1], 0)
+        axes.set_axis_off()
+        body_px = cameras[0].scale * motions[0].skeleton.characteristic_length()
+        line_px, dot_px = float(np.clip(body_px / 100, 1.2, 3.5)), float(np.clip(body_px / 45, 2.5, 7))
+        self.panels = []
+        for k, (motion, camera, (x0, y0, width, height)) in enumerate(zip(motions, cameras, panels)):
+            skeleton = motion.skeleton
+            ends = skeleton.end_sites
+            child = np.concatenate([np.flatnonzero(skeleton.parents >= 0), skeleton.joint_count + np.arange(len(ends))])
+            parent = np.concatenate([skeleton.parents[skeleton.parents >= 0], [e.parent for e in ends]]).astype(int)
+            pixels = project(self.positions[k], camera)
+            grid = project(_grid(self.positions[k], up), camera)
+            axes.add_collection(LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1))
+            bones = LineCollection([], colors=BONE_COLORS[k % len(BONE_COLORS)], linewidths=line_px * 72 / _DPI,
+                                   capstyle="round", zorder=2)
+            axes.add_collection(bones)
+            (joints,) = axes.plot([], [], "o", color=JOINT_COLOR, markersize=dot_px * 72 / _DPI,
+                                  markeredgewidth=0, zorder=3)
+            axes.text(x0 + width / 2, font * 0.5 * _DPI / 72, labels[k], ha="center", va="top", fontsize=font,
+                      fontweight="bold", clip_on=True)
+            text = axes.text(x0 + 0.5 * font, size[1] - 0.4 * font * _DPI / 72, "", ha="left", va="bottom",
+                             fontsize=font * 0.9, color="#333333")
+            if k:
+                axes.plot([x0, x0], [0, size[1]], color="#999999", linewidth=0.8)
+            self.panels.append((pixels, child, parent, bones, joints, text, starts[k], motion.frame_time,
+                                skeleton.joint_count))
+
+    def draw(self, frames) -> np.ndarray:
+        """RGB pixels (height, width, 3) with each motion at its frame ``frames[k]``."""
+        for (pixels, child, parent, bones, joints, text, start, frame_time, count), frame in zip(self.panels, frames):
+            points = pixels[frame]
+            bones.set_segments(np.stack([points[child], points[parent]], axis=1))
+            joints.set_data(points[:count, 0], points[:count, 1])
+            number = start + int(frame)
+            text.set_text(f"frame {number}   {number * frame_time:.3f} s")
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
+
+
+def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, size=(640, 480)) -> Rendered:
+    """Draw ``motions`` (a Motion or a list, one skeleton each) side by side as stick figures to ``path``.
+
+    Parameters
+    ----------
+    motions : Motion or list of Motion
+    path : str or Path
+        ``.gif`` (animation), ``.mp4`` (animation; needs ffmpeg on PATH) or ``.png`` (contact sheet).
+    labels : list of str, optional
+        One per motion; default the file names.
+    frame_range : (start, stop) or slice, optional
+        0-based frames ``start:stop`` of every motion (Python slice semantics; the picture shows file frame numbers).
+    fps : float, optional
+        Playback rate; see the module docstring for the default and the GIF cap.
+    size : (int, int)
+        Width and height of one frame in pixels.
+
+    Returns
+    -------
+    Rendered
+        Frames written (sheet cells for PNG) and the playback rate.
+    """
+    motions = [motions] if hasattr(motions, "skeleton") else list(motions)
+    if not motions:
+        raise ValueError("nothing to render")
+    kind = Path(path).suffix.lower()
+    if kind not in (".gif", ".mp4", ".png"):
+        raise OutputError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
+    if kind == ".mp4" and not ffmpeg_available():
+        raise OutputError(f"{path}: writing MP4 needs ffmpeg on PATH, which is not installed; write .gif instead")
+    size = (int(size[0]), int(size[1]))
+    if size[0] < 32 * len(motions) or size[1] < 32:
+        raise OutputError(f"{path}: picture size {size[0]}x{size[1]} is too small")
+    labels = list(labels) if labels is not None else [_label(m, k) for k, m in enumerate(motions)]
+    if len(labels) != len(motions):
+        raise ValueError(f"{len(labels)} labels for {len(motions)} motions")
+    window = frame_range if isinstance(frame_range, slice) else slice(*(frame_range or (None, None)))
+    starts = [range(m.frame_count)[window].start for m in motions]
+    motions = [m.frames(window.start, window.stop) for m in motions]
+    rate, plan = frame_plan(motions, fps, gif=kind == ".gif")
+    scene = _Scene(motions, labels, starts, size)
+    if kind == ".png":
+        picks = np.unique(np.round(np.linspace(0, len(plan) - 1, min(SHEET_FRAMES, len(plan)))).astype(int))
+        columns = min(len(picks), 4 if len(motions) == 1 else 1)
+        sheet = Image.new("RGB", (columns * size[0], math.ceil(len(picks) / columns) * size[1]), "#999999")
+        for cell, pick in enumerate(picks):
+            picture = scene.draw(plan[pick])
+            x, y = (cell % columns) * size[0], cell // columns * size[1]
+            # a 1-pixel grey rule between cells (each cell keeps its size; the rule replaces its outer pixels)
+            sheet.paste(Image.fromarray(picture[int(y > 0):, int(x > 0):]), (x + int(x > 0), y + int(y > 0)))
+        buffer = io.BytesIO()
+        sheet.save(buffer, format="PNG", optimize=True)
+        atomic_write(path, buffer.getvalue())
+        return Rendered(len(picks), rate)
+    if kind == ".gif":
+        atomic_write(path, _gif_bytes((scene.draw(frames) for frames in plan), rate))
+    else:
+        atomic_write(path, _mp4_bytes((scene.draw(frames) for frames in plan), rate, size, path))
+    return Rendered(len(plan), rate)
+
+
+def _label(motion, k):
+    return Path(motion.source).stem if motion.source else f"motion {k + 1}"
+
+
+def _palette() -> Image.Image:
+    """A fixed GIF palette: the drawing colours, their blends with white (antialiasing) and joint-bone blends."""
+    hexes = ("#ffffff", "#000000", "#333333", "#999999", GRID_COLOR, JOINT_COLOR) + BONE_COLORS
+    base = np.array([[int(h[i:i + 2], 16) for i in (1, 3, 5)] for h in hexes], float)
+    blends = [t * base[1:] + (1 - t) * base[0] for t in (0.15, 0.3, 0.5, 0.7, 0.85)]
+    blends.append(0.5 * base[5] + 0.5 * base[6:])
+    colours = np.round(np.concatenate([base] + blends)).astype(np.uint8)
+    image = Image.new("P", (1, 1))
+    image.putpalette(colours.ravel().tolist() + colours[:1].ravel().tolist() * (256 - len(colours)))
+    return image
+
+
+def _gif_bytes(pictures, rate) -> bytes:
+    """An endless-loop GIF on the fixed palette; delays rounded cumulatively to whole centiseconds."""
+    palette = _palette()
+    frames = [Image.fromarray(p).quantize(palette=palette, dither=Image.Dither.NONE) for p in pictures]
+    ticks = np.round(np.arange(len(frames) + 1) * 100 / rate).astype(int)
+    durations = [int(10 * d) for d in np.maximum(np.diff(ticks), 1)]
+    buffer = io.BytesIO()
+    frames[0].save(buffer, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0)
+    return buffer.getvalue()
+
+
+def _mp4_bytes(pictures, rate, size, path) -> bytes:
+    """H.264 MP4 (yuv420p, even size) encoded by ffmpeg from raw RGB frames."""
+    with tempfile.TemporaryDirectory() as folder:
+        target = Path(folder) / "out.mp4"
+        command = ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                   "-s", f"{size[0]}x{size[1]}", "-r", repr(rate), "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                   "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(target)]
+        process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            for picture in pictures:
+                process.stdin.write(picture.tobytes())
+        except BrokenPipeError:
+            pass
+        finally:
+            process.stdin.close()
+            message = process.stderr.read().decode(errors="replace").strip()
+            process.wait()
+        if process.returncode != 0 or not target.is_file():
+            raise OutputError(f"{path}: ffmpeg failed: {message or f'exit code {process.returncode}'}")
+        return target.read_bytes()
