@@ -46,6 +46,7 @@ bench: install
 	$(PY) bench/bench_parse.py
 	$(PY) bench/bench_align.py
 	$(PY) bench/bench_close.py
+	$(PY) bench/bench_batch.py
 
 clean:
 	rm -rf $(VENV) $(BLENDER_VENV) $(OUT) .pytest_cache

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import elastic
 from .analysis import REPORT_VERSION, Settings, compare, motion_curve, per_joint
 from .bvh import read_bvh
 from .elastic import Warp, elastic_distance, warp_cost
@@ -186,10 +187,17 @@ def _chunk_values(qs, weights, settings, pairs):
     return [(i, j) + pair_values(qs[i], qs[j], weights, settings) for i, j in pairs]
 
 
+def _dask_chunk(qs, weights, settings, pairs):
+    elastic.USE_BLAS = False  # one single-threaded task per worker process
+    return _chunk_values(qs, weights, settings, pairs)
+
+
 _WORKER = {}
 
 
 def _worker_init(qs, weights, settings):
+    # Workers are the parallelism: a multi-threaded BLAS in each of them would thrash the cores.
+    elastic.USE_BLAS = False
     _WORKER.update(qs=qs, weights=weights, settings=settings)
 
 
@@ -231,7 +239,7 @@ def _run_dask(qs, weights, settings, pairs, jobs, scheduler, on_result):
         with Client(cluster if cluster is not None else scheduler) as client:
             shared = client.scatter([qs, weights, settings], broadcast=True)
             workers = len(client.scheduler_info()["workers"]) or jobs
-            futures = [client.submit(_chunk_values, *shared, chunk, pure=False) for chunk in _chunks(pairs, workers)]
+            futures = [client.submit(_dask_chunk, *shared, chunk, pure=False) for chunk in _chunks(pairs, workers)]
             for future in dask_completed(futures):
                 on_result(future.result())
     except OSError as error:

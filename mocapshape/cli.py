@@ -63,6 +63,9 @@ class FrameRange(click.ParamType):
 FRAMES = FrameRange()
 strict_option = click.option("--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows.")
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
+plot_option = click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
+                           help="Also draw what was computed to this PNG.")
+
 
 
 def read_motion(path, strict: bool = False, frames=None):
@@ -197,9 +200,10 @@ def settings_from(options: dict, align: bool = True) -> Settings:
 @click.option("--skip-bad", is_flag=True, help="Skip unreadable files (reported by name) instead of failing "
               "before any work.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@plot_option
 @analysis_options
 def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_json, as_csv, output, jsonl, resume,
-             cache_dir, jobs, scheduler, dask, skip_bad, quiet, **options):
+             cache_dir, jobs, scheduler, dask, skip_bad, quiet, plot_path, **options):
     """Elastic (reparametrization-invariant) distances between motions of one skeleton.
 
     INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
@@ -215,7 +219,7 @@ def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
-    check_outputs([output, jsonl], [e.path for e in entries] + ([reference] if reference else []))
+    check_outputs([output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []))
     with _progress(quiet) as advance:
         report = distance_report(
             entries, settings_from(options, align=not no_align), frame_range=options["frames"],
@@ -223,6 +227,9 @@ def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_
             resume=resume, cache_dir=cache_dir, skip_bad=skip_bad, nearest=nearest, on_progress=advance)
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
+    if plot_path:
+        from .plots import plot_distances
+        plot_distances(report, plot_path)
     if output and not (as_json or as_csv):
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
@@ -315,12 +322,13 @@ def _short(path) -> str:
 @click.option("--warp", "warp_path", help="Write the warp (fractional frame of MOVING per frame of REFERENCE) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the warp report as JSON on stdout.")
 @force_option
+@plot_option
 @analysis_options
-def align(reference, moving, output, warp_path, as_json, force, **options):
+def align(reference, moving, output, warp_path, as_json, force, plot_path, **options):
     """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
-    check_outputs([output, warp_path], [reference, moving], force=force)
+    check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
     first = read_motion(reference, options["strict"], options["frames"])
     second = read_motion(moving, options["strict"], options["frames"])
     settings = settings_from(options)
@@ -329,6 +337,9 @@ def align(reference, moving, output, warp_path, as_json, force, **options):
     write_bvh(aligned, output)
     if warp_path:
         atomic_write(warp_path, json.dumps(report, indent=2) + "\n")
+    if plot_path:
+        from .plots import plot_warp
+        plot_warp(report, plot_path)
     if as_json:
         click.echo(json.dumps(report, indent=2))
     else:
@@ -349,17 +360,26 @@ def align(reference, moving, output, warp_path, as_json, force, **options):
 @click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
 @strict_option
 @force_option
-def blend(first, second, weights, output, no_align, frame_count, fps, frame_range, strict, force):
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
+              help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
+                   "it must contain {w}).")
+def blend(first, second, weights, output, no_align, frame_count, fps, frame_range, strict, force, plot_path):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
     if len(weights) > 1 and "{w}" not in output:
         raise click.UsageError("with several --weight values, -o must contain {w}, e.g. blend_{w}.bvh")
+    if plot_path and len(weights) > 1 and "{w}" not in plot_path:
+        raise click.UsageError("with several --weight values, --plot must contain {w}")
     outputs = [output.replace("{w}", f"{w:g}") for w in weights]
-    check_outputs(outputs, [first, second], force=force)
+    plots = [plot_path.replace("{w}", f"{w:g}") for w in weights] if plot_path else []
+    check_outputs(outputs + plots, [first, second], force=force)
     motions = [read_motion(path, strict, frame_range) for path in (first, second)]
     results = blend_series(*motions, weights, Settings(align=not no_align), frames=frame_count,
                            frame_time=1 / fps if fps else None)
-    for path, motion, w in zip(outputs, results, weights):
+    for k, (path, motion, w) in enumerate(zip(outputs, results, weights)):
         write_bvh(motion, path)
+        if plots:
+            from .plots import plot_blend
+            plot_blend(motion, *motions, plots[k], weight=w)
         if path != "-":
             stderr.print(f"wrote {path}: weight {w:g}, {motion.frame_count} frames at {motion.fps:.6g} fps")
 
@@ -382,12 +402,13 @@ def blend(first, second, weights, output, no_align, frame_count, fps, frame_rang
 @click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
 @strict_option
 @force_option
+@plot_option
 def close_command(source, output, root, up, keep_last, tolerance, max_iterations, report_path, as_json, frame_range,
-                  strict, force):
+                  strict, force, plot_path):
     """Close SOURCE into a seamless loop: gradient flow of its SRV onto the closed curves."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
-    check_outputs([output, report_path], [source], force=force)
+    check_outputs([output, report_path, plot_path], [source], force=force)
     motion = read_motion(source, strict, frame_range)
     result = close_loop(motion, root=root, up=None if up == "auto" else "XYZ".index(up), tolerance=tolerance,
                         max_iterations=max_iterations, keep_last=keep_last)
@@ -395,6 +416,9 @@ def close_command(source, output, root, up, keep_last, tolerance, max_iterations
     write_bvh(result.motion, output)
     if report_path:
         atomic_write(report_path, json.dumps(report, indent=2) + "\n")
+    if plot_path:
+        from .plots import plot_close
+        plot_close(report, plot_path)
     if as_json:
         click.echo(json.dumps(report, indent=2))
     else:
@@ -404,6 +428,48 @@ def close_command(source, output, root, up, keep_last, tolerance, max_iterations
     if not result.converged:
         raise _Failure(f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
                        "iterations (the output was written; see the report)", 1)
+
+
+class Size(click.ParamType):
+    """``WIDTHxHEIGHT`` in pixels, e.g. 640x480."""
+
+    name = "WxH"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            width, height = (int(part) for part in str(value).lower().split("x"))
+            if width < 32 or height < 32:
+                raise ValueError
+            return width, height
+        except ValueError:
+            self.fail(f"{value!r} is not a size like 640x480 (at least 32x32)", param, ctx)
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, help="Picture: .gif (animation), .mp4 (needs ffmpeg) or .png "
+              "(contact sheet of evenly spaced frames).")
+@click.option("--compare", "others", multiple=True, type=click.Path(dir_okay=False),
+              help="More motions drawn side by side on the same scale (repeat, e.g. --compare blend.bvh "
+                   "--compare b.bvh).")
+@click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True), help="Playback rate (default the motion's; "
+              "GIFs above 50 fps show every k-th frame).")
+@click.option("--size", type=Size(), default="640x480", show_default=True, help="Pixels of each picture (all panels together).")
+@strict_option
+@force_option
+def render(source, output, others, frame_range, fps, size, strict, force):
+    """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics."""
+    from .render import render_motions
+
+    paths = [source, *others]
+    check_outputs([output], paths, force=force)
+    motions = [read_motion(path, strict) for path in paths]
+    result = render_motions(motions, output, labels=[_short(p) for p in paths], frame_range=frame_range, fps=fps,
+                            size=size)
+    stderr.print(f"wrote {output}: {result.frames} frames at {result.fps:.4g} fps")
 
 
 def main():

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 from numpy.lib.stride_tricks import sliding_window_view
 
+USE_BLAS = True  # full Gram matrices by BLAS; batch workers switch it off (their parallelism is the processes)
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 
 
@@ -173,7 +174,7 @@ def _dp_cost_table(q0, q1, weights, max_step, lower, upper):
     first = np.clip(ahead_lower - reach, 0, n1 - 1).astype(np.int64)
     last = np.clip(ahead_upper - 1, 0, n1 - 1).astype(np.int64)
     q0w = np.ascontiguousarray(q0 * weights)
-    if np.all(first == 0) and np.all(last == n1 - 1):
+    if USE_BLAS and np.all(first == 0) and np.all(last == n1 - 1):
         gram = q0w @ np.ascontiguousarray(q1).T
     else:
         gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)

@@ -150,7 +150,8 @@ def plot_close(report: dict, path, *, size=(1000, 560)) -> None:
     positions = [f"{k} gap (file units): {before[k]:.3g} -> {after.get(k, 0.0):.3g}"
                  for k in before if k.endswith(" position")]
     figure.suptitle(f"close: {report.get('iterations', len(history) - 1)} iterations; max rotation gap "
-                    f"{max(before[k] for k in joints):.3g} -> {max(after.get(k, 0.0) for k in joints):.3g} rad"
+                    f"{max((before[k] for k in joints), default=0):.3g} -> "
+                    f"{max((after.get(k, 0.0) for k in joints), default=0):.3g} rad"
                     + (f"\n{'; '.join(positions)}" if positions else ""))
     _save(figure, path)
 

@@ -4,12 +4,14 @@ Conventions
 - Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the image; pixel column i covers
   x in [i, i + 1). :func:`project` maps world points (file units) to them.
 - The camera is fixed and orthographic, the same for every frame: it looks at the motion from a 3/4 view,
-  ``AZIMUTH`` degrees round from the side view of the main horizontal direction of the motion (its travel; the
-  walk goes left to right, the camera stands a little in front of the body) and ``ELEVATION`` degrees from above.
+  ``AZIMUTH`` degrees round from the side view of the main horizontal direction of the points over all frames (for
+  a walk its travel, so it goes left to right), on the side the body faces (from the joints named left/right, else
+  the root's travel), and ``ELEVATION`` degrees from above.
   The file's up axis (``Motion.up_axis``) is up on screen; both screen axes have one scale (no squashing). The world
   is taken to be right-handed, as BVH files are (otherwise the picture is mirrored).
-- Several motions are drawn side by side, one panel each, one view direction and one scale (pixels per file unit)
-  for all panels; each panel is framed on its own motion (all frames and its ground grid fit).
+- Several motions are drawn side by side, one panel each, with one view direction, one scale (pixels per file unit)
+  and one vertical placement (a height is on the same pixel row in every panel); each panel is centred
+  horizontally on its own motion (all its frames and its ground grid fit).
 - Timing: the animation plays in real time. Its rate is ``fps`` (default: the first motion's frame rate), at most
   the slowest motion's rate; for GIF a rate above ``GIF_MAX_FPS`` (50: GIF delays are whole centiseconds and
   viewers slow down faster GIFs) is divided by ``k = ceil(rate / 50)``, i.e. every k-th frame is shown: 120 fps
@@ -75,7 +77,7 @@ class Camera:
 
 
 class Rendered(NamedTuple):
-    """What :func:`render_motions` wrote: frames in the file (cells of a sheet) and the playback rate."""
+    """What :func:`render_motions` wrote: frames in the file (cells of a sheet) and the playback rate (1/s)."""
 
     frames: int
     fps: float
@@ -92,14 +94,14 @@ def project(points, camera: Camera) -> np.ndarray:
 def _layout(size, panels):
     """Font size (points) and the panel rectangles (x0, y0, width, height) in pixels."""
     width, height = size
-    font = float(np.clip(min(height / 40, width / panels / 30), 7, 13))
+    font = float(np.clip(min(height / 40, width / panels / 30), 8, 13))
     font_px = font * _DPI / 72
     top, bottom = 1.9 * font_px, 1.7 * font_px
     panel_width = width / panels
     return font, [(k * panel_width, top, panel_width, height - top - bottom) for k in range(panels)]
 
 
-def _view(positions, up):
+def _view(positions, up, names):
     """Screen right and screen up world directions shared by all motions (see the module docstring)."""
     vertical = np.eye(3)[up]
     horizontal = [a for a in range(3) if a != up]
@@ -107,14 +109,23 @@ def _view(positions, up):
     _, vectors = np.linalg.eigh(spread.T @ spread)
     travel = np.zeros(3)
     travel[horizontal] = vectors[:, -1]
-    if sum(float((p[-1, 0] - p[0, 0]) @ travel) for p in positions) < 0:
-        travel = -travel
     side = np.cross(vertical, travel)
     azimuth, elevation = np.radians(AZIMUTH), np.radians(ELEVATION)
-    forward = np.cos(elevation) * (np.cos(azimuth) * side - np.sin(azimuth) * travel) - np.sin(elevation) * vertical
-    right = np.cross(forward, vertical)
-    right /= np.linalg.norm(right)
-    return right, np.cross(right, forward / np.linalg.norm(forward))
+    behind = np.sin(azimuth) * travel - np.cos(azimuth) * side  # horizontal direction from the body to the camera
+    lower = [name.lower() for name in names]
+    left = [k for k, name in enumerate(lower) if "left" in name]
+    right = [k for k, name in enumerate(lower) if "right" in name]
+    facing = np.zeros(3)
+    if left and right:  # the body's left is up x facing, so facing = left x up
+        facing = sum(np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions)
+    if np.linalg.norm(facing) < 1e-9:
+        facing = sum(p[-1, 0] - p[0, 0] for p in positions)
+    if float(behind @ facing) < 0:
+        travel, side, behind = -travel, -side, -behind
+    forward = -np.cos(elevation) * behind - np.sin(elevation) * vertical
+    screen_right = np.cross(forward, vertical)
+    screen_right /= np.linalg.norm(screen_right)
+    return screen_right, np.cross(screen_right, forward / np.linalg.norm(forward))
 
 
 def _grid(points, up):
@@ -130,38 +141,34 @@ def _grid(points, up):
     level = float(flat[:, up].min())
     segments = []
     for axis in (0, 1):
-        other = ticks[1 - axis]
+        a, b = horizontal[axis], horizontal[1 - axis]
         for value in ticks[axis]:
-            a, b = np.zeros(3), np.zeros(3)
-            a[up] = b[up] = level
-            a[horizontal[axis]] = b[horizontal[axis]] = value
-            a[horizontal[1 - axis]], b[horizontal[1 - axis]] = other[0], other[-1]
-            segments.append((a, b))
+            ends = np.full((2, 3), level)
+            ends[:, a], ends[:, b] = value, (ticks[1 - axis][0], ticks[1 - axis][-1])
+            segments.append(ends)
     return np.array(segments)
 
 
-def fit_cameras(positions, up: int, size=(640, 480)) -> list[Camera]:
-    """One camera per motion, as :func:`render_motions` uses them.
+def fit_cameras(motions, size=(640, 480)) -> list[Camera]:
+    """The cameras :func:`render_motions` uses for ``motions`` (already cut to the frame range), one per panel.
 
-    Parameters
-    ----------
-    positions : list of ndarray, shape (frames, points, 3)
-        ``Motion.world_positions()`` of each motion (after any frame range), file units.
-    up : int
-        The up axis, 0/1/2 (the renderer takes the first motion's ``up_axis()``).
-    size : (int, int)
-        Width and height of one frame in pixels.
+    ``size`` is the (width, height) of one frame in pixels; the up axis is the first motion's ``up_axis()``.
     """
-    right, screen_up = _view(positions, up)
+    return _fit([m.world_positions() for m in motions], motions[0].up_axis(), motions[0].skeleton.point_names, size)
+
+
+def _fit(positions, up, names, size):
+    right, screen_up = _view(positions, up, names)
     _, panels = _layout(size, len(positions))
+    clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up).reshape(-1, 3)]) for p in positions]
+    heights = np.concatenate([cloud @ screen_up for cloud in clouds])  # one vertical placement for all panels
+    low, high = heights.min(), heights.max()
     fits = []
-    for points, (x0, y0, width, height) in zip(positions, panels):
-        cloud = np.concatenate([points.reshape(-1, 3), _grid(points, up).reshape(-1, 3)])
-        x, y = cloud @ right, cloud @ screen_up
-        pad = 0.04 * min(width, height)
-        extent_x, extent_y = max(np.ptp(x), 1e-9), max(np.ptp(y), 1e-9)
-        scale = min((width - 2 * pad) / extent_x, (height - 2 * pad) / extent_y)
-        center = (x.min() + x.max()) / 2 * right + (y.min() + y.max()) / 2 * screen_up
+    for cloud, (x0, y0, width, height) in zip(clouds, panels):
+        x = cloud @ right
+        pad = 0.06 * min(width, height)
+        scale = min((width - 2 * pad) / max(np.ptp(x), 1e-9), (height - 2 * pad) / max(high - low, 1e-9))
+        center = (x.min() + x.max()) / 2 * right + (low + high) / 2 * screen_up
         fits.append((scale, center, (x0 + width / 2, y0 + height / 2)))
     scale = min(f[0] for f in fits)
     return [Camera(right, screen_up, center, scale, pixel) for _, center, pixel in fits]
@@ -173,8 +180,6 @@ def frame_plan(motions, fps: float | None = None, *, gif: bool = True) -> tuple[
     See the module docstring for the rule; ``gif`` applies the ``GIF_MAX_FPS`` cap.
     """
     rate = min(float(fps) if fps else motions[0].fps, min(m.fps for m in motions))
-    if rate <= 0:
-        raise ValueError(f"fps must be positive, got {fps}")
     if gif and rate > GIF_MAX_FPS + 1e-9:
         rate /= math.ceil(rate / GIF_MAX_FPS - 1e-9)
     count = 1 + max(math.floor((m.frame_count - 1) / m.fps * rate + 1e-6) for m in motions)
@@ -190,10 +195,9 @@ class _Scene:
     """A figure with one panel per motion whose line data are updated for each frame."""
 
     def __init__(self, motions, labels, starts, size):
-        self.size = size
         self.positions = [m.world_positions() for m in motions]
         up = motions[0].up_axis()
-        cameras = fit_cameras(self.positions, up, size)
+        cameras = _fit(self.positions, up, motions[0].skeleton.point_names, size)
         font, panels = _layout(size, len(motions))
         self.figure = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI, facecolor="white")
         self.canvas = FigureCanvasAgg(self.figure)
@@ -217,8 +221,10 @@ class _Scene:
             axes.add_collection(bones)
             (joints,) = axes.plot([], [], "o", color=JOINT_COLOR, markersize=dot_px * 72 / _DPI,
                                   markeredgewidth=0, zorder=3)
-            axes.text(x0 + width / 2, font * 0.5 * _DPI / 72, labels[k], ha="center", va="top", fontsize=font,
-                      fontweight="bold", clip_on=True)
+            fits = max(int(width / (0.72 * font * _DPI / 72)), 4)  # characters of bold text that fit the panel
+            label = labels[k] if len(labels[k]) <= fits else labels[k][:fits - 1] + "\u2026"
+            axes.text(x0 + width / 2, font * 0.5 * _DPI / 72, label, ha="center", va="top", fontsize=font,
+                      fontweight="bold")
             text = axes.text(x0 + 0.5 * font, size[1] - 0.4 * font * _DPI / 72, "", ha="left", va="bottom",
                              fontsize=font * 0.9, color="#333333")
             if k:
@@ -251,7 +257,8 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
     frame_range : (start, stop) or slice, optional
         0-based frames ``start:stop`` of every motion (Python slice semantics; the picture shows file frame numbers).
     fps : float, optional
-        Playback rate; see the module docstring for the default and the GIF cap.
+        Playback rate in frames per second (> 0); see the module docstring for the default, the cap at the slowest
+        motion's rate and the GIF cap.
     size : (int, int)
         Width and height of one frame in pixels.
 
@@ -259,6 +266,13 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
     -------
     Rendered
         Frames written (sheet cells for PNG) and the playback rate.
+
+    Raises
+    ------
+    OutputError
+        Unknown suffix, ``.mp4`` without ffmpeg, a missing folder, a size under 32 pixels (per panel), fps <= 0.
+    MotionDataError
+        An empty frame range.
     """
     motions = [motions] if hasattr(motions, "skeleton") else list(motions)
     if not motions:
@@ -268,9 +282,14 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
         raise OutputError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
     if kind == ".mp4" and not ffmpeg_available():
         raise OutputError(f"{path}: writing MP4 needs ffmpeg on PATH, which is not installed; write .gif instead")
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
     size = (int(size[0]), int(size[1]))
     if size[0] < 32 * len(motions) or size[1] < 32:
         raise OutputError(f"{path}: picture size {size[0]}x{size[1]} is too small")
+    if fps is not None and not fps > 0:
+        raise OutputError(f"{path}: fps must be positive, got {fps}")
     labels = list(labels) if labels is not None else [_label(m, k) for k, m in enumerate(motions)]
     if len(labels) != len(motions):
         raise ValueError(f"{len(labels)} labels for {len(motions)} motions")
@@ -337,12 +356,11 @@ def _mp4_bytes(pictures, rate, size, path) -> bytes:
         try:
             for picture in pictures:
                 process.stdin.write(picture.tobytes())
-        except BrokenPipeError:
+        except BrokenPipeError:  # ffmpeg stopped early; its message says why
             pass
-        finally:
-            process.stdin.close()
-            message = process.stderr.read().decode(errors="replace").strip()
-            process.wait()
+        process.stdin.close()
+        message = process.stderr.read().decode(errors="replace").strip()
+        process.wait()
         if process.returncode != 0 or not target.is_file():
             raise OutputError(f"{path}: ffmpeg failed: {message or f'exit code {process.returncode}'}")
         return target.read_bytes()
