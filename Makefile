@@ -6,7 +6,7 @@ BLENDER_VENV ?= .venv-blender
 OUT ?= out
 FIX := data/fixtures
 
-.PHONY: install demo test test-blender bench lint clean
+.PHONY: install demo test test-blender bench clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -26,7 +26,10 @@ demo: install
 	$(MS) distance $(WALK) $(HOP) --frames 1:
 	$(MS) align $(WALK) $(HOP) --frames 1: -o $(OUT)/hop_on_walk.bvh --warp $(OUT)/hop_on_walk_warp.json --force
 	$(MS) blend $(WALK) $(HOP) --range 1: -w 0.25 -w 0.5 -w 0.75 -o $(OUT)/walk_hop_{w}.bvh --force
-	$(MS) close $(FIX)/cmu_12_01_walk.bvh --range 1: -o $(OUT)/walk_loop.bvh --report $(OUT)/walk_loop.json --force
+	$(MS) close $(FIX)/cmu_12_01_walk.bvh --range 1: -o $(OUT)/walk_loop.bvh --report $(OUT)/walk_loop.json \
+		--plot $(OUT)/walk_loop.png --force
+	$(MS) render $(WALK) --compare $(OUT)/walk_hop_0.5.bvh --compare $(HOP) --frames 1:480 --size 960x360 \
+		-o $(OUT)/walk_blend_hop.gif --force
 	@echo "demo outputs are in $(OUT)/"
 
 test: install
@@ -42,11 +45,12 @@ test-blender: install $(BLENDER_VENV)/.installed
 	MOCAPSHAPE_BLENDER_PYTHON=$(BLENDER_VENV)/bin/python $(PY) -m pytest -q -m blender
 
 bench: install
-	$(PY) -m pip install --quiet -e '.[test,bench]'
+	$(PY) -m pip install --quiet -e '.[test,dask,bench]'
 	$(PY) bench/bench_parse.py
 	$(PY) bench/bench_align.py
 	$(PY) bench/bench_close.py
 	$(PY) bench/bench_batch.py
+	$(PY) bench/bench_render.py
 
 clean:
 	rm -rf $(VENV) $(BLENDER_VENV) $(OUT) .pytest_cache
