@@ -335,16 +335,22 @@ def align(reference, moving, output, warp_path, as_json, force, plot_path, **opt
     aligned, frames_of_moving, pair = align_time(first, second, settings)
     report = warp_report(first, second, frames_of_moving, pair, settings)
     write_bvh(aligned, output)
-    if warp_path:
-        atomic_write(warp_path, json.dumps(report, indent=2) + "\n")
-    if plot_path:
-        from .plots import plot_warp
-        plot_warp(report, plot_path)
+    _finish(report, warp_path, plot_path and "plot_warp", plot_path, as_json,
+            f"aligned {moving} onto {reference}: {aligned.frame_count} frames at {aligned.fps:.6g} fps; "
+            f"distance {pair.unaligned:.4f} before, {pair.forward.distance:.4f} after")
+
+
+def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summary: str) -> None:
+    """Write the JSON report and the plot if asked; print the report (--json) or the one-line summary (stderr)."""
+    if report_path:
+        atomic_write(report_path, json.dumps(report, indent=2) + "\n")
+    if plot_name:
+        from . import plots
+        getattr(plots, plot_name)(report, plot_path)
     if as_json:
         click.echo(json.dumps(report, indent=2))
     else:
-        stderr.print(f"aligned {moving} onto {reference}: {aligned.frame_count} frames at {aligned.fps:.6g} fps; "
-                     f"distance {pair.unaligned:.4f} before, {pair.forward.distance:.4f} after")
+        stderr.print(summary)
 
 
 @cli.command(epilog=EXIT_CODES_HELP)
@@ -414,17 +420,10 @@ def close_command(source, output, root, up, keep_last, tolerance, max_iterations
                         max_iterations=max_iterations, keep_last=keep_last)
     report = {"source": source, "output": output, "root": root, **result.report()}
     write_bvh(result.motion, output)
-    if report_path:
-        atomic_write(report_path, json.dumps(report, indent=2) + "\n")
-    if plot_path:
-        from .plots import plot_close
-        plot_close(report, plot_path)
-    if as_json:
-        click.echo(json.dumps(report, indent=2))
-    else:
-        stderr.print(f"closed {source} in {result.iterations} iterations: largest joint gap "
-                     f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
-                     f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames")
+    _finish(report, report_path, plot_path and "plot_close", plot_path, as_json,
+            f"closed {source} in {result.iterations} iterations: largest joint gap "
+            f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
+            f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames")
     if not result.converged:
         raise _Failure(f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
                        "iterations (the output was written; see the report)", 1)
