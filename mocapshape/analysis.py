@@ -100,7 +100,11 @@ def motion_curve(motion: Motion, settings: Settings, skeleton=None) -> MotionCur
         raise MotionDataError(f"{motion.source}: needs at least two frames, has {motion.frame_count}")
     curve = GroupCurve(motion.positions(), motion.rotations())
     weights = np.repeat(factor_weights(skeleton or motion.skeleton, settings), 3)
-    return MotionCurve(motion, curve, weights, srv_transform(curve, weights))
+    with np.errstate(all="ignore"):
+        q = srv_transform(curve, weights)
+    if not np.all(np.isfinite(q)):
+        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
+    return MotionCurve(motion, curve, weights, q)
 
 
 def check_same_skeleton(a: Motion, b: Motion) -> None:
@@ -160,15 +164,19 @@ def align_time(reference: Motion, moving: Motion, settings: Settings):
     frames_of_moving = pair.forward.warp(np.arange(reference.frame_count) / (reference.frame_count - 1))
     frames_of_moving = frames_of_moving * (moving.frame_count - 1)
     retimed = sample(b.curve, frames_of_moving)
-    aligned = moving.with_pose(retimed.positions, retimed.rotations, frame_time=reference.frame_time)
+    aligned = moving.with_pose(retimed.positions, retimed.rotations, frame_time=reference.frame_time,
+                               reference_frames=np.rint(frames_of_moving))
     return aligned, frames_of_moving, pair
 
 
 def read_joint_weights(path) -> dict:
     """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
-    text = Path(path).read_text() if Path(path).is_file() else None
-    if text is None:
+    if not Path(path).is_file():
         raise InputNotFoundError(f"{path}: no such joint-weights file")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise MotionDataError(f"{path}: a joint-weights file must be UTF-8 text (JSON or lines 'joint,weight')") from None
     if text.lstrip().startswith("{"):
         try:
             weights = json.loads(text)

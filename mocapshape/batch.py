@@ -28,15 +28,17 @@ from . import elastic
 from .analysis import REPORT_VERSION, Settings, compare, motion_curve, per_joint
 from .bvh import read_bvh
 from .elastic import Warp, elastic_distance, warp_cost
-from .errors import InputNotFoundError, MocapshapeError, MotionDataError, SkeletonMismatchError
+from .errors import InputNotFoundError, MocapshapeError, MotionDataError, OutputError, SkeletonMismatchError
 
 
 
 class BatchInputError(MotionDataError):
     """Some inputs of a batch cannot be used; ``problems`` lists (path, message) for each."""
 
-    def __init__(self, problems):
+    def __init__(self, problems, codes=()):
         self.problems = problems
+        # every input missing: 66 (EX_NOINPUT) like a single missing file; otherwise bad data, 65
+        self.exit_code = 66 if codes and all(code == 66 for code in codes) else 65
         lines = "; ".join(message for _, message in problems[:5])
         more = f" (and {len(problems) - 5} more)" if len(problems) > 5 else ""
         hint = "; fix them or pass --skip-bad" if len(problems) > 1 else ""
@@ -54,11 +56,12 @@ class Entry:
 
 def collect_inputs(items, list_file=None, label_pattern=None) -> list[Entry]:
     """Expand files, folders (recursively, ``*.bvh``) and glob patterns, plus lines of ``list_file``
-    (``path`` or ``path<TAB or ,>label``; relative paths are relative to the list file). Files keep the order given,
-    folders and patterns expand sorted; duplicates are dropped.
+    (``path`` or ``path<TAB or ,>label``; relative paths are relative to the list file). Files keep the order given;
+    folders and patterns expand sorted, and add a file they have already added only once.
     ``label_pattern`` is a regular expression searched in each file name; its first group (or group ``label``) is
     the label."""
-    found = {}
+    found = []  # (path, label); files named twice stay twice, folders and patterns add each file once
+    expanded = set()
     for item in items:
         path = Path(item)
         if path.is_dir():
@@ -69,11 +72,19 @@ def collect_inputs(items, list_file=None, label_pattern=None) -> list[Entry]:
             matches = sorted(glob.glob(item, recursive=True))
             if not matches:
                 raise InputNotFoundError(f"{item}: no file matches this pattern")
+        explicit = matches == [item]
         for match in matches:
-            found.setdefault(match, None)
+            if explicit or match not in expanded:
+                found.append((match, None))
+                expanded.add(match)
     if list_file:
-        found.update(_read_list(list_file))
-    entries = [Entry(path, label) for path, label in found.items()]
+        position = {path: k for k, (path, _) in enumerate(found)}
+        for path, label in _read_list(list_file).items():
+            if path in position:
+                found[position[path]] = (path, label)  # the list labels a file also named or expanded
+            else:
+                found.append((path, label))
+    entries = [Entry(path, label) for path, label in found]
     if label_pattern:
         pattern = re.compile(label_pattern)
         entries = [Entry(e.path, e.label if e.label is not None else _label_from(pattern, e.path)) for e in entries]
@@ -119,22 +130,24 @@ def _cache_key(data: bytes, settings: Settings, frame_range, weights: np.ndarray
     return digest.hexdigest()[:32]
 
 
-def prepare_all(entries, settings: Settings, *, frame_range=None, cache_dir=None, skip_bad=False):
+def prepare_all(entries, settings: Settings, *, frame_range=None, cache_dir=None, skip_bad=False, strict=False,
+                warnings=None):
     """Read and transform every file once. Returns (prepared, kept entries, coordinate weights, skeleton, skipped).
 
     Weights come from the first readable file's skeleton; a file whose skeleton differs, or that cannot be read, is
     a problem: all problems are collected first, then either raised together (before any pair work) or, with
     ``skip_bad``, reported as skipped.
     """
-    motions, problems = [], []
+    motions, problems, codes = [], [], []
     for entry in entries:
         try:
-            motion = read_bvh(entry.path, warnings=[])
+            motion = read_bvh(entry.path, strict=strict, warnings=warnings if warnings is not None else [])
             motions.append((entry, motion.frames(*frame_range) if frame_range else motion))
         except MocapshapeError as error:
             problems.append((entry.path, str(error)))
+            codes.append(error.exit_code)
     if not motions:
-        raise BatchInputError(problems or [("", "no inputs")])
+        raise BatchInputError(problems or [("", "no inputs")], codes)
     reference = motions[0][1]
     weights = motion_curve(reference, settings).coordinate_weights
     prepared, kept = [], []
@@ -147,10 +160,13 @@ def prepare_all(entries, settings: Settings, *, frame_range=None, cache_dir=None
             prepared.append(_prepare_one(entry.path, motion, settings, reference.skeleton, frame_range, weights,
                                          cache_dir))
             kept.append(entry)
+        except OutputError:
+            raise  # the cache folder, not this input, is at fault
         except MocapshapeError as error:
             problems.append((entry.path, str(error)))
+            codes.append(error.exit_code)
     if problems and not skip_bad:
-        raise BatchInputError(problems)
+        raise BatchInputError(problems, codes)
     skipped = [{"file": path, "error": message} for path, message in problems]
     return prepared, kept, weights, reference.skeleton, skipped
 
@@ -163,10 +179,13 @@ def _prepare_one(path, motion, settings, skeleton, frame_range, weights, cache_d
     if cached.is_file():
         return Prepared(path, np.load(cached), motion.frame_count)
     q = motion_curve(motion, settings, skeleton=skeleton).q
-    Path(cache_dir).mkdir(parents=True, exist_ok=True)
     temporary = cached.with_suffix(f".{os.getpid()}.tmp.npy")
-    np.save(temporary, q)
-    os.replace(temporary, cached)
+    try:
+        Path(cache_dir).mkdir(parents=True, exist_ok=True)
+        np.save(temporary, q)
+        os.replace(temporary, cached)
+    except OSError as error:
+        raise OutputError(f"{cache_dir}: cannot write the cache ({error.strerror})") from None
     return Prepared(path, q, motion.frame_count)
 
 
@@ -256,9 +275,11 @@ class PairLog:
         self.path, self.header, self.done = Path(path), header, {}
         if resume:
             self.done = self._read()
-            self.stream = open(self.path, "a", encoding="utf-8")
-        else:
-            self.stream = open(self.path, "w", encoding="utf-8")
+        try:
+            self.stream = open(self.path, "a" if resume else "w", encoding="utf-8")
+        except OSError as error:
+            raise OutputError(f"{self.path}: cannot write the pair log ({error.strerror})") from None
+        if not resume:
             self._write(header)
 
     def _read(self) -> dict:
@@ -299,13 +320,14 @@ class PairLog:
 
 def distance_report(entries, settings: Settings = Settings(), *, frame_range=None, reference=None, jobs=1,
                     scheduler=None, jsonl=None, resume=False, cache_dir=None, skip_bad=False, nearest=0,
-                    on_progress=None) -> dict:
+                    strict=False, warnings=None, on_progress=None) -> dict:
     """The distance report of a batch (see the module docstring); ``reference`` (an Entry) compares one against
     all instead of all pairs. ``on_progress(done, total)`` is called as pairs finish."""
     entries = [e if isinstance(e, Entry) else Entry(str(e)) for e in entries]
     everything = ([reference] if reference else []) + entries
     prepared, kept, weights, skeleton, skipped = prepare_all(everything, settings, frame_range=frame_range,
-                                                             cache_dir=cache_dir, skip_bad=skip_bad)
+                                                             cache_dir=cache_dir, skip_bad=skip_bad, strict=strict,
+                                                             warnings=warnings)
     if reference and (not kept or kept[0] != reference):
         raise MotionDataError(f"{reference.path}: the reference cannot be used")
     files = [p.path for p in prepared]

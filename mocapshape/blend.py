@@ -2,7 +2,9 @@
 
 ``alpha(s) = R^-1((1 - s) R(c0) + s R(c1 o phi*))`` with phi* the optimal warp of c1 onto c0 (identity when
 alignment is off), started at the group geodesic ``exp(s log(c1(0) c0(0)^-1)) c0(0)``. The SRVs live on c0's frame
-grid.
+grid subdivided r times (each frame interval split in r), with r just large enough that the grid is at least as fine
+as c1's frames where phi* runs fastest: so no frame of c1 is lost, and c0 is unchanged (a piecewise geodesic curve is
+the same curve on a finer grid).
 
 Timing rule (a design choice, as in registration-curve blending): the timing is interpolated too. The pose the
 blend has at c0's parameter theta is shown at ``(1 - s) theta + s phi*(theta)`` of the blend's own time line, and
@@ -26,15 +28,21 @@ from .motion import Motion
 from .srv import srv_inverse, srv_transform
 
 
+MAX_SUBDIVISION = 8
+
+
 @dataclass(frozen=True, eq=False)
 class BlendPlan:
-    """What every weight of a blend shares: both SRVs on the first motion's grid and the warp used."""
+    """What every weight of a blend shares: both curves and SRVs on the (subdivided) grid, and the warp used."""
 
     first: MotionCurve
     second: Motion
+    first_fine: GroupCurve
+    q_first_fine: np.ndarray
     second_on_first: GroupCurve
     q_second_on_first: np.ndarray
     warp: Warp
+    subdivision: int
 
 
 def plan_blend(first: Motion, second: Motion, settings: Settings) -> BlendPlan:
@@ -45,9 +53,14 @@ def plan_blend(first: Motion, second: Motion, settings: Settings) -> BlendPlan:
     warp = elastic_distance(a.q, b.q, a.coordinate_weights, max_step=settings.max_step,
                             coarse_to_fine=settings.coarse_to_fine, band=settings.band).warp if settings.align \
         else Warp.identity()
-    theta = np.arange(first.frame_count) / (first.frame_count - 1)
-    on_first = sample(b.curve, warp(theta) * (second.frame_count - 1))
-    return BlendPlan(a, second, on_first, srv_transform(on_first, a.coordinate_weights), warp)
+    pieces = first.frame_count - 1
+    fastest = float(np.max(np.diff(warp.phi) / np.maximum(np.diff(warp.t), 1e-300)))
+    subdivision = int(np.clip(np.ceil(fastest * (second.frame_count - 1) / pieces), 1, MAX_SUBDIVISION))
+    fine = np.arange(pieces * subdivision + 1) / (pieces * subdivision)
+    first_fine = sample(a.curve, fine * pieces)
+    on_first = sample(b.curve, warp(fine) * (second.frame_count - 1))
+    return BlendPlan(a, second, first_fine, np.repeat(a.q, subdivision, axis=0), on_first,
+                     srv_transform(on_first, a.coordinate_weights), warp, subdivision)
 
 
 def blend_series(first: Motion, second: Motion, weights, settings: Settings = Settings(), *,
@@ -61,8 +74,8 @@ def blend_series(first: Motion, second: Motion, weights, settings: Settings = Se
 
 def _blend_one(plan: BlendPlan, weight: float, frames: int | None, frame_time: float | None) -> Motion:
     first = plan.first.motion
-    a, b = plan.first.curve, plan.second_on_first
-    q = (1 - weight) * plan.first.q + weight * plan.q_second_on_first
+    a, b = plan.first_fine, plan.second_on_first
+    q = (1 - weight) * plan.q_first_fine + weight * plan.q_second_on_first
     start = GroupCurve(a.positions[:1] + weight * (b.positions[:1] - a.positions[:1]),
                        so3.geodesic(a.rotations[:1], b.rotations[:1], weight))
     curve = srv_inverse(q, start, plan.first.coordinate_weights)
@@ -72,6 +85,7 @@ def _blend_one(plan: BlendPlan, weight: float, frames: int | None, frame_time: f
     theta = np.arange(curve.frame_count) / (curve.frame_count - 1)
     shown_at = (1 - weight) * theta + weight * plan.warp(theta)  # strictly increasing: warp slopes are positive
     output_times = np.linspace(0, 1, count)
-    if weight != 0 or count != curve.frame_count:
-        curve = sample(curve, np.interp(output_times, shown_at, theta) * (curve.frame_count - 1))
-    return first.with_pose(curve.positions, curve.rotations, frame_time=step)
+    parameters = np.interp(output_times, shown_at, theta)
+    curve = sample(curve, parameters * (curve.frame_count - 1))
+    return first.with_pose(curve.positions, curve.rotations, frame_time=step,
+                           reference_frames=np.rint(parameters * (first.frame_count - 1)))

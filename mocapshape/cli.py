@@ -9,6 +9,7 @@ import os
 import sys
 
 import click
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
@@ -38,7 +39,9 @@ class _Failure(click.ClickException):
 class _Group(click.Group):
     def invoke(self, ctx):
         try:
-            return super().invoke(ctx)
+            # overflow in absurd inputs is caught by explicit finiteness checks, not printed as numpy warnings
+            with np.errstate(all="ignore"):
+                return super().invoke(ctx)
         except MocapshapeError as error:
             raise _Failure(str(error), error.exit_code) from None
 
@@ -201,9 +204,10 @@ def settings_from(options: dict, align: bool = True) -> Settings:
               "before any work.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @plot_option
+@force_option
 @analysis_options
 def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_json, as_csv, output, jsonl, resume,
-             cache_dir, jobs, scheduler, dask, skip_bad, quiet, plot_path, **options):
+             cache_dir, jobs, scheduler, dask, skip_bad, quiet, plot_path, force, **options):
     """Elastic (reparametrization-invariant) distances between motions of one skeleton.
 
     INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
@@ -219,12 +223,17 @@ def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
-    check_outputs([output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []))
+    check_outputs([output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []),
+                  force=force)
+    notes = []
     with _progress(quiet) as advance:
         report = distance_report(
             entries, settings_from(options, align=not no_align), frame_range=options["frames"],
             reference=Entry(reference) if reference else None, jobs=jobs, scheduler=scheduler or dask, jsonl=jsonl,
-            resume=resume, cache_dir=cache_dir, skip_bad=skip_bad, nearest=nearest, on_progress=advance)
+            resume=resume, cache_dir=cache_dir, skip_bad=skip_bad, nearest=nearest, strict=options["strict"],
+            warnings=notes, on_progress=advance)
+    for note in notes:
+        stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
     if plot_path:
@@ -371,6 +380,8 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
                    "it must contain {w}).")
 def blend(first, second, weights, output, no_align, frame_count, fps, frame_range, strict, force, plot_path):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
+    if len(set(weights)) != len(weights):
+        raise click.UsageError("a --weight is given twice")
     if len(weights) > 1 and "{w}" not in output:
         raise click.UsageError("with several --weight values, -o must contain {w}, e.g. blend_{w}.bvh")
     if plot_path and len(weights) > 1 and "{w}" not in plot_path:
@@ -439,11 +450,11 @@ class Size(click.ParamType):
             return value
         try:
             width, height = (int(part) for part in str(value).lower().split("x"))
-            if width < 32 or height < 32:
+            if not (32 <= width <= 8192 and 32 <= height <= 8192):
                 raise ValueError
             return width, height
         except ValueError:
-            self.fail(f"{value!r} is not a size like 640x480 (at least 32x32)", param, ctx)
+            self.fail(f"{value!r} is not a size like 640x480 (32 to 8192 pixels each way)", param, ctx)
 
 
 @cli.command(epilog=EXIT_CODES_HELP)

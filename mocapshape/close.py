@@ -76,7 +76,7 @@ def closure_error_and_gradient(u, weights, position_count, closed):
     gap_rotation = so3.log(total)  # (J, 3)
     reversed_transposes = np.swapaxes(factors[::-1], -1, -2)
     suffix_transposed = cumulative_product(reversed_transposes)  # [k] = (E_{N-1} ... E_{N-1-k})^T
-    suffix = np.concatenate([suffix_transposed[n - 2::-1], np.broadcast_to(np.eye(3), (1,) + total.shape)])
+    suffix = np.concatenate([suffix_transposed[:n - 1][::-1], np.broadcast_to(np.eye(3), (1,) + total.shape)])
     pulled_back = np.einsum("njab,jb->nja", suffix, gap_rotation)  # S_i^T log R (suffix holds S_i^T)
     rotation_weights = weights[split:].reshape(-1, 3)
     step_gradient = np.empty_like(u)
@@ -165,7 +165,8 @@ def close_loop(motion: Motion, *, root: str = "travel", up: int | None = None, t
     curve = srv_inverse(u, prepared.curve.frames(slice(0, 1)), weights)
     if not keep_last:
         curve = curve.frames(slice(0, -1))
-    closed_motion = motion.with_pose(curve.positions, curve.rotations)
+    closed_motion = motion.with_pose(curve.positions, curve.rotations,
+                                     reference_frames=np.arange(curve.frame_count))
     names = factor_names(skeleton)
     labels = names[:count] + names[count:]
 

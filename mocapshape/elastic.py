@@ -232,7 +232,8 @@ def _solve(q0, q1, weights, max_step, band, coarse_to_fine):
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
     bands = [full]
     if coarse_to_fine and (n0 + 1) * (n1 + 1) > FULL_TABLE_CELLS and min(n0, n1) > 4 * max_step:
-        coarse_step = min(max_step, COARSE_MAX_STEP)
+        # fewer slopes on coarse levels, unless the frame counts differ so much that they need the steep ones
+        coarse_step = max_step if max(n0, n1) > 0.5 * COARSE_MAX_STEP * min(n0, n1) else min(max_step, COARSE_MAX_STEP)
         coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), weights, coarse_step, band, coarse_to_fine)
         bands.insert(0, _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band))
     for lower, upper in bands:

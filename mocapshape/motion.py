@@ -66,7 +66,9 @@ class Motion:
         """The motion restricted to frames ``start:stop`` (Python slice semantics)."""
         values = self.channel_values[start:stop]
         if len(values) == 0:
-            raise MotionDataError(f"frame range {start}:{stop} of a {self.frame_count}-frame motion is empty")
+            where = f"{self.source}: " if self.source else ""
+            raise MotionDataError(f"{where}frame range {start}:{'' if stop is None else stop} of a "
+                                  f"{self.frame_count}-frame motion is empty")
         return replace(self, channel_values=values)
 
     def _columns(self, joint: int, names: tuple[str, ...]) -> list[tuple[int, int]]:
@@ -103,28 +105,34 @@ class Motion:
     ) -> "Motion":
         """A new motion of this skeleton with the given positions (frames, P, 3) and rotations (frames, R, 3, 3).
 
-        Euler angles are chosen continuous over frames; the first frame's triple is the one nearest this motion's
-        frame ``reference_frames[0]`` (default frame 0), so results stay close to the source's own angle ranges.
+        Euler angles are in each joint's own order and continuous over frames (no 360-degree jumps). With
+        ``reference_frames`` (one frame index of this motion per new frame) each frame's Euler triple is the one
+        nearest this motion's at that frame (so unchanged rotations come back as the same angles, up to multiples
+        of 360 degrees); without, the first frame's triple is nearest this motion's frame 0 and the rest follow the
+        previous frame.
         """
         frames = len(rotations)
         skeleton = self.skeleton
         values = np.zeros((frames, skeleton.channel_count))
-        reference_row = self.channel_values[0 if reference_frames is None else int(reference_frames[0])]
+        source = self.channel_values[np.asarray(reference_frames, int)] if reference_frames is not None else None
+        first_row = self.channel_values[0] if source is None else source[0]
         for slot, joint in enumerate(skeleton.position_joints):
             for column, axis in self._columns(joint, POSITION_CHANNELS):
                 values[:, column] = positions[:, slot, axis]
         for slot, joint in enumerate(skeleton.rotation_joints):
             columns = [column for column, _ in self._columns(joint, ROTATION_CHANNELS)]
             order = skeleton.rotation_order(joint)
-            reference = np.radians(reference_row[columns])
+            reference = np.radians(first_row[columns])
             if len(order) == 3 and len(set(order)) == 3:
-                angles = so3.to_euler(order, rotations[:, slot], reference=reference)
+                branches = None if source is None else np.radians(source[:, columns])
+                angles = so3.to_euler(order, rotations[:, slot], reference=reference, branch_reference=branches)
             elif len(order) == 1:
                 angles = _single_axis_angles(order, rotations[:, slot], reference)
             else:
                 raise MotionDataError(
-                    f"joint {skeleton.joint_names[joint]!r} has rotation channels {order!r}; only joints with "
-                    "one or three distinct rotation axes can be written from computed rotations"
+                    f"{self.source or 'motion'}: joint {skeleton.joint_names[joint]!r} has rotation channels "
+                    f"{order!r}; only joints with one or three distinct rotation axes can be written from computed "
+                    "rotations"
                 )
             values[:, columns] = np.degrees(angles)
         return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)

@@ -52,10 +52,15 @@ def _umask() -> int:
 
 
 def check_outputs(outputs, inputs, *, force: bool = False) -> None:
-    """Refuse to write an output over one of the inputs unless ``force``."""
+    """Before any work: refuse outputs whose folder does not exist, and outputs over an input unless ``force``."""
     resolved_inputs = {Path(p).resolve() for p in inputs if str(p) != "-"}
     for output in outputs:
         if output is None or str(output) == "-":
             continue
+        folder = Path(output).parent
+        if not folder.is_dir():
+            raise OutputError(f"{output}: cannot write, folder {folder} does not exist")
+        if Path(output).is_dir():
+            raise OutputError(f"{output}: is a folder, not a file name")
         if Path(output).resolve() in resolved_inputs and not force:
-            raise OutputError(f"{output}: would overwrite an input file; choose another -o or pass --force")
+            raise OutputError(f"{output}: would overwrite an input file; choose another output or pass --force")

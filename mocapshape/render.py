@@ -41,7 +41,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from PIL import Image
 
-from .errors import OutputError
+from .errors import MotionDataError, OutputError
 from .output import atomic_write
 
 GIF_MAX_FPS = 50.0
@@ -158,6 +158,8 @@ def fit_cameras(motions, size=(640, 480)) -> list[Camera]:
 
 
 def _fit(positions, up, names, size):
+    if not all(np.all(np.isfinite(p)) and np.abs(p).max(initial=0) < 1e150 for p in positions):
+        raise MotionDataError("joint positions are too large or not finite to draw")
     right, screen_up = _view(positions, up, names)
     _, panels = _layout(size, len(positions))
     clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up).reshape(-1, 3)]) for p in positions]

@@ -10,6 +10,8 @@ Conventions
 Public functions: hat, exp, log, axis_rotation, from_euler, to_euler, geodesic.
 """
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -78,7 +80,8 @@ def from_euler(order: str, angles: np.ndarray) -> np.ndarray:
     return result
 
 
-def to_euler(order: str, matrix: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+def to_euler(order: str, matrix: np.ndarray, reference: np.ndarray | None = None,
+             branch_reference: np.ndarray | None = None) -> np.ndarray:
     """Euler angles (frames, 3) in radians of the rotations ``matrix`` (frames, 3, 3) in a three-axis ``order``.
 
     A rotation has two Euler triples, ``(a, b, c)`` and ``(a + pi, pi - b, c + pi)``, each up to multiples of 2 pi.
@@ -86,26 +89,58 @@ def to_euler(order: str, matrix: np.ndarray, reference: np.ndarray | None = None
     gimbal lock); frame 0 is matched to ``reference`` (3,) when given, else the triple with ``|b| <= pi/2`` is used.
     Vectorized: the branch choice is the same from either branch (the map between them is an isometry of the angle
     torus), so branch parities are a cumulative sum.
+    ``branch_reference`` (frames, 3), e.g. the source motion's angles at the corresponding frames, instead picks in
+    each frame the branch nearest it (so the result keeps the source's conventions where the source jumps between
+    branches); multiples of 2 pi are still chosen continuous.
     """
     if len(order) != 3 or len(set(order)) != 3:
         raise ValueError(f"to_euler needs three distinct axes, got {order!r}")
     matrix = np.asarray(matrix, dtype=float)
     if len(matrix) == 0:
         return np.zeros((0, 3))
-    first = Rotation.from_matrix(matrix, assume_valid=True).as_euler(order.upper(), degrees=False)
+    with warnings.catch_warnings():  # scipy warns at gimbal lock; such frames are re-split below
+        warnings.simplefilter("ignore")
+        first = Rotation.from_matrix(matrix, assume_valid=True).as_euler(order.upper(), degrees=False)
     second = first + np.array([np.pi, 0.0, np.pi])
     second[:, 1] = np.pi - first[:, 1]
     distance_same = _torus_distance(first[1:], first[:-1])
     distance_flip = _torus_distance(second[1:], first[:-1])
     flips = np.concatenate(([0], np.cumsum(distance_flip < distance_same)))
-    if reference is not None:
+    if branch_reference is not None:
+        flips = (_torus_distance(second, branch_reference) < _torus_distance(first, branch_reference)).astype(int)
+    elif reference is not None:
         start_flip = _torus_distance(second[:1], reference[None]) < _torus_distance(first[:1], reference[None])
         flips = flips + int(start_flip[0])
     chosen = np.where((flips % 2 == 1)[:, None], second, first)
     unwrapped = np.unwrap(chosen, axis=0)
     if reference is not None:
         unwrapped += 2 * np.pi * np.round((reference - unwrapped[0]) / (2 * np.pi))
-    return unwrapped
+    return _resplit_gimbal_lock(order, matrix, unwrapped, reference)
+
+
+def _resplit_gimbal_lock(order, matrix, angles, reference):
+    """At gimbal lock (middle angle +-pi/2) only a +- c is determined; keep c from the previous frame (or the
+    reference) and put the rest into a, so locked frames do not spike. Loops over the locked frames only."""
+    locked = np.flatnonzero(np.abs(np.cos(angles[:, 1])) < 1e-6)
+    for k in locked:
+        previous = angles[k - 1] if k > 0 else reference
+        if previous is None:
+            continue
+        options = []
+        for sign in (1.0, -1.0):
+            candidate = angles[k].copy()
+            candidate[0] += sign * (angles[k, 2] - previous[2])
+            candidate[2] = previous[2]
+            candidate[0] += 2 * np.pi * np.round((previous[0] - candidate[0]) / (2 * np.pi))
+            error = np.abs(from_euler(order, candidate) - matrix[k]).max()
+            options.append((error, _torus_distance(candidate, previous), sign, candidate))
+        best = min(options, key=lambda option: (option[0] > 1e-9, option[1]))
+        if best[0] < 1e-6:
+            angles[k] = best[3]
+            if k + 1 < len(angles):  # keep what follows continuous with the re-split frame
+                tail = np.unwrap(np.concatenate([angles[k:k + 1], angles[k + 1:]]), axis=0)
+                angles[k + 1:] = tail[1:]
+    return angles
 
 
 def _torus_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:

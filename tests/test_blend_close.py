@@ -54,6 +54,17 @@ def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_an
     assert np.mean(gaps) < 0.05 and np.max(gaps) < 0.5
 
 
+def test_blend_weight_one_keeps_every_frame_of_a_faster_second_motion():
+    """Walk onto hop: the warp runs up to several hop frames per walk frame; the subdivided grid loses none."""
+    walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh").frames(1, None)
+    hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh").frames(1, None)
+    blended = blend_series(walk, hop, [1.0])[0]
+    reference = sample(GroupCurve(hop.positions(), hop.rotations()),
+                       np.linspace(0, hop.frame_count - 1, blended.frame_count))
+    gaps = np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference.rotations, -1, -2)), axis=-1)
+    assert np.percentile(gaps, 99) < 0.005 and np.median(gaps) < 1e-9
+
+
 def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and_run):
     walk, run_ = walk_and_run
     for blended in blend_series(walk, run_, [0.25, 0.5, 0.75]):
@@ -130,6 +141,14 @@ def test_closed_loop_has_no_seam_jump_when_repeated():
     steps = joint_steps(repeated)
     typical = np.percentile(joint_steps(motion), 99, axis=0)
     assert np.all(steps[-1] <= np.maximum(typical, 1e-9))
+
+
+def test_close_a_two_frame_motion(tmp_path):
+    out = tmp_path / "two.bvh"
+    result = run("close", FIXTURES / "cmu_12_01_walk.bvh", "--range", "1:3", "-o", out, "--keep-last")
+    assert result.exit_code == 0, result.stderr
+    rotations = read_bvh(out).rotations()
+    np.testing.assert_allclose(rotations[1], rotations[0], atol=1e-6)
 
 
 def test_an_already_closed_motion_comes_back_unchanged():

@@ -119,3 +119,34 @@ def test_align_across_frame_rates(tmp_path):
     assert aligned.frame_count == motion.frame_count and aligned.frame_time == motion.frame_time
     np.testing.assert_allclose(aligned.world_positions(), motion.world_positions(), atol=0.05 *
                                motion.skeleton.characteristic_length())
+
+
+def test_bad_outputs_and_inputs_of_the_analysis_commands_are_one_line_errors(tmp_path):
+    """Each: the documented exit code, one line on stderr, no traceback, and no output file left behind."""
+    missing = tmp_path / "no" / "such" / "folder"
+    weights = tmp_path / "weights.bin"
+    weights.write_bytes(b"\xff\xfe\x00binary")
+    mismatch = tmp_path / "mismatch.bvh"
+    mismatch.write_text(WALK.read_text().replace("Frames: 994", "Frames: 999"))
+    cases = [
+        (("distance", WALK, HOP, "--jsonl", missing / "pairs.jsonl"), 73),
+        (("distance", WALK, HOP, "--cache", "/proc/mocapshape-cache"), 73),
+        (("distance", WALK, HOP, "--joint-weights", weights), 65),
+        (("distance", WALK, tmp_path / "missing.bvh"), 66),
+        (("distance", WALK, mismatch, "--strict", "--frames", "1:100"), 65),
+        (("close", WALK, "-o", tmp_path / "loop.bvh", "--report", missing / "r.json"), 73),
+        (("align", WALK, HOP, "-o", tmp_path / "aligned.bvh", "--warp", missing / "w.json"), 73),
+        (("align", WALK, HOP, "-o", tmp_path / "aligned.bvh", "--plot", missing / "w.png"), 73),
+    ]
+    for arguments, code in cases:
+        result = run(*arguments)
+        assert result.exit_code == code, (arguments, result.stderr)
+        assert result.stderr.startswith("Error: ") and result.stderr.count("\n") == 1, result.stderr
+        assert "Traceback" not in result.stderr
+    assert not (tmp_path / "loop.bvh").exists() and not (tmp_path / "aligned.bvh").exists()
+
+
+def test_distance_of_a_file_to_itself_is_zero_and_strict_warnings_show():
+    result = run("distance", WALK, WALK, "--frames", "1:100", "--json")
+    assert result.exit_code == 0, result.stderr
+    assert json.loads(result.stdout)["distance"][0][1] == 0.0

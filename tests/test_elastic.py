@@ -123,14 +123,21 @@ def test_coarse_to_fine_is_within_one_percent_of_the_full_table():
     settings = Settings()
     a, b = motion_curve(first, settings), motion_curve(second, settings)
     full = elastic_distance(a.q, b.q, a.coordinate_weights, coarse_to_fine=False).distance
+    assert (first.frame_count + 1) * (second.frame_count + 1) > elastic.FULL_TABLE_CELLS  # banded by default
     banded = elastic_distance(a.q, b.q, a.coordinate_weights, coarse_to_fine=True).distance
-    assert (first.frame_count + 1) * (second.frame_count + 1) > elastic.FULL_TABLE_CELLS / 2
-    elastic.FULL_TABLE_CELLS, saved = 1000, elastic.FULL_TABLE_CELLS  # force the banded path on this size
-    try:
-        banded = elastic_distance(a.q, b.q, a.coordinate_weights, coarse_to_fine=True).distance
-    finally:
-        elastic.FULL_TABLE_CELLS = saved
     assert full <= banded <= 1.01 * full
+
+
+def test_coarse_to_fine_handles_frame_counts_five_times_apart():
+    """A walk against a copy of itself at a fifth of the frames: the coarse levels need the steep slopes too."""
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
+    short = type(motion)(motion.skeleton, motion.channel_values[::5], motion.frame_time * 5, "short.bvh")
+    settings = Settings()
+    a, b = motion_curve(motion, settings), motion_curve(short, settings)
+    for q0, q1 in ((a.q, b.q), (b.q, a.q)):
+        full = elastic_distance(q0, q1, a.coordinate_weights, coarse_to_fine=False).distance
+        banded = elastic_distance(q0, q1, a.coordinate_weights).distance
+        assert full <= banded <= 1.01 * full
 
 
 def test_distance_invariant_to_left_rotation_of_a_joint_in_both_motions():

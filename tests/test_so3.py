@@ -81,3 +81,15 @@ def test_geodesic_endpoints_and_constant_speed(a, b, s):
         np.testing.assert_allclose(so3.geodesic(start, end, 1.0), end, atol=1e-9)
         middle = so3.geodesic(start, end, s)
         np.testing.assert_allclose(np.linalg.norm(so3.log(middle @ start.T)), s * np.linalg.norm(step), atol=1e-9)
+
+
+@pytest.mark.parametrize("order", ["ZXY", "ZYX", "XYZ"])
+def test_to_euler_has_no_spike_exactly_at_gimbal_lock(order):
+    """The middle angle goes 0 -> 90 degrees exactly -> 0 while the outer angles move smoothly."""
+    middle = np.concatenate([np.linspace(0, np.pi / 2, 21), np.linspace(np.pi / 2, 0, 21)[1:]])
+    truth = np.stack([np.linspace(0.1, 0.9, 41), middle, np.linspace(0.0, 0.6, 41)], axis=1)
+    matrices = so3.from_euler(order, truth)
+    angles = so3.to_euler(order, matrices, reference=truth[0])
+    np.testing.assert_allclose(so3.from_euler(order, angles), matrices, atol=1e-9)
+    steps = np.abs(np.diff(angles, axis=0))
+    assert steps.max() < 2.5 * np.abs(np.diff(truth, axis=0)).max()
