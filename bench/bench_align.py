@@ -12,7 +12,7 @@ joint names (LFingers vs LeftHandIndex1) and only 524 frames, so both motions ar
   DTW      dtw_ndim.warping_path(q0 * sqrt(w), q1 * sqrt(w), include_distance=True, use_c=True), per-frame
            vectors. Path pairs (i, j) -> piece centres ((i + .5) / N0, (j + .5) / N1); the j's of each i are averaged,
            then the t's of each repeated phi value, so the knots (plus (0, 0), (1, 1)) rise strictly in both.
-Times: perf_counter, best of 3 (fdasrsf: 1). Then target checks, including aligning the 7184-frame
+Times: perf_counter, best of 7 (fdasrsf: 1; the 7184-frame alignment: 3). Then target checks, including aligning the 7184-frame
 lafan_bvhtools/test.bvh to a time-warped copy of itself (in a fresh subprocess, for its peak RSS).
 
 Run from the repo root:  .venv/bin/python bench/bench_align.py
@@ -109,11 +109,11 @@ def main():
     same = motion.skeleton.joint_names == other.skeleton.joint_names
     print(f"01_01 vs 12_01 joint names equal: {same} ({motion.skeleton.first_difference(other.skeleton)}); "
           f"using 01_01 frames 1..N vs {SECOND_START}..{SECOND_START}+N")
-    methods = {"mocapshape full DP": (ours(False), 3), "mocapshape coarse-to-fine": (ours(True), 3)}
+    methods = {"mocapshape full DP": (ours(False), 7), "mocapshape coarse-to-fine": (ours(True), 7)}
     if available("fdasrsf"):
         methods["fdasrsf DP (63 steps)"] = (fdasrsf_warp, 1)
     if available("dtaidistance"):
-        methods["dtaidistance DTW (C)"] = (dtw_warp, 3)
+        methods["dtaidistance DTW (C)"] = (dtw_warp, 7)
     results, last_fdasrsf = {}, None  # (method, N) -> (seconds, distance) or a text
     for n in SIZES:
         a = motion_curve(motion.frames(1, n + 2), Settings())

@@ -187,13 +187,21 @@ def _backtrack(choice, lower, steps):
     """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (which must be reachable)."""
     i = choice.shape[0] - 1
     j = int(lower[i] + np.flatnonzero(choice[i] >= 0)[-1])
-    path_i, path_j = [i], [j]
+    return _backtrack_kernel(choice, lower.astype(np.int64), steps, i, j)
+
+
+@njit(cache=True)
+def _backtrack_kernel(choice, lower, steps, i, j):
+    path_i = np.empty(choice.shape[0], np.int64)
+    path_j = np.empty(choice.shape[0], np.int64)
+    count = 0
+    path_i[0], path_j[0] = i, j
     while i > 0:
-        a, b = steps[choice[i, j - lower[i]]]
-        i, j = i - a, j - b
-        path_i.append(i)
-        path_j.append(j)
-    return np.array(path_i[::-1]), np.array(path_j[::-1])
+        s = choice[i, j - lower[i]]
+        i, j = i - steps[s, 0], j - steps[s, 1]
+        count += 1
+        path_i[count], path_j[count] = i, j
+    return path_i[count::-1].copy(), path_j[count::-1].copy()
 
 
 def _coarsen(q: np.ndarray) -> np.ndarray:
