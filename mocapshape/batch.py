@@ -247,6 +247,9 @@ def run_pairs(qs, weights, settings, pairs, *, jobs=1, scheduler=None, on_result
                 on_result(future.result())
 
 
+CONNECT_SECONDS = 10  # how long to try to reach a Dask scheduler
+
+
 def _run_dask(qs, weights, settings, pairs, jobs, scheduler, on_result):
     try:
         from distributed import Client, LocalCluster, as_completed as dask_completed
@@ -255,7 +258,7 @@ def _run_dask(qs, weights, settings, pairs, jobs, scheduler, on_result):
     cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None) \
         if scheduler == "local" else None
     try:
-        with Client(cluster if cluster is not None else scheduler) as client:
+        with Client(cluster if cluster is not None else scheduler, timeout=CONNECT_SECONDS) as client:
             shared = client.scatter([qs, weights, settings], broadcast=True)
             workers = len(client.scheduler_info()["workers"]) or jobs
             futures = [client.submit(_dask_chunk, *shared, chunk, pure=False) for chunk in _chunks(pairs, workers)]

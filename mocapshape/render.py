@@ -189,8 +189,20 @@ def frame_plan(motions, fps: float | None = None, *, gif: bool = True) -> tuple[
     return rate, np.minimum(np.round(steps).astype(np.int64), [m.frame_count - 1 for m in motions])
 
 
+def ffmpeg_executable() -> str | None:
+    """ffmpeg on the PATH, else the binary the optional ``imageio-ffmpeg`` package ships, else None."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError):
+        return None
+
+
 def ffmpeg_available() -> bool:
-    return shutil.which("ffmpeg") is not None
+    return ffmpeg_executable() is not None
 
 
 class _Scene:
@@ -253,7 +265,7 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
     ----------
     motions : Motion or list of Motion
     path : str or Path
-        ``.gif`` (animation), ``.mp4`` (animation; needs ffmpeg on PATH) or ``.png`` (contact sheet).
+        ``.gif`` (animation), ``.mp4`` (animation; needs ffmpeg on the PATH or the imageio-ffmpeg package) or ``.png`` (contact sheet).
     labels : list of str, optional
         One per motion; default the file names.
     frame_range : (start, stop) or slice, optional
@@ -283,7 +295,8 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
     if kind not in (".gif", ".mp4", ".png"):
         raise OutputError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
     if kind == ".mp4" and not ffmpeg_available():
-        raise OutputError(f"{path}: writing MP4 needs ffmpeg on PATH, which is not installed; write .gif instead")
+        raise OutputError(f"{path}: writing MP4 needs ffmpeg (on the PATH, or pip install imageio-ffmpeg); "
+                          "write .gif instead")
     folder = Path(path).parent
     if not folder.is_dir():
         raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
@@ -351,7 +364,7 @@ def _mp4_bytes(pictures, rate, size, path) -> bytes:
     """H.264 MP4 (yuv420p, even size) encoded by ffmpeg from raw RGB frames."""
     with tempfile.TemporaryDirectory() as folder:
         target = Path(folder) / "out.mp4"
-        command = ["ffmpeg", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+        command = [ffmpeg_executable(), "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
                    "-s", f"{size[0]}x{size[1]}", "-r", repr(rate), "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
                    "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(target)]
         process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)

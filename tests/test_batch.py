@@ -141,3 +141,12 @@ def test_dask_missing_gives_one_clear_error(library, tmp_path, monkeypatch):
     result = run("distance", library, "--dask", "local", "-q", "--json")
     assert result.exit_code == 1
     assert result.stderr.strip() == "Error: Dask is not installed: pip install 'mocapshape[dask]' (dask[distributed])"
+
+
+def test_an_existing_dask_cluster_by_scheduler_address(library, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    one = report_bytes(library, tmp_path, "-j", "1")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert report_bytes(library, tmp_path, "--scheduler", cluster.scheduler_address) == one
+    result = run("distance", library, "--scheduler", "tcp://127.0.0.1:9", "-q", "--json")
+    assert result.exit_code == 1 and "cannot reach the Dask scheduler" in result.stderr

@@ -247,6 +247,9 @@ def test_mp4_needs_ffmpeg(walk, tmp_path):
     else:
         result = render_motions(walk, path, frame_range=(1, 31), size=(321, 241))
         assert result.frames == 30 and b"ftyp" in path.read_bytes()[:16]
+        imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+        frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(path))
+        assert frames == 30 and seconds == pytest.approx(30 / 120, abs=0.02)
 
 
 def test_core_modules_import_no_cli_libraries():
