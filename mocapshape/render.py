@@ -128,15 +128,27 @@ def _view(positions, up, names):
     return screen_right, np.cross(screen_right, forward / np.linalg.norm(forward))
 
 
-def _grid(points, up):
-    """Ground grid segments (lines, 2, 3) on the plane through the lowest point, perpendicular to ``up``."""
+def _horizontal_extent(points, up) -> float:
+    horizontal = [a for a in range(3) if a != up]
+    flat = points.reshape(-1, 3)[:, horizontal]
+    return max(float(np.max(flat.max(axis=0) - flat.min(axis=0))), 1e-9)
+
+
+def _grid_step(positions, up) -> float:
+    """One round grid spacing (1, 2 or 5 times a power of ten) for all panels: about 1/8 of the largest extent."""
+    raw = max(_horizontal_extent(p, up) for p in positions) / 8
+    return min((m * 10 ** math.floor(math.log10(raw)) for m in (1, 2, 5, 10)), key=lambda s: abs(s - raw))
+
+
+def _grid(points, up, step=None):
+    """Ground grid segments (lines, 2, 3) on the plane through the lowest point, perpendicular to ``up``; lines
+    ``step`` file units apart (default from these points alone)."""
     horizontal = [a for a in range(3) if a != up]
     flat = points.reshape(-1, 3)
     low, high = flat[:, horizontal].min(axis=0), flat[:, horizontal].max(axis=0)
-    extent = max(float(np.max(high - low)), 1e-9)
+    extent = _horizontal_extent(points, up)
     low, high = low - 0.08 * extent, high + 0.08 * extent
-    raw = extent / 8
-    step = min((m * 10 ** math.floor(math.log10(raw)) for m in (1, 2, 5, 10)), key=lambda s: abs(s - raw))
+    step = _grid_step([points], up) if step is None else step
     ticks = [np.arange(math.floor(lo / step), math.ceil(hi / step) + 1) * step for lo, hi in zip(low, high)]
     level = float(flat[:, up].min())
     segments = []
@@ -162,7 +174,8 @@ def _fit(positions, up, names, size):
         raise MotionDataError("joint positions are too large or not finite to draw")
     right, screen_up = _view(positions, up, names)
     _, panels = _layout(size, len(positions))
-    clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up).reshape(-1, 3)]) for p in positions]
+    step = _grid_step(positions, up)
+    clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up, step).reshape(-1, 3)]) for p in positions]
     heights = np.concatenate([cloud @ screen_up for cloud in clouds])  # one vertical placement for all panels
     low, high = heights.min(), heights.max()
     fits = []
@@ -228,7 +241,7 @@ class _Scene:
             child = np.concatenate([np.flatnonzero(skeleton.parents >= 0), skeleton.joint_count + np.arange(len(ends))])
             parent = np.concatenate([skeleton.parents[skeleton.parents >= 0], [e.parent for e in ends]]).astype(int)
             pixels = project(self.positions[k], camera)
-            grid = project(_grid(self.positions[k], up), camera)
+            grid = project(_grid(self.positions[k], up, _grid_step(self.positions, up)), camera)
             axes.add_collection(LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1))
             bones = LineCollection([], colors=BONE_COLORS[k % len(BONE_COLORS)], linewidths=line_px * 72 / _DPI,
                                    capstyle="round", zorder=2)
