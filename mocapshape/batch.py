@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from . import elastic
-from .analysis import REPORT_VERSION, Settings, compare, motion_curve, per_joint
+from .analysis import REPORT_VERSION, Settings, motion_curve, per_joint
 from .bvh import read_bvh
-from .elastic import Warp, elastic_distance, warp_cost
+from .elastic import ElasticResult, Warp, elastic_distance, warp_cost
 from .errors import InputNotFoundError, MocapshapeError, MotionDataError, OutputError, SkeletonMismatchError
 
 
@@ -366,7 +366,7 @@ def distance_report(entries, settings: Settings = Settings(), *, frame_range=Non
             log.close()
     report = _assemble(files, kept, prepared, results, settings, skeleton, reference, skipped)
     if n == 2 and not reference:
-        report["pair"] = _pair_detail(files, settings, skeleton, frame_range)
+        report["pair"] = _pair_detail(prepared, weights, settings, skeleton)
     if nearest and not reference:
         report["nearest"] = nearest_lists(files, np.array(report["distance"]), nearest)
     return report
@@ -398,11 +398,14 @@ def _assemble(files, kept, prepared, results, settings, skeleton, reference, ski
     return report
 
 
-def _pair_detail(files, settings, skeleton, frame_range) -> dict:
-    motions = [read_bvh(f, warnings=[]) for f in files]
-    motions = [m.frames(*frame_range) if frame_range else m for m in motions]
-    a, b = (motion_curve(m, settings, skeleton=skeleton) for m in motions)
-    forward = compare(a, b, settings, both_directions=False).forward
+def _pair_detail(prepared, weights, settings, skeleton) -> dict:
+    """Each joint's share of the squared forward distance of a two-motion report (from the SRVs already made)."""
+    options = dict(max_step=settings.max_step, coarse_to_fine=settings.coarse_to_fine, band=settings.band)
+    if settings.align:
+        forward = elastic_distance(prepared[0].q, prepared[1].q, weights, **options)
+    else:
+        identity = warp_cost(prepared[0].q, prepared[1].q, weights, Warp.identity())
+        forward = ElasticResult(float(np.sqrt(max(identity.sum(), 0.0))), Warp.identity(), identity)
     return {"forward": forward.distance, "per_joint": per_joint(forward, skeleton)}
 
 

@@ -7,6 +7,7 @@ Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 7
 import json
 import os
 import sys
+from pathlib import Path
 
 import click
 import numpy as np
@@ -320,8 +321,7 @@ def _print_distance_tables(report: dict) -> None:
 
 
 def _short(path) -> str:
-    from pathlib import Path as _Path
-    return _Path(str(path)).stem
+    return Path(str(path)).stem
 
 
 @cli.command(epilog=EXIT_CODES_HELP)
