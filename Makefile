@@ -6,7 +6,7 @@ BLENDER_VENV ?= .venv-blender
 OUT ?= out
 FIX := data/fixtures
 
-.PHONY: install demo test test-blender bench clean
+.PHONY: install demo test lint test-blender bench clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,15 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q
+
+$(VENV)/.installed-dev: $(VENV)/.installed
+	$(PY) -m pip install --quiet -e '.[test,dask,dev]'
+	touch $@
+
+lint: $(VENV)/.installed-dev
+	$(VENV)/bin/ruff check mocapshape tests bench
+	$(VENV)/bin/ruff format --check mocapshape tests bench
+	$(VENV)/bin/mypy
 
 # Blender's importer lives in its own environment (bpy pins its own numpy); tests call it as a subprocess.
 $(BLENDER_VENV)/.installed:

@@ -3,7 +3,7 @@
 Data: cmu_assimp/01_01.bvh (CMU 31-joint cgspeed skeleton, 120 fps). cmu_pybvh/cmu_12_01_walk.bvh has other
 joint names (LFingers vs LeftHandIndex1) and only 524 frames, so both motions are windows of 01_01: q0 from frames
 1..N (frame 0 is a T-pose), q1 from frames 1000..1000+N, N + 1 frames each, no resampling, so N SRV pieces
-(d = 96, Settings() weights). Every method sees the same q's; its warp is judged by warp_distance, i.e. exactly
+(d = 96, Metric() weights). Every method sees the same q's; its warp is judged by warp_distance, i.e. exactly
 ||q0 - (q1 o phi) sqrt(phi')|| with our weighted norm; "ratio" is that over our full DP's distance.
   fdasrsf  curve_functions.optimum_reparam_curve(Q0, Q1, lam=0, method="DP") on Q = (q * sqrt(w)).T, shape (d, N):
            the N piece values taken as samples on linspace(0, 1, N). Its gamma warps the SECOND argument
@@ -12,8 +12,8 @@ joint names (LFingers vs LeftHandIndex1) and only 524 frames, so both motions ar
   DTW      dtw_ndim.warping_path(q0 * sqrt(w), q1 * sqrt(w), include_distance=True, use_c=True), per-frame
            vectors. Path pairs (i, j) -> piece centres ((i + .5) / N0, (j + .5) / N1); the j's of each i are averaged,
            then the t's of each repeated phi value, so the knots (plus (0, 0), (1, 1)) rise strictly in both.
-Times: perf_counter, best of 7 (fdasrsf: 1; the 7184-frame alignment: 3). Then target checks, including aligning the 7184-frame
-lafan_bvhtools/test.bvh to a time-warped copy of itself (in a fresh subprocess, for its peak RSS).
+Times: perf_counter, best of 7 (fdasrsf: 1; the 7184-frame alignment: 3). Then target checks, including aligning
+the 7184-frame lafan_bvhtools/test.bvh to a time-warped copy of itself (in a fresh subprocess, for its peak RSS).
 
 Run from the repo root:  .venv/bin/python bench/bench_align.py
 """
@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mocapshape.analysis import Settings, align_time, motion_curve
+from mocapshape import align
 from mocapshape.bvh import read_bvh
+from mocapshape.configuration import prepare
 from mocapshape.elastic import FULL_TABLE_CELLS, Warp, elastic_distance, warp_distance
-from mocapshape.groupcurve import sample
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared/bvh"
 SIZES, SECOND_START, FDASRSF_BUDGET = (250, 500, 1000), 1000, 300.0
@@ -52,17 +52,21 @@ def ours(coarse_to_fine):
 
 def fdasrsf_warp(q0, q1, w):
     from fdasrsf.curve_functions import optimum_reparam_curve
+
     scale = np.sqrt(w)
-    gamma = optimum_reparam_curve(np.ascontiguousarray((q0 * scale).T), np.ascontiguousarray((q1 * scale).T),
-                                  lam=0.0, method="DP")
+    gamma = optimum_reparam_curve(
+        np.ascontiguousarray((q0 * scale).T), np.ascontiguousarray((q1 * scale).T), lam=0.0, method="DP"
+    )
     return Warp(np.linspace(0, 1, len(q0)), np.asarray(gamma, float))
 
 
 def dtw_warp(q0, q1, w):
     from dtaidistance import dtw_ndim
+
     scale = np.sqrt(w)
-    path, _ = dtw_ndim.warping_path(np.ascontiguousarray(q0 * scale), np.ascontiguousarray(q1 * scale),
-                                    include_distance=True, use_c=True)
+    path, _ = dtw_ndim.warping_path(
+        np.ascontiguousarray(q0 * scale), np.ascontiguousarray(q1 * scale), include_distance=True, use_c=True
+    )
     i, j = np.array(path).T
     t, inverse = np.unique((i + 0.5) / len(q0), return_inverse=True)
     phi = np.bincount(inverse, (j + 0.5) / len(q1)) / np.bincount(inverse)
@@ -83,32 +87,47 @@ def available(module):
 def lafan_worker():
     """In a fresh process: align test.bvh to a warped copy; time, peak (tracemalloc, maxrss), warp error."""
     motion = read_bvh(SHARED / "lafan_bvhtools/test.bvh", warnings=[])
-    mc, n = motion_curve(motion, Settings()), motion.frame_count
+    mc, n = prepare(motion), motion.frame_count
     theta = np.arange(n) / (n - 1)
     phi = theta + 0.05 * np.sin(2 * np.pi * theta)
-    c = sample(mc.curve, phi * (n - 1))
-    warped = motion.with_pose(c.positions, c.rotations)
+    c = mc.configuration.space.sample(mc.curve, phi * (n - 1))
+    warped = motion.with_pose(*c.points)
     del mc, c
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    seconds, (_, frames, pair), times = best_of(3, align_time, motion, warped, Settings())
+    seconds, alignment, times = best_of(3, align, motion, warped)
+    frames = alignment.frames_of_moving
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     tracemalloc.start()
-    align_time(motion, warped, Settings())
+    align(motion, warped)
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     error = np.abs(frames - np.interp(theta, phi, theta) * (n - 1))
-    print(json.dumps({"frames": n, "time": seconds, "times": times, "traced": peak, "rss": rss,
-                      "rss_before": rss_before,
-                      "mae": error.mean(), "max_error": error.max(), "before": pair.unaligned,
-                      "after": pair.forward.distance}))
+    print(
+        json.dumps(
+            {
+                "frames": n,
+                "time": seconds,
+                "times": times,
+                "traced": peak,
+                "rss": rss,
+                "rss_before": rss_before,
+                "mae": error.mean(),
+                "max_error": error.max(),
+                "before": alignment.before,
+                "after": alignment.after,
+            }
+        )
+    )
 
 
 def main():
     motion = read_bvh(SHARED / "cmu_assimp/01_01.bvh", warnings=[])
     other = read_bvh(SHARED / "cmu_pybvh/cmu_12_01_walk.bvh", warnings=[])
     same = motion.skeleton.joint_names == other.skeleton.joint_names
-    print(f"01_01 vs 12_01 joint names equal: {same} ({motion.skeleton.first_difference(other.skeleton)}); "
-          f"using 01_01 frames 1..N vs {SECOND_START}..{SECOND_START}+N")
+    print(
+        f"01_01 vs 12_01 joint names equal: {same} ({motion.skeleton.first_difference(other.skeleton)}); "
+        f"using 01_01 frames 1..N vs {SECOND_START}..{SECOND_START}+N"
+    )
     methods = {"mocapshape full DP": (ours(False), 7), "mocapshape coarse-to-fine": (ours(True), 7)}
     if available("fdasrsf"):
         methods["fdasrsf DP (63 steps)"] = (fdasrsf_warp, 1)
@@ -116,9 +135,9 @@ def main():
         methods["dtaidistance DTW (C)"] = (dtw_warp, 7)
     results, last_fdasrsf = {}, None  # (method, N) -> (seconds, distance) or a text
     for n in SIZES:
-        a = motion_curve(motion.frames(1, n + 2), Settings())
-        b = motion_curve(motion.frames(SECOND_START, SECOND_START + n + 1), Settings())
-        w = a.coordinate_weights
+        a = prepare(motion.frames(1, n + 2))
+        b = prepare(motion.frames(SECOND_START, SECOND_START + n + 1))
+        w = a.diagonal
         for name, (method, repeats) in methods.items():
             if name.startswith("fdasrsf") and last_fdasrsf:
                 projected = last_fdasrsf[1] * (n / last_fdasrsf[0]) ** 2
@@ -147,37 +166,62 @@ def main():
         print(f"{name:27}" + "".join(cells))
     for n in SIZES:
         if (n + 1) ** 2 <= FULL_TABLE_CELLS:
-            print(f"(at {n}: {(n + 1) ** 2} cells <= FULL_TABLE_CELLS = {FULL_TABLE_CELLS}, so coarse-to-fine IS the "
-                  "full DP)")
+            print(
+                f"(at {n}: {(n + 1) ** 2} cells <= FULL_TABLE_CELLS = {FULL_TABLE_CELLS}, so coarse-to-fine IS the "
+                "full DP)"
+            )
 
     print("\nTargets:")
     get = lambda name, n: results.get((name, n)) if isinstance(results.get((name, n)), tuple) else (np.nan, np.nan)
     checks = []
     full, fda = get("mocapshape full DP", 500), get("fdasrsf DP (63 steps)", 500)
-    checks.append((fda[0] / full[0] >= 100, f"500: full DP >= 100x faster than fdasrsf DP: {fda[0] / full[0]:.1f}x "
-                   f"({full[0]:.3f} s vs {fda[0]:.2f} s)"))
+    checks.append(
+        (
+            fda[0] / full[0] >= 100,
+            f"500: full DP >= 100x faster than fdasrsf DP: {fda[0] / full[0]:.1f}x ({full[0]:.3f} s vs {fda[0]:.2f} s)",
+        )
+    )
     checks.append((full[1] <= fda[1], f"500: full DP distance <= fdasrsf's: {full[1]:.4f} vs {fda[1]:.4f}"))
     for n in SIZES:
-        (t_full, d_full), (t_ctf, d_ctf) = get("mocapshape full DP", n), get("mocapshape coarse-to-fine", n)
+        (_t_full, d_full), (t_ctf, d_ctf) = get("mocapshape full DP", n), get("mocapshape coarse-to-fine", n)
         t_dtw = get("dtaidistance DTW (C)", n)[0]
         if (n + 1) ** 2 > FULL_TABLE_CELLS:
-            checks.append((d_ctf <= 1.01 * d_full, f"{n}: coarse-to-fine within 1% of full DP: "
-                           f"{100 * (d_ctf / d_full - 1):+.3f}%"))
-            checks.append((t_ctf <= 2 * t_dtw, f"{n}: coarse-to-fine time <= 2x DTW's: {t_ctf:.4f} s vs "
-                           f"{t_dtw:.4f} s ({t_ctf / t_dtw:.1f}x)"))
+            checks.append(
+                (
+                    d_ctf <= 1.01 * d_full,
+                    f"{n}: coarse-to-fine within 1% of full DP: {100 * (d_ctf / d_full - 1):+.3f}%",
+                )
+            )
+            checks.append(
+                (
+                    t_ctf <= 2 * t_dtw,
+                    f"{n}: coarse-to-fine time <= 2x DTW's: {t_ctf:.4f} s vs {t_dtw:.4f} s ({t_ctf / t_dtw:.1f}x)",
+                )
+            )
     done = subprocess.run([sys.executable, __file__, "--lafan"], capture_output=True, text=True, timeout=600)
     if done.returncode:
         checks.append((False, f"lafan alignment failed: {(done.stderr.strip().splitlines() or ['?'])[-1]}"))
     else:
         r = json.loads(done.stdout.strip().splitlines()[-1])
         what = f"lafan test.bvh ({r['frames']} frames) vs warped copy, align_time"
-        checks.append((r["time"] < 5, f"{what} < 5 s: {r['time']:.2f} s (best of 3; all: "
-                       + ", ".join(f"{t:.2f}" for t in r["times"]) + ")"))
+        checks.append(
+            (
+                r["time"] < 5,
+                f"{what} < 5 s: {r['time']:.2f} s (best of 3; all: " + ", ".join(f"{t:.2f}" for t in r["times"]) + ")",
+            )
+        )
         checks.append((r["traced"] < 1e9, f"{what} peak < 1 GB, tracemalloc: {r['traced'] / 1e6:.0f} MB"))
-        checks.append((r["rss"] < 1e9, f"{what} peak < 1 GB, maxrss of the whole process: {r['rss'] / 1e6:.0f} MB "
-                       f"(after reading + warping, before aligning: {r['rss_before'] / 1e6:.0f} MB)"))
-        print(f"  info  lafan recovered warp vs truth phi^-1: mean |error| {r['mae']:.3f} frames, max "
-              f"{r['max_error']:.3f}; distance {r['before']:.3f} unaligned -> {r['after']:.3f} aligned")
+        checks.append(
+            (
+                r["rss"] < 1e9,
+                f"{what} peak < 1 GB, maxrss of the whole process: {r['rss'] / 1e6:.0f} MB "
+                f"(after reading + warping, before aligning: {r['rss_before'] / 1e6:.0f} MB)",
+            )
+        )
+        print(
+            f"  info  lafan recovered warp vs truth phi^-1: mean |error| {r['mae']:.3f} frames, max "
+            f"{r['max_error']:.3f}; distance {r['before']:.3f} unaligned -> {r['after']:.3f} aligned"
+        )
     for passed, text in checks:
         print(f"  {'PASS' if passed else 'FAIL'}  {text}")  # a missing number is nan, and fails
 

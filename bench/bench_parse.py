@@ -47,9 +47,11 @@ def operations(tool):
     """(read(path) -> data, write(data, path)) for a tool."""
     if tool == "mocapshape":
         from mocapshape.bvh import read_bvh, write_bvh
+
         return (lambda p: read_bvh(p, warnings=[])), (lambda m, p: write_bvh(m, p))
     if tool == "bvhio":
         import bvhio  # readAsBvh: the flat BvhContainer (per-joint Pose keyframes), no Joint hierarchy
+
         return bvhio.readAsBvh, (lambda c, p: bvhio.writeBvh(p, c))
     return naive_read, naive_write
 
@@ -73,8 +75,9 @@ def worker(tool, op, path):
 def measure(tool, op, path):
     """Result dict from a worker subprocess, or {'error': text}."""
     try:
-        done = subprocess.run([sys.executable, __file__, "--worker", tool, op, str(path)], capture_output=True,
-                              text=True, timeout=TIMEOUT)
+        done = subprocess.run(
+            [sys.executable, __file__, "--worker", tool, op, str(path)], capture_output=True, text=True, timeout=TIMEOUT
+        )
     except subprocess.TimeoutExpired:
         return {"error": f"timed out after {TIMEOUT} s"}
     if done.returncode:
@@ -85,13 +88,22 @@ def measure(tool, op, path):
 def generate(path, frames=10_000, seed=0):
     """Deterministic 31-joint BVH: root (6 ch) + 5 chains of 6 joints (3 ch, ZYX), each chain ends in an End Site."""
     rng = np.random.default_rng(seed)
-    out = ["HIERARCHY", "ROOT Hips", "{", "\tOFFSET 0.000000 0.000000 0.000000",
-           "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"]
+    out = [
+        "HIERARCHY",
+        "ROOT Hips",
+        "{",
+        "\tOFFSET 0.000000 0.000000 0.000000",
+        "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
+    ]
     for chain in ("LeftLeg", "RightLeg", "Spine", "LeftArm", "RightArm"):
         for k in range(6):
             t, off = "\t" * (k + 1), " ".join(f"{v:.6f}" for v in rng.uniform(-20, 20, 3))
-            out += [f"{t}JOINT {chain}{k}", t + "{", f"{t}\tOFFSET {off}",
-                    f"{t}\tCHANNELS 3 Zrotation Yrotation Xrotation"]
+            out += [
+                f"{t}JOINT {chain}{k}",
+                t + "{",
+                f"{t}\tOFFSET {off}",
+                f"{t}\tCHANNELS 3 Zrotation Yrotation Xrotation",
+            ]
         t = "\t" * 7
         out += [t + "End Site", t + "{", t + "\tOFFSET 0.000000 5.000000 0.000000", t + "}"]
         out += ["\t" * depth + "}" for depth in range(6, 0, -1)]
@@ -108,8 +120,10 @@ def cells(read, write, size):
     """'read s, write s, peak MB, peak/file' for one tool and file; '-' = not measured, ERR = failed (see below)."""
     show = lambda r, value, spec: "ERR" if "error" in r else "-" if value is None else f"{value:{spec}}"
     peak = read.get("peak")
-    return (f"{show(read, read.get('time'), '.3f'):>8} {show(write, write.get('time'), '.3f'):>8} "
-            f"{show(read, peak and peak / 1e6, '.1f'):>8} {show(read, peak and peak / size, '.1f'):>6}")
+    return (
+        f"{show(read, read.get('time'), '.3f'):>8} {show(write, write.get('time'), '.3f'):>8} "
+        f"{show(read, peak and peak / 1e6, '.1f'):>8} {show(read, peak and peak / size, '.1f'):>6}"
+    )
 
 
 def main():
@@ -124,13 +138,19 @@ def main():
     if subprocess.run([sys.executable, "-c", "import bvhio"], capture_output=True).returncode:
         print("bvhio cannot be imported (pip install bvhio); its row is left out")
         tools.remove("bvhio")
-    results = {(t, op, name): measure(t, op, path)
-               for name, path in inputs.items() for t in tools for op in ("read", "write")}
+    results = {
+        (t, op, name): measure(t, op, path) for name, path in inputs.items() for t in tools for op in ("read", "write")
+    }
     print("\n" + " " * 18 + "".join(f"| {n} ({p.stat().st_size / 1e6:.2f} MB)".ljust(35) for n, p in inputs.items()))
     print(f"{'reader':<18}" + f"| {'read s':>8} {'write s':>8} {'peak MB':>8} {'x file':>6} " * len(inputs))
     for t in tools:
-        print(f"{TOOLS[t]:<18}" + "".join(f"| {cells(results[t, 'read', n], results[t, 'write', n], p.stat().st_size)} "
-                                          for n, p in inputs.items()))
+        print(
+            f"{TOOLS[t]:<18}"
+            + "".join(
+                f"| {cells(results[t, 'read', n], results[t, 'write', n], p.stat().st_size)} "
+                for n, p in inputs.items()
+            )
+        )
     for (t, op, name), r in results.items():
         if "error" in r:
             print(f"  ERR {TOOLS[t]} {op} {name}: {r['error']}")
@@ -141,19 +161,25 @@ def main():
     print(f"\nTargets on (b), {size / 1e6:.2f} MB:")
     read_s, write_s = get("mocapshape", "read", "time"), get("mocapshape", "write", "time")
     speedup, ratio = get("bvhio", "read", "time") / read_s, get("mocapshape", "read", "peak") / size
-    for passed, text in [(read_s <= 0.25, f"mocapshape read <= 0.25 s: {read_s:.3f} s"),
-                         (speedup >= 5, f"mocapshape read >= 5x faster than bvhio flat read: {speedup:.1f}x"),
-                         (write_s <= 0.6, f"mocapshape write <= 0.6 s: {write_s:.3f} s"),
-                         (ratio <= 5, f"mocapshape read peak <= 5x file size: {ratio:.2f}x")]:
+    for passed, text in [
+        (read_s <= 0.25, f"mocapshape read <= 0.25 s: {read_s:.3f} s"),
+        (speedup >= 5, f"mocapshape read >= 5x faster than bvhio flat read: {speedup:.1f}x"),
+        (write_s <= 0.6, f"mocapshape write <= 0.6 s: {write_s:.3f} s"),
+        (ratio <= 5, f"mocapshape read peak <= 5x file size: {ratio:.2f}x"),
+    ]:
         print(f"  {'PASS' if passed else 'FAIL'}  {text}")  # a missing number is nan, and fails
     from mocapshape.bvh import read_bvh, write_bvh
+
     first = read_bvh(generated, warnings=[])
     write_bvh(first, Path(tmp.name) / "roundtrip.bvh")
     again = read_bvh(Path(tmp.name) / "roundtrip.bvh", warnings=[])
     same = first.channel_values.shape == again.channel_values.shape and np.array_equal(
-        first.channel_values.view(np.uint64), again.channel_values.view(np.uint64))
-    print(f"  {'PASS' if same else 'FAIL'}  mocapshape write -> read round trip bit-identical "
-          f"({first.frame_count} frames x {first.channel_values.shape[1]} channels)")
+        first.channel_values.view(np.uint64), again.channel_values.view(np.uint64)
+    )
+    print(
+        f"  {'PASS' if same else 'FAIL'}  mocapshape write -> read round trip bit-identical "
+        f"({first.frame_count} frames x {first.channel_values.shape[1]} channels)"
+    )
     tmp.cleanup()
 
 

@@ -36,20 +36,30 @@ def main():
     print(f"{'case':44} {'time s':>7} {'frames':>6} {'fps':>6} {'KB':>6}")
     verdict = True
     with tempfile.TemporaryDirectory() as folder:
-        cases = [("500 frames at 120 fps -> GIF", [frames], "a.gif", {}),
-                 ("500 frames relabelled 40 fps -> GIF (target)", [at_40], "b.gif", {}),
-                 ("compare walk | hop | walk, 500 frames -> GIF", [walk, hop, walk], "c.gif",
-                  {"frame_range": (1, 501), "size": (960, 360)}),
-                 ("500 frames -> PNG contact sheet", [frames], "d.png", {})]
+        cases = [
+            ("500 frames at 120 fps -> GIF", [frames], "a.gif", {}),
+            ("500 frames relabelled 40 fps -> GIF (target)", [at_40], "b.gif", {}),
+            (
+                "compare walk | hop | walk, 500 frames -> GIF",
+                [walk, hop, walk],
+                "c.gif",
+                {"frame_range": (1, 501), "size": (960, 360)},
+            ),
+            ("500 frames -> PNG contact sheet", [frames], "d.png", {}),
+        ]
         for name, motions, file_name, options in cases:
             path = Path(folder) / file_name
             seconds, result = timed(motions, path, **options)
-            written = getattr(Image.open(path), "n_frames", 1) if path.suffix == ".gif" else result.frames  # sheet cells
+            written = (
+                getattr(Image.open(path), "n_frames", 1) if path.suffix == ".gif" else result.frames
+            )  # sheet cells
             assert written == result.frames, (written, result.frames)
             print(f"{name:44} {seconds:7.2f} {written:6d} {result.fps:6.1f} {path.stat().st_size / 1024:6.0f}")
             if "target" in name:
                 verdict = seconds < TARGET_SECONDS and written == 500
-    print(f"target: 500 GIF frames of a 31-joint skeleton in under {TARGET_SECONDS:g} s: {'PASS' if verdict else 'FAIL'}")
+    print(
+        f"target: 500 GIF frames of a 31-joint skeleton in under {TARGET_SECONDS:g} s: {'PASS' if verdict else 'FAIL'}"
+    )
     return 0 if verdict else 1
 
 

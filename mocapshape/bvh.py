@@ -12,16 +12,17 @@ Policies
   float, so read -> write -> read is bit-identical. Keywords are written canonically (``End Site``), one tab per
   level, no trailing spaces, Frame Time at full precision.
 
-Public functions: read_bvh, parse_bvh, write_bvh, format_bvh.
+Public functions: read_bvh, parse_bvh, write_bvh, format_bvh, as_motion.
 """
 
 import re
 import warnings as _warnings
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
-from .errors import BvhSyntaxError, InputNotFoundError
+from .errors import ArgumentError, BvhSyntaxError, InputNotFoundError
 from .motion import Motion
 from .output import atomic_write
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
@@ -36,7 +37,7 @@ class BvhWarning(UserWarning):
     """A file that was read, but with a documented repair (e.g. a wrong ``Frames:`` count)."""
 
 
-def read_bvh(path, *, strict: bool = False, warnings: list | None = None) -> Motion:
+def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | None = None) -> Motion:
     """Read a BVH file.
 
     Parameters
@@ -59,7 +60,9 @@ def read_bvh(path, *, strict: bool = False, warnings: list | None = None) -> Mot
     return parse_bvh(data, source=str(path), strict=strict, warnings=warnings)
 
 
-def parse_bvh(data: bytes | str, *, source: str = "<bvh>", strict: bool = False, warnings: list | None = None):
+def parse_bvh(
+    data: bytes | str, *, source: str = "<bvh>", strict: bool = False, warnings: list[str] | None = None
+) -> Motion:
     """Parse BVH text (bytes or str) into a :class:`Motion`; see :func:`read_bvh`.
 
     Only the hierarchy is decoded as text; the MOTION block is parsed from the bytes in chunks of about 1 MB, so the
@@ -71,14 +74,17 @@ def parse_bvh(data: bytes | str, *, source: str = "<bvh>", strict: bool = False,
         raise BvhSyntaxError("empty file; a BVH file starts with HIERARCHY", source, 1)
     nul = data.find(b"\x00")
     if nul >= 0:
-        raise BvhSyntaxError("binary data (NUL byte) in what should be a BVH text file", source,
-                             data.count(b"\n", 0, nul) + 1)
+        raise BvhSyntaxError(
+            "binary data (NUL byte) in what should be a BVH text file", source, data.count(b"\n", 0, nul) + 1
+        )
     motion = _MOTION_LINE.search(data)
     lines = _decode(data[: motion.start()] if motion else data).split("\n")
     motion_line = len(lines) - 1 if motion else None  # 0-based index of the MOTION line
-    skeleton = _HierarchyParser(lines, motion_line, source).parse()
-    values, frame_time, notes = _parse_motion(data, motion.end(), motion_line + 1, skeleton.channel_count,
-                                              source, strict)
+    skeleton = _HierarchyParser(lines, motion_line, source).parse()  # raises when there is no MOTION line
+    assert motion is not None and motion_line is not None
+    values, frame_time, notes = _parse_motion(
+        data, motion.end(), motion_line + 1, skeleton.channel_count, source, strict
+    )
     for note in notes:
         if warnings is not None:
             warnings.append(note)
@@ -108,10 +114,14 @@ class _HierarchyParser:
         self.position = 0
         self.motion_line = motion_line
         self.last_line = max((n + 1 for n, line in enumerate(lines[:end]) if line.strip()), default=1)
-        self.names, self.parents, self.offsets, self.channels, self.end_sites = [], [], [], [], []
-        self.joint_lines = []
+        self.names: list[str] = []
+        self.parents: list[int] = []
+        self.offsets: list[tuple[float, float, float]] = []
+        self.channels: list[tuple[str, ...]] = []
+        self.end_sites: list[EndSite] = []
+        self.joint_lines: list[int] = []
 
-    def error(self, problem: str, line: int | None = None):
+    def error(self, problem: str, line: int | None = None) -> NoReturn:
         raise BvhSyntaxError(problem, self.source, line if line is not None else self.line())
 
     def line(self) -> int:
@@ -150,8 +160,13 @@ class _HierarchyParser:
             self.joint(parent=-1, line=line)
         if self.motion_line is None:
             self.error("no MOTION section after the hierarchy", self.last_line)
-        return Skeleton(tuple(self.names), np.array(self.parents, int), np.array(self.offsets).reshape(-1, 3),
-                        tuple(self.channels), tuple(self.end_sites))
+        return Skeleton(
+            tuple(self.names),
+            np.array(self.parents, int),
+            np.array(self.offsets).reshape(-1, 3),
+            tuple(self.channels),
+            tuple(self.end_sites),
+        )
 
     def name(self, keyword_line: int) -> str:
         parts = []
@@ -172,28 +187,34 @@ class _HierarchyParser:
                 self.error(f"OFFSET needs three numbers, found {token[:40]!r}", token_line)
         if not all(np.isfinite(numbers)):
             self.error("OFFSET values must be finite", line)
-        return tuple(numbers)
+        return numbers[0], numbers[1], numbers[2]
 
     def channel_list(self) -> tuple[str, ...]:
         line = self.expect("CHANNELS")
         token, _ = self.take("a channel count")
         if not token.isdigit():
             self.error(f"CHANNELS needs a count, found {token[:40]!r}", line)
-        names = []
+        names: list[str] = []
         for _ in range(int(token)):
-            if self.peek() is None or self.tokens[self.position][1] != line and self.peek().lower() not in _CHANNEL_NAMES:
+            upcoming = self.peek()
+            if upcoming is None or (self.tokens[self.position][1] != line and upcoming.lower() not in _CHANNEL_NAMES):
                 self.error(f"CHANNELS declares {token} channels but lists {len(names)}", line)
             name, name_line = self.take("a channel name")
             if name.lower() not in _CHANNEL_NAMES:
                 self.error(
                     f"unknown channel {name[:40]!r}; expected one of {', '.join(POSITION_CHANNELS + ROTATION_CHANNELS)}"
-                    + (f" (CHANNELS declares {token} but lists {len(names)})" if name in "{}" or name.upper() in ("JOINT", "END", "OFFSET") else ""),
+                    + (
+                        f" (CHANNELS declares {token} but lists {len(names)})"
+                        if name in "{}" or name.upper() in ("JOINT", "END", "OFFSET")
+                        else ""
+                    ),
                     name_line,
                 )
             names.append(_CHANNEL_NAMES[name.lower()])
         if any(names.count(n) > 1 for n in POSITION_CHANNELS if n in names):
             self.error("a position channel is listed twice", line)
-        if self.peek() is not None and self.tokens[self.position][1] == line and self.peek().lower() in _CHANNEL_NAMES:
+        upcoming = self.peek()
+        if upcoming is not None and self.tokens[self.position][1] == line and upcoming.lower() in _CHANNEL_NAMES:
             self.error(f"CHANNELS declares {token} channels but lists more", line)
         return tuple(names)
 
@@ -204,8 +225,10 @@ class _HierarchyParser:
             current = stack[-1]
             if self.peek() is None:
                 where = "before MOTION" if self.motion_line is not None else "at end of file"
-                self.error(f"joint {self.names[current]!r} (line {self.joint_lines[current]}) is not closed {where}; "
-                           "a '}' is missing")
+                self.error(
+                    f"joint {self.names[current]!r} (line {self.joint_lines[current]}) is not closed {where}; "
+                    "a '}' is missing"
+                )
             token, line = self.take("'}'")
             keyword = token.upper()
             if keyword == "}":
@@ -261,20 +284,23 @@ def _parse_motion(data, position, motion_line, channel_count, source, strict):
         if declared < 0:
             raise ValueError
     except ValueError:
-        raise BvhSyntaxError(f"'Frames:' needs a whole number, found {frames_match.group(1)[:40]!r}", source,
-                             frames_line) from None
+        raise BvhSyntaxError(
+            f"'Frames:' needs a whole number, found {frames_match.group(1)[:40]!r}", source, frames_line
+        ) from None
     text, time_line, position = _next_line(data, position, frames_line + 1)
     time_match = _FRAME_TIME.match(text or "")
     if time_match is None:
-        raise BvhSyntaxError("expected 'Frame Time: seconds' after the Frames line", source,
-                             time_line if text else frames_line)
+        raise BvhSyntaxError(
+            "expected 'Frame Time: seconds' after the Frames line", source, time_line if text else frames_line
+        )
     try:
         frame_time = float(time_match.group(1))
         if not (np.isfinite(frame_time) and frame_time > 0):
             raise ValueError
     except ValueError:
-        raise BvhSyntaxError(f"'Frame Time:' needs a positive number of seconds, found {time_match.group(1)[:40]!r}",
-                             source, time_line) from None
+        raise BvhSyntaxError(
+            f"'Frame Time:' needs a positive number of seconds, found {time_match.group(1)[:40]!r}", source, time_line
+        ) from None
     if channel_count == 0:
         values, row_lines = np.zeros((declared, 0)), np.zeros(declared, int)
     else:
@@ -282,7 +308,9 @@ def _parse_motion(data, position, motion_line, channel_count, source, strict):
     notes = []
     rows = len(values)
     if rows == 0:
-        problem = "'Frames: 0': the file has no motion" if declared == 0 else f"'Frames: {declared}' but no frame rows follow"
+        problem = (
+            "'Frames: 0': the file has no motion" if declared == 0 else f"'Frames: {declared}' but no frame rows follow"
+        )
         raise BvhSyntaxError(problem, source, frames_line)
     if rows != declared:
         message = f"'Frames: {declared}' but {rows} frame rows follow"
@@ -292,8 +320,11 @@ def _parse_motion(data, position, motion_line, channel_count, source, strict):
     bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
     if len(bad):
         column = int(np.flatnonzero(~np.isfinite(values[bad[0]]))[0])
-        raise BvhSyntaxError(f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame "
-                             f"{bad[0]}", source, int(row_lines[bad[0]]))
+        raise BvhSyntaxError(
+            f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame {bad[0]}",
+            source,
+            int(row_lines[bad[0]]),
+        )
     return values, frame_time, notes
 
 
@@ -337,8 +368,8 @@ def _parse_rows(data: bytes, position: int, channel_count: int, source: str, fir
             numbers = np.zeros(0)
         if numbers.size != len(starts):
             _raise_bad_token(chunk, np.searchsorted(newlines, starts), source, line)
-        values[rows:rows + len(row_lines)] = numbers.reshape(len(row_lines), channel_count)
-        line_numbers[rows:rows + len(row_lines)] = row_lines + line
+        values[rows : rows + len(row_lines)] = numbers.reshape(len(row_lines), channel_count)
+        line_numbers[rows : rows + len(row_lines)] = row_lines + line
         rows += len(row_lines)
         line += len(newlines)
         position = end
@@ -359,7 +390,7 @@ def format_bvh(motion: Motion) -> str:
     """The BVH text of ``motion``: canonical keywords, tab indents, shortest round-trip numbers."""
     skeleton = motion.skeleton
     out = ["HIERARCHY"]
-    ends = {}
+    ends: dict[int, list[EndSite]] = {}
     for end in skeleton.end_sites:
         ends.setdefault(end.parent, []).append(end)
     # Depth-first with an explicit stack (no recursion limit on deep skeletons). An item is a joint to open, or
@@ -370,13 +401,20 @@ def format_bvh(motion: Motion) -> str:
         indent = "\t" * depth
         if action == "close":
             for end in ends.get(joint, []):
-                out += [f"{indent}\tEnd Site", f"{indent}\t{{", f"{indent}\t\tOFFSET {_numbers(end.offset)}",
-                        f"{indent}\t}}"]
+                out += [
+                    f"{indent}\tEnd Site",
+                    f"{indent}\t{{",
+                    f"{indent}\t\tOFFSET {_numbers(end.offset)}",
+                    f"{indent}\t}}",
+                ]
             out.append(indent + "}")
             continue
         keyword = "ROOT" if skeleton.parents[joint] < 0 else "JOINT"
-        out += [f"{indent}{keyword} {skeleton.joint_names[joint]}", indent + "{",
-                f"{indent}\tOFFSET {_numbers(skeleton.offsets[joint])}"]
+        out += [
+            f"{indent}{keyword} {skeleton.joint_names[joint]}",
+            indent + "{",
+            f"{indent}\tOFFSET {_numbers(skeleton.offsets[joint])}",
+        ]
         if skeleton.channels[joint]:
             out.append(f"{indent}\tCHANNELS {len(skeleton.channels[joint])} {' '.join(skeleton.channels[joint])}")
         stack.append((joint, depth, "close"))
@@ -398,6 +436,15 @@ def _numbers(values) -> str:
     return " ".join(_number(v) for v in values)
 
 
-def write_bvh(motion: Motion, path) -> None:
+def write_bvh(motion: Motion, path: str | Path) -> None:
     """Write ``motion`` to ``path`` atomically (temp file, then rename); ``"-"`` writes to stdout."""
     atomic_write(path, format_bvh(motion))
+
+
+def as_motion(motion_or_path: Motion | str | Path) -> Motion:
+    """A :class:`Motion` as given, or read from a BVH path (its warnings go to Python's warnings)."""
+    if isinstance(motion_or_path, Motion):
+        return motion_or_path
+    if isinstance(motion_or_path, (str, Path)):
+        return read_bvh(motion_or_path)
+    raise ArgumentError(f"expected a Motion or a BVH path, got {type(motion_or_path).__name__}")

@@ -8,21 +8,24 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from . import __version__
-from .analysis import Settings, align_time, read_joint_weights, warp_report
-from .batch import Entry, collect_inputs, distance_report, report_csv
-from .blend import blend_series
+from .alignment import align as align_motions
+from .batch import Entry, collect_inputs, distance_matrix
+from .blending import blend_series
 from .bvh import read_bvh, write_bvh
-from .close import ROOT_MODES, close_loop
-from .errors import MocapshapeError
+from .closing import ROOT_MODES
+from .closing import close as close_motion
+from .errors import MocapshapeError, NotConvergedError
 from .export import EXPORT_SUFFIXES, describe, export_positions
+from .metric import Metric, read_joint_weights
 from .output import atomic_write, check_outputs
+from .version import __version__
 
 EXIT_CODES_HELP = "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output."
 
@@ -34,7 +37,7 @@ class _Failure(click.ClickException):
 
     def __init__(self, message: str, exit_code: int):
         super().__init__(message)
-        self.exit_code = exit_code
+        self.exit_code = exit_code  # type: ignore[misc]  # click declares a class default; ours varies
 
 
 class _Group(click.Group):
@@ -65,16 +68,21 @@ class FrameRange(click.ParamType):
 
 
 FRAMES = FrameRange()
-strict_option = click.option("--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows.")
+FILE_PATH = click.Path(dir_okay=False)
+CORES = os.cpu_count() or 1
+JOBS_HELP = "Local worker processes (or Dask workers with --dask local)."
+strict_option = click.option(
+    "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
+)
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
-plot_option = click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
-                           help="Also draw what was computed to this PNG.")
-
+plot_option = click.option(
+    "--plot", "plot_path", type=click.Path(dir_okay=False), help="Also draw what was computed to this PNG."
+)
 
 
 def read_motion(path, strict: bool = False, frames=None):
     """Read a BVH file, print its warnings on stderr, optionally keep a frame range."""
-    notes = []
+    notes: list[str] = []
     motion = read_bvh(path, strict=strict, warnings=notes)
     for note in notes:
         stderr.print(f"warning: {note}")
@@ -108,9 +116,11 @@ def info(files, as_json, strict):
         console = Console(highlight=False)
         for report in reports:
             if "error" not in report:
-                click.echo(f"{report['file']}: {report['joints']} joints, {report['channels']} channels, "
-                           f"{report['frames']} frames at {report['fps']:.6g} fps "
-                           f"(frame time {report['frame_time']!r} s), {report['duration']:.3f} s")
+                click.echo(
+                    f"{report['file']}: {report['joints']} joints, {report['channels']} channels, "
+                    f"{report['frames']} frames at {report['fps']:.6g} fps "
+                    f"(frame time {report['frame_time']!r} s), {report['duration']:.3f} s"
+                )
                 for warning in report["warnings"]:
                     click.echo(f"  warning: {warning}")
                 console.print(_info_table(report))
@@ -124,16 +134,28 @@ def _info_table(report: dict) -> Table:
         table.add_column(column, overflow="fold")
     for joint in report["skeleton"]:
         position = "".join(name[0] for name in joint["channels"] if name.endswith("position"))
-        table.add_row(joint["name"], joint["parent"] or "-", position or "-", joint["rotation_order"] or "-",
-                      " ".join(f"{v:.6g}" for v in joint["offset"]))
+        table.add_row(
+            joint["name"],
+            joint["parent"] or "-",
+            position or "-",
+            joint["rotation_order"] or "-",
+            " ".join(f"{v:.6g}" for v in joint["offset"]),
+        )
     return table
 
 
 @cli.command(epilog=EXIT_CODES_HELP)
 @click.argument("source", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, help=f"BVH file, '-' for stdout, or positions as {', '.join(EXPORT_SUFFIXES)}.")
-@click.option("--frames", "--range", "frames", type=FRAMES,
-              help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.")
+@click.option(
+    "-o", "--output", required=True, help=f"BVH file, '-' for stdout, or positions as {', '.join(EXPORT_SUFFIXES)}."
+)
+@click.option(
+    "--frames",
+    "--range",
+    "frames",
+    type=FRAMES,
+    help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.",
+)
 @strict_option
 @force_option
 def convert(source, output, frames, strict, force):
@@ -147,18 +169,34 @@ def convert(source, output, frames, strict, force):
 
 
 def analysis_options(function):
-    """Options shared by the commands that compare motions; they become a Settings object."""
+    """Options shared by the commands that compare motions; they become a Metric."""
     options = [
-        click.option("--frames", "--range", "frames", type=FRAMES,
-                     help="Use frames START:END of every input (1: drops a CMU T-pose)."),
+        click.option(
+            "--frames",
+            "--range",
+            "frames",
+            type=FRAMES,
+            help="Use frames START:END of every input (1: drops a CMU T-pose).",
+        ),
         click.option("--joints", help="Comma-separated joints to compare (default: all)."),
         click.option("--exclude", help="Comma-separated joints to leave out."),
-        click.option("--joint-weights", type=click.Path(dir_okay=False),
-                     help="JSON {joint: weight} or lines 'joint,weight' (default weight 1)."),
-        click.option("--translation-weight", type=click.FloatRange(min=0),
-                     help="Weight of translations (default 1/L^2, L the rest-pose span; 0 ignores the root path)."),
-        click.option("--max-step", type=click.IntRange(1, 20), default=7, show_default=True,
-                     help="Warp steps (a, b) coprime with a, b <= this (7 gives 35 slopes)."),
+        click.option(
+            "--joint-weights",
+            type=click.Path(dir_okay=False),
+            help="JSON {joint: weight} or lines 'joint,weight' (default weight 1).",
+        ),
+        click.option(
+            "--translation-weight",
+            type=click.FloatRange(min=0),
+            help="Weight of translations (default 1/L^2, L the rest-pose span; 0 ignores the root path).",
+        ),
+        click.option(
+            "--max-step",
+            type=click.IntRange(1, 20),
+            default=7,
+            show_default=True,
+            help="Warp steps (a, b) coprime with a, b <= this (7 gives 35 slopes).",
+        ),
         click.option("--exact", is_flag=True, help="Always solve the full DP table (no coarse-to-fine)."),
         strict_option,
     ]
@@ -167,9 +205,13 @@ def analysis_options(function):
     return function
 
 
-def settings_from(options: dict, align: bool = True) -> Settings:
-    split = lambda text: tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
-    return Settings(
+def metric_from(options: dict, align: bool = True) -> Metric:
+    """The Metric of the analysis options."""
+
+    def split(text):
+        return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
+
+    return Metric(
         translation_weight=options["translation_weight"],
         joint_weights=read_joint_weights(options["joint_weights"]) if options["joint_weights"] else {},
         joints=split(options["joints"]),
@@ -182,33 +224,51 @@ def settings_from(options: dict, align: bool = True) -> Settings:
 
 @cli.command(epilog=EXIT_CODES_HELP)
 @click.argument("inputs", nargs=-1)
-@click.option("--list", "list_file", type=click.Path(dir_okay=False), help="File with one BVH path per line, "
-              "optionally followed by a tab or comma and a class label.")
-@click.option("--reference", type=click.Path(dir_okay=False), help="Compare this motion against every input "
-              "(one against many) instead of all pairs.")
-@click.option("--label-pattern", help="Regular expression on file names whose first group is the class label, "
-              "e.g. 'dataset-2_([^_]+)_'.")
+@click.option("--list", "list_file", type=FILE_PATH, help="A file of lines 'path' or 'path<tab or ,>label'.")
+@click.option("--reference", type=FILE_PATH, help="Compare this motion with each input instead of all pairs.")
+@click.option(
+    "--label-pattern", help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'."
+)
 @click.option("--nearest", type=click.IntRange(min=0), default=0, help="List each file's K nearest neighbours.")
 @click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
 @click.option("-o", "--output", help="Write the report here instead of stdout (.json or .csv by suffix).")
-@click.option("--jsonl", type=click.Path(dir_okay=False), help="Stream every finished pair to this JSON Lines file.")
+@click.option("--jsonl", type=FILE_PATH, help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
-@click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Cache SRVs here, keyed by file "
-              "content and settings, so re-runs skip reading and transforming.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=os.cpu_count() or 1, show_default="all cores",
-              help="Local worker processes (or Dask workers with --dask local).")
+@click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=CORES, show_default="all cores", help=JOBS_HELP)
 @click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
-@click.option("--skip-bad", is_flag=True, help="Skip unreadable files (reported by name) instead of failing "
-              "before any work.")
+@click.option(
+    "--skip-bad", is_flag=True, help="Skip unreadable files (reported by name) instead of failing before any work."
+)
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @plot_option
 @force_option
 @analysis_options
-def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_json, as_csv, output, jsonl, resume,
-             cache_dir, jobs, scheduler, dask, skip_bad, quiet, plot_path, force, **options):
+def distance(
+    inputs,
+    list_file,
+    reference,
+    label_pattern,
+    nearest,
+    no_align,
+    as_json,
+    as_csv,
+    output,
+    jsonl,
+    resume,
+    cache_dir,
+    jobs,
+    scheduler,
+    dask,
+    skip_bad,
+    quiet,
+    plot_path,
+    force,
+    **options,
+):
     """Elastic (reparametrization-invariant) distances between motions of one skeleton.
 
     INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
@@ -224,27 +284,40 @@ def distance(inputs, list_file, reference, label_pattern, nearest, no_align, as_
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
-    check_outputs([output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []),
-                  force=force)
-    notes = []
+    check_outputs(
+        [output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []), force=force
+    )
+    notes: list[str] = []
     with _progress(quiet) as advance:
-        report = distance_report(
-            entries, settings_from(options, align=not no_align), frame_range=options["frames"],
-            reference=Entry(reference) if reference else None, jobs=jobs, scheduler=scheduler or dask, jsonl=jsonl,
-            resume=resume, cache_dir=cache_dir, skip_bad=skip_bad, nearest=nearest, strict=options["strict"],
-            warnings=notes, on_progress=advance)
+        matrix = distance_matrix(
+            entries,
+            metric_from(options, align=not no_align),
+            frame_range=options["frames"],
+            reference=Entry(reference) if reference else None,
+            jobs=jobs,
+            scheduler=scheduler or dask,
+            jsonl=jsonl,
+            resume=resume,
+            cache_dir=cache_dir,
+            skip_bad=skip_bad,
+            strict=options["strict"],
+            warnings=notes,
+            on_progress=advance,
+        )
+    report = matrix.to_dict(nearest=nearest)
     for note in notes:
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
     if plot_path:
         from .plots import plot_distances
+
         plot_distances(report, plot_path)
     if output and not (as_json or as_csv):
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
     if as_json or as_csv:
-        text = report_csv(report) if as_csv else json.dumps(report, indent=2) + "\n"
+        text = matrix.to_csv() if as_csv else json.dumps(report, indent=2) + "\n"
         atomic_write(output or "-", text)
     else:
         _print_distance_tables(report)
@@ -255,14 +328,21 @@ class _progress:
 
     def __init__(self, quiet: bool):
         self.enabled = not quiet and stderr.is_terminal
-        self.bar = None
+        self.bar: Any = None
 
     def __enter__(self):
         if not self.enabled:
             return None
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-        self.bar = Progress(TextColumn("pairs"), BarColumn(), MofNCompleteColumn(),
-                            TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), console=stderr)
+
+        self.bar = Progress(
+            TextColumn("pairs"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeRemainingColumn(),
+            console=stderr,
+        )
         self.bar.start()
         self.task = self.bar.add_task("pairs", total=None, rate="")
         self.started = None
@@ -270,6 +350,7 @@ class _progress:
 
     def advance(self, done: int, total: int) -> None:
         import time
+
         now = time.perf_counter()
         if self.started is None:
             self.started, self.first = now, done
@@ -302,22 +383,28 @@ def _print_distance_tables(report: dict) -> None:
                 table.add_row(label, *(f"{v:.4f}" for v in row))
             console.print(table)
     else:
-        click.echo(f"{len(labels)} motions, {len(labels) * (len(labels) - 1) // 2} pairs; "
-                   "use --json or --csv for the matrices")
+        click.echo(
+            f"{len(labels)} motions, {len(labels) * (len(labels) - 1) // 2} pairs; use --json or --csv for the matrices"
+        )
     if "pair" in report:
-        table = Table(title=f"per-joint share of the squared distance ({labels[1]} warped onto {labels[0]})",
-                      title_justify="left")
+        table = Table(
+            title=f"per-joint share of the squared distance ({labels[1]} warped onto {labels[0]})", title_justify="left"
+        )
         for column in ("joint", "squared", "share"):
             table.add_column(column, justify="left" if column == "joint" else "right")
         for row in report["pair"]["per_joint"][:12]:
             table.add_row(row["joint"], f"{row['squared']:.4g}", f"{100 * row['share']:.1f}%")
         console.print(table)
     for name, summary in report.get("classification", {}).items():
-        click.echo(f"leave-one-out 1-NN accuracy ({name}): {100 * summary['accuracy']:.1f}% over "
-                   f"{sum(map(sum, summary['confusion']))} labelled motions")
+        click.echo(
+            f"leave-one-out 1-NN accuracy ({name}): {100 * summary['accuracy']:.1f}% over "
+            f"{sum(map(sum, summary['confusion']))} labelled motions"
+        )
     for item in report.get("nearest", []):
-        click.echo(f"{_short(item['file'])}: " + ", ".join(f"{_short(n['file'])} {n['distance']:.4f}"
-                                                            for n in item["neighbours"]))
+        click.echo(
+            f"{_short(item['file'])}: "
+            + ", ".join(f"{_short(n['file'])} {n['distance']:.4f}" for n in item["neighbours"])
+        )
 
 
 def _short(path) -> str:
@@ -340,13 +427,17 @@ def align(reference, moving, output, warp_path, as_json, force, plot_path, **opt
     check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
     first = read_motion(reference, options["strict"], options["frames"])
     second = read_motion(moving, options["strict"], options["frames"])
-    settings = settings_from(options)
-    aligned, frames_of_moving, pair = align_time(first, second, settings)
-    report = warp_report(first, second, frames_of_moving, pair, settings)
-    write_bvh(aligned, output)
-    _finish(report, warp_path, plot_path and "plot_warp", plot_path, as_json,
-            f"aligned {moving} onto {reference}: {aligned.frame_count} frames at {aligned.fps:.6g} fps; "
-            f"distance {pair.unaligned:.4f} before, {pair.forward.distance:.4f} after")
+    alignment = align_motions(first, second, metric_from(options))
+    write_bvh(alignment.motion, output)
+    _finish(
+        alignment.report(),
+        warp_path,
+        plot_path and "plot_warp",
+        plot_path,
+        as_json,
+        f"aligned {moving} onto {reference}: {alignment.motion.frame_count} frames at "
+        f"{alignment.motion.fps:.6g} fps; distance {alignment.before:.4f} before, {alignment.after:.4f} after",
+    )
 
 
 def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summary: str) -> None:
@@ -355,6 +446,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
         atomic_write(report_path, json.dumps(report, indent=2) + "\n")
     if plot_name:
         from . import plots
+
         getattr(plots, plot_name)(report, plot_path)
     if as_json:
         click.echo(json.dumps(report, indent=2))
@@ -365,38 +457,62 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 @cli.command(epilog=EXIT_CODES_HELP)
 @click.argument("first", type=click.Path(dir_okay=False))
 @click.argument("second", type=click.Path(dir_okay=False))
-@click.option("-w", "--weight", "weights", type=click.FloatRange(0, 1), multiple=True, default=(0.5,),
-              show_default=True, help="Blend weight s (0 gives FIRST, 1 SECOND); repeat for a series.")
-@click.option("-o", "--output", required=True,
-              help="Output BVH; with several weights it must contain {w}, e.g. out_{w}.bvh ('-' for one weight).")
+@click.option(
+    "-w",
+    "--weight",
+    "--fraction",
+    "fractions",
+    type=click.FloatRange(0, 1),
+    multiple=True,
+    default=(0.5,),
+    show_default=True,
+    help="Blend fraction s (0 gives FIRST, 1 SECOND); repeat for a series.",
+)
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    help="Output BVH; with several weights it must contain {w}, e.g. out_{w}.bvh ('-' for one weight).",
+)
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
-@click.option("--frames", "frame_count", type=click.IntRange(min=2), help="Frame count of the blend (default from the interpolated duration).")
+@click.option(
+    "--frames",
+    "frame_count",
+    type=click.IntRange(min=2),
+    help="Frame count of the blend (default from the interpolated duration).",
+)
 @click.option("--fps", type=click.FloatRange(min=0, min_open=True), help="Frame rate of the blend (default FIRST's).")
 @click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
 @strict_option
 @force_option
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False),
-              help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
-                   "it must contain {w}).")
-def blend(first, second, weights, output, no_align, frame_count, fps, frame_range, strict, force, plot_path):
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False),
+    help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
+    "it must contain {w}).",
+)
+def blend(first, second, fractions, output, no_align, frame_count, fps, frame_range, strict, force, plot_path):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
-    if len(set(weights)) != len(weights):
+    if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
-    if len(weights) > 1 and "{w}" not in output:
+    if len(fractions) > 1 and "{w}" not in output:
         raise click.UsageError("with several --weight values, -o must contain {w}, e.g. blend_{w}.bvh")
-    if plot_path and len(weights) > 1 and "{w}" not in plot_path:
+    if plot_path and len(fractions) > 1 and "{w}" not in plot_path:
         raise click.UsageError("with several --weight values, --plot must contain {w}")
-    outputs = [output.replace("{w}", f"{w:g}") for w in weights]
-    plots = [plot_path.replace("{w}", f"{w:g}") for w in weights] if plot_path else []
+    outputs = [output.replace("{w}", f"{w:g}") for w in fractions]
+    plots = [plot_path.replace("{w}", f"{w:g}") for w in fractions] if plot_path else []
     check_outputs(outputs + plots, [first, second], force=force)
     motions = [read_motion(path, strict, frame_range) for path in (first, second)]
-    results = blend_series(*motions, weights, Settings(align=not no_align), frames=frame_count,
-                           frame_time=1 / fps if fps else None)
-    for k, (path, motion, w) in enumerate(zip(outputs, results, weights)):
+    results = blend_series(
+        *motions, fractions, Metric(align=not no_align), frames=frame_count, frame_time=1 / fps if fps else None
+    )
+    for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
             from .plots import plot_blend
-            plot_blend(motion, *motions, plots[k], weight=w)
+
+            plot_blend(motion, *motions, plots[k], fraction=w)
         if path != "-":
             stderr.print(f"wrote {path}: weight {w:g}, {motion.frame_count} frames at {motion.fps:.6g} fps")
 
@@ -404,15 +520,33 @@ def blend(first, second, weights, output, no_align, frame_count, fps, frame_rang
 @cli.command(name="close", epilog=EXIT_CODES_HELP)
 @click.argument("source", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", required=True, help="The looped motion as BVH ('-' for stdout).")
-@click.option("--root", type=click.Choice(ROOT_MODES), default="travel", show_default=True,
-              help="travel: close the root's vertical position only (a walk walks on when repeated); "
-                   "closed: close its whole translation (loop in place); free: leave translations open.")
-@click.option("--up", type=click.Choice(["auto", "X", "Y", "Z"]), default="auto", show_default=True,
-              help="Up axis for --root travel (auto: from the rest pose, root to head).")
-@click.option("--keep-last", is_flag=True, help="Keep the last frame (it repeats the first); by default it is dropped "
-                                                "so the loop plays seamlessly.")
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=1e-7, show_default=True,
-              help="Stop when every joint's closure gap is at most this many radians.")
+@click.option(
+    "--root",
+    type=click.Choice(ROOT_MODES),
+    default="travel",
+    show_default=True,
+    help="travel: close the root's vertical position only (a walk walks on when repeated); "
+    "closed: close its whole translation (loop in place); free: leave translations open.",
+)
+@click.option(
+    "--up",
+    type=click.Choice(["auto", "X", "Y", "Z"]),
+    default="auto",
+    show_default=True,
+    help="Up axis for --root travel (auto: from the rest pose, root to head).",
+)
+@click.option(
+    "--keep-last",
+    is_flag=True,
+    help="Keep the last frame (it repeats the first); by default it is dropped so the loop plays seamlessly.",
+)
+@click.option(
+    "--tolerance",
+    type=click.FloatRange(min=0, min_open=True),
+    default=1e-7,
+    show_default=True,
+    help="Stop when every joint's closure gap is at most this many radians.",
+)
 @click.option("--max-iterations", type=click.IntRange(min=0), default=2000, show_default=True)
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
@@ -420,24 +554,55 @@ def blend(first, second, weights, output, no_align, frame_count, fps, frame_rang
 @strict_option
 @force_option
 @plot_option
-def close_command(source, output, root, up, keep_last, tolerance, max_iterations, report_path, as_json, frame_range,
-                  strict, force, plot_path):
+def close_command(
+    source,
+    output,
+    root,
+    up,
+    keep_last,
+    tolerance,
+    max_iterations,
+    report_path,
+    as_json,
+    frame_range,
+    strict,
+    force,
+    plot_path,
+):
     """Close SOURCE into a seamless loop: gradient flow of its SRV onto the closed curves."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
     check_outputs([output, report_path, plot_path], [source], force=force)
     motion = read_motion(source, strict, frame_range)
-    result = close_loop(motion, root=root, up=None if up == "auto" else "XYZ".index(up), tolerance=tolerance,
-                        max_iterations=max_iterations, keep_last=keep_last)
+    try:
+        result = close_motion(
+            motion,
+            root=root,
+            up=None if up == "auto" else "XYZ".index(up),
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            keep_last=keep_last,
+        )
+    except NotConvergedError as error:
+        result = error.result
     report = {"source": source, "output": output, "root": root, **result.report()}
     write_bvh(result.motion, output)
-    _finish(report, report_path, plot_path and "plot_close", plot_path, as_json,
-            f"closed {source} in {result.iterations} iterations: largest joint gap "
-            f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
-            f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames")
+    _finish(
+        report,
+        report_path,
+        plot_path and "plot_close",
+        plot_path,
+        as_json,
+        f"closed {source} in {result.iterations} iterations: largest joint gap "
+        f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
+        f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames",
+    )
     if not result.converged:
-        raise _Failure(f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
-                       "iterations (the output was written; see the report)", 1)
+        raise _Failure(
+            f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
+            "iterations (the output was written; see the report)",
+            1,
+        )
 
 
 class Size(click.ParamType):
@@ -459,15 +624,28 @@ class Size(click.ParamType):
 
 @cli.command(epilog=EXIT_CODES_HELP)
 @click.argument("source", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", required=True, help="Picture: .gif (animation), .mp4 (needs ffmpeg) or .png "
-              "(contact sheet of evenly spaced frames).")
-@click.option("--compare", "others", multiple=True, type=click.Path(dir_okay=False),
-              help="More motions drawn side by side on the same scale (repeat, e.g. --compare blend.bvh "
-                   "--compare b.bvh).")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    help="Picture: .gif (animation), .mp4 (needs ffmpeg) or .png (contact sheet of evenly spaced frames).",
+)
+@click.option(
+    "--compare",
+    "others",
+    multiple=True,
+    type=click.Path(dir_okay=False),
+    help="More motions drawn side by side on the same scale (repeat, e.g. --compare blend.bvh --compare b.bvh).",
+)
 @click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), help="Playback rate (default the motion's; "
-              "GIFs above 50 fps show every k-th frame).")
-@click.option("--size", type=Size(), default="640x480", show_default=True, help="Pixels of each picture (all panels together).")
+@click.option(
+    "--fps",
+    type=click.FloatRange(min=0, min_open=True),
+    help="Playback rate (default the motion's; GIFs above 50 fps show every k-th frame).",
+)
+@click.option(
+    "--size", type=Size(), default="640x480", show_default=True, help="Pixels of each picture (all panels together)."
+)
 @strict_option
 @force_option
 def render(source, output, others, frame_range, fps, size, strict, force):
@@ -477,8 +655,9 @@ def render(source, output, others, frame_range, fps, size, strict, force):
     paths = [source, *others]
     check_outputs([output], paths, force=force)
     motions = [read_motion(path, strict) for path in paths]
-    result = render_motions(motions, output, labels=[_short(p) for p in paths], frame_range=frame_range, fps=fps,
-                            size=size)
+    result = render_motions(
+        motions, output, labels=[_short(p) for p in paths], frame_range=frame_range, fps=fps, size=size
+    )
     stderr.print(f"wrote {output}: {result.frames} frames at {result.fps:.4g} fps")
 
 

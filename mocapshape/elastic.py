@@ -1,7 +1,7 @@
 """Elastic (reparametrization-invariant) distances between piecewise-constant SRVs, by dynamic programming.
 
 Setting (METHOD.md section 3): q0 has N0 pieces on [0, 1] (uniform), q1 has N1; the inner product has
-per-coordinate ``weights``. The elastic distance is
+per-coordinate weights ``diagonal``. The elastic distance is
 
     d_S = min over warps phi of || q0 - (q1 o phi) sqrt(phi') ||_L2
 
@@ -18,14 +18,13 @@ Public names: Warp, slopes, elastic_distance, warp_distance, parametrized_distan
 """
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from math import gcd
 
 import numpy as np
 from numba import njit
 from numpy.lib.stride_tricks import sliding_window_view
 
-USE_BLAS = True  # full Gram matrices by BLAS; batch workers switch it off (their parallelism is the processes)
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 
 
@@ -44,6 +43,7 @@ class Warp:
         return cls(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
 
     def inverse(self) -> "Warp":
+        """The inverse map phi^-1, through the knots (phi[k], t[k])."""
         return Warp(self.phi, self.t)
 
 
@@ -56,13 +56,13 @@ class ElasticResult:
     per_coordinate: np.ndarray
 
 
-@lru_cache(maxsize=None)
+@cache
 def slopes(max_step: int) -> tuple[tuple[int, int], ...]:
     """Steps (a, b) with gcd(a, b) = 1 and 1 <= a, b <= max_step."""
     return tuple((a, b) for a in range(1, max_step + 1) for b in range(1, max_step + 1) if gcd(a, b) == 1)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pieces of one step (a, b): (index into q0 block, index into q1 block, length as a fraction of the step)."""
     points = np.union1d(np.arange(a + 1) * b, np.arange(b + 1) * a)  # breakpoints in units of 1 / (a b)
@@ -70,12 +70,12 @@ def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return middles // (2 * b), middles // (2 * a), np.diff(points) / (a * b)
 
 
-def _prefix_energy(q: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def _prefix_energy(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     """``E[i] = int_0^{i/N} |q|^2``, shape (N + 1,)."""
-    return np.concatenate(([0.0], np.cumsum(np.einsum("nk,k,nk->n", q, weights, q)) / len(q)))
+    return np.concatenate(([0.0], np.cumsum(np.einsum("nk,k,nk->n", q, diagonal, q)) / len(q)))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _stencil_tables(max_step: int):
     """Slopes and their stencils as flat arrays for the kernel: stencil s is entries start[s]:start[s + 1]."""
     steps = slopes(max_step)
@@ -86,8 +86,13 @@ def _stencil_tables(max_step: int):
         beta += list(pieces[1])
         length += list(pieces[2])
         start.append(len(alpha))
-    return (np.array(steps, dtype=np.int64), np.array(start, dtype=np.int64), np.array(alpha, dtype=np.int64),
-            np.array(beta, dtype=np.int64), np.array(length, dtype=float))
+    return (
+        np.array(steps, dtype=np.int64),
+        np.array(start, dtype=np.int64),
+        np.array(alpha, dtype=np.int64),
+        np.array(beta, dtype=np.int64),
+        np.array(length, dtype=float),
+    )
 
 
 @njit(cache=True)
@@ -157,7 +162,7 @@ def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, alpha, beta, le
     return cost, choice
 
 
-def _dp_cost_table(q0, q1, weights, max_step, lower, upper):
+def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
     """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the slopes used.
 
     Only the Gram entries the band's stencils touch are computed: rows r need columns from the band of rows
@@ -173,13 +178,24 @@ def _dp_cost_table(q0, q1, weights, max_step, lower, upper):
     ahead_upper = sliding_window_view(padded_upper, reach)[:n0].max(axis=1)
     first = np.clip(ahead_lower - reach, 0, n1 - 1).astype(np.int64)
     last = np.clip(ahead_upper - 1, 0, n1 - 1).astype(np.int64)
-    q0w = np.ascontiguousarray(q0 * weights)
-    if USE_BLAS and np.all(first == 0) and np.all(last == n1 - 1):
+    q0w = np.ascontiguousarray(q0 * diagonal)
+    if np.all(first == 0) and np.all(last == n1 - 1):  # the whole matrix: one BLAS product
         gram = q0w @ np.ascontiguousarray(q1).T
     else:
         gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)
-    cost, choice = _dp_kernel(gram, first, _prefix_energy(q0, weights), _prefix_energy(q1, weights), steps, start,
-                              alpha, beta, length, lower.astype(np.int64), upper.astype(np.int64))
+    cost, choice = _dp_kernel(
+        gram,
+        first,
+        _prefix_energy(q0, diagonal),
+        _prefix_energy(q1, diagonal),
+        steps,
+        start,
+        alpha,
+        beta,
+        length,
+        lower.astype(np.int64),
+        upper.astype(np.int64),
+    )
     return cost, choice, steps
 
 
@@ -230,7 +246,7 @@ def _band_around(path_t, path_phi, n0, n1, band):
 COARSE_MAX_STEP = 4  # slopes used on the coarse levels, which only guide the band (11 slopes instead of 35)
 
 
-def _solve(q0, q1, weights, max_step, band, coarse_to_fine):
+def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
     """Grid path (i, j) of the optimal warp: coarse-to-fine in a band when the table is large, else the full table.
 
     If the band admits no path to the end, the full table is solved; if even that has none (frame counts further
@@ -242,23 +258,31 @@ def _solve(q0, q1, weights, max_step, band, coarse_to_fine):
     if coarse_to_fine and (n0 + 1) * (n1 + 1) > FULL_TABLE_CELLS and min(n0, n1) > 4 * max_step:
         # fewer slopes on coarse levels, unless the frame counts differ so much that they need the steep ones
         coarse_step = max_step if max(n0, n1) > 0.5 * COARSE_MAX_STEP * min(n0, n1) else min(max_step, COARSE_MAX_STEP)
-        coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), weights, coarse_step, band, coarse_to_fine)
+        coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), diagonal, coarse_step, band, coarse_to_fine)
         bands.insert(0, _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band))
     for lower, upper in bands:
-        _, choice, steps = _dp_cost_table(q0, q1, weights, max_step, lower, upper)
+        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, lower, upper)
         if choice[n0, n1 - lower[n0]] >= 0:
             return _backtrack(choice, lower, steps)
     return np.array([0, n0]), np.array([0, n1])
 
 
-def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool = True, band: int = 12,
-                     identity_cost: np.ndarray | None = None):
+def elastic_distance(
+    q0: np.ndarray,
+    q1: np.ndarray,
+    diagonal: np.ndarray,
+    *,
+    max_step: int = 7,
+    coarse_to_fine: bool = True,
+    band: int = 12,
+    identity_cost: np.ndarray | None = None,
+) -> ElasticResult:
     """The elastic distance from q0 (N0, d) to q1 (N1, d), the warp acting on q1.
 
     Parameters
     ----------
     q0, q1 : ndarray, shapes (N0, d) and (N1, d); piecewise-constant SRVs on [0, 1]
-    weights : ndarray, shape (d,); the inner product
+    diagonal : ndarray, shape (d,); the inner product
     max_step : int; steps (a, b) with a, b <= max_step
     coarse_to_fine : bool; use the banded coarse-to-fine DP on large tables (else always the full table)
     band : int; half-width, in grid cells, of the band around the coarse path
@@ -269,17 +293,17 @@ def elastic_distance(q0, q1, weights, *, max_step: int = 7, coarse_to_fine: bool
     ElasticResult; its distance is evaluated exactly for the warp found, and is never more than d_P (the
     identity warp is the fallback when the grid's slopes cannot follow the diagonal).
     """
-    path_i, path_j = _solve(np.asarray(q0, float), np.asarray(q1, float), weights, max_step, band, coarse_to_fine)
+    path_i, path_j = _solve(np.asarray(q0, float), np.asarray(q1, float), diagonal, max_step, band, coarse_to_fine)
     found = Warp(path_i / len(q0), path_j / len(q1))
     # The straight warp is not on the grid's slope set when N0 != N1; never return worse than it.
     if identity_cost is None:
-        identity_cost = warp_cost(q0, q1, weights, Warp.identity())
-    candidates = [(warp_cost(q0, q1, weights, found), found), (identity_cost, Warp.identity())]
+        identity_cost = warp_cost(q0, q1, diagonal, Warp.identity())
+    candidates = [(warp_cost(q0, q1, diagonal, found), found), (identity_cost, Warp.identity())]
     per_coordinate, warp = min(candidates, key=lambda pair: pair[0].sum())
     return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), warp, per_coordinate)
 
 
-def warp_cost(q0, q1, weights, warp: Warp) -> np.ndarray:
+def warp_cost(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Warp) -> np.ndarray:
     """Per coordinate k, ``weights_k int (q0_k - sqrt(phi') q1_k o phi)^2`` exactly, shape (d,)."""
     n0, n1 = len(q0), len(q1)
     grid1_pullback = np.interp(np.arange(n1 + 1) / n1, warp.phi, warp.t)  # phi^-1 of q1's breakpoints
@@ -291,14 +315,14 @@ def warp_cost(q0, q1, weights, warp: Warp) -> np.ndarray:
     index0 = np.minimum((middles * n0).astype(np.int64), n0 - 1)
     index1 = np.minimum((warp(middles) * n1).astype(np.int64), n1 - 1)
     difference = q0[index0] - np.sqrt(slope)[:, None] * q1[index1]
-    return weights * np.einsum("n,nk->k", lengths, difference * difference)
+    return diagonal * np.einsum("n,nk->k", lengths, difference * difference)
 
 
-def warp_distance(q0, q1, weights, warp: Warp) -> float:
+def warp_distance(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Warp) -> float:
     """``|| q0 - (q1 o phi) sqrt(phi') ||`` for the given warp, exactly."""
-    return float(np.sqrt(max(warp_cost(q0, q1, weights, warp).sum(), 0.0)))
+    return float(np.sqrt(max(warp_cost(q0, q1, diagonal, warp).sum(), 0.0)))
 
 
-def parametrized_distance(q0, q1, weights) -> float:
+def parametrized_distance(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray) -> float:
     """d_P: ``|| q0 - q1 ||_L2`` on [0, 1], exact on the merged grid of the two frame counts."""
-    return warp_distance(q0, q1, weights, Warp.identity())
+    return warp_distance(q0, q1, diagonal, Warp.identity())

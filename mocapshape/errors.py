@@ -5,8 +5,8 @@ keep ``except ValueError``. Exit codes follow BSD ``sysexits.h``:
 
 ====  ==========================================================
 0     success
-1     other mocapshape error
-2     command-line usage error (click)
+1     other mocapshape error (e.g. loop closing did not converge)
+2     usage: a bad command-line option or library argument
 65    bad input data (malformed BVH, incompatible skeletons)   EX_DATAERR
 66    an input file does not exist or cannot be read           EX_NOINPUT
 73    an output file cannot be created                         EX_CANTCREAT
@@ -18,6 +18,12 @@ class MocapshapeError(Exception):
     """Base class of every error mocapshape raises on purpose."""
 
     exit_code = 1
+
+
+class ArgumentError(MocapshapeError, ValueError):
+    """A library argument or command-line option value that cannot be used (a NaN weight, an unknown preset, ...)."""
+
+    exit_code = 2
 
 
 class BvhSyntaxError(MocapshapeError, ValueError):
@@ -53,3 +59,13 @@ class OutputError(MocapshapeError, OSError):
     """An output file that cannot be written (or would overwrite an input)."""
 
     exit_code = 73
+
+
+class NotConvergedError(MocapshapeError):
+    """An iteration (loop closing) stopped before its tolerance; ``result`` holds where it got to."""
+
+    exit_code = 1
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result

@@ -11,13 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import ArgumentError
 from .motion import Motion
 from .output import atomic_write
 
 EXPORT_SUFFIXES = (".csv", ".npz", ".json")
 
 
-def export_positions(motion: Motion, path) -> None:
+def export_positions(motion: Motion, path: str | Path) -> None:
     """Write world positions of every joint and End Site, per frame, in the format named by ``path``'s suffix."""
     suffix = Path(str(path)).suffix.lower()
     positions = motion.world_positions()
@@ -26,20 +27,25 @@ def export_positions(motion: Motion, path) -> None:
     if suffix == ".csv":
         header = ["frame", "time"] + [f"{name}.{axis}" for name in names for axis in "xyz"]
         table = np.column_stack([np.arange(motion.frame_count), times, positions.reshape(motion.frame_count, -1)])
-        stream = io.StringIO()
-        stream.write(",".join(_csv_field(h) for h in header) + "\n")
-        np.savetxt(stream, table, delimiter=",", fmt=["%d"] + ["%.17g"] * (table.shape[1] - 1))
-        atomic_write(path, stream.getvalue())
+        text = io.StringIO()
+        text.write(",".join(_csv_field(h) for h in header) + "\n")
+        np.savetxt(text, table, delimiter=",", fmt=["%d"] + ["%.17g"] * (table.shape[1] - 1))
+        atomic_write(path, text.getvalue())
     elif suffix == ".npz":
-        stream = io.BytesIO()
-        np.savez(stream, positions=positions, point_names=np.array(names), frame_time=motion.frame_time)
-        atomic_write(path, stream.getvalue())
+        binary = io.BytesIO()
+        np.savez(binary, positions=positions, point_names=np.array(names), frame_time=motion.frame_time)
+        atomic_write(path, binary.getvalue())
     elif suffix == ".json":
-        document = {"frame_time": motion.frame_time, "frames": motion.frame_count, "points": list(names),
-                    "units": "file length unit, world frame", "positions": positions.tolist()}
+        document = {
+            "frame_time": motion.frame_time,
+            "frames": motion.frame_count,
+            "points": list(names),
+            "units": "file length unit, world frame",
+            "positions": positions.tolist(),
+        }
         atomic_write(path, json.dumps(document) + "\n")
     else:
-        raise ValueError(f"unknown export format {suffix!r}; use one of {', '.join(EXPORT_SUFFIXES)}")
+        raise ArgumentError(f"unknown export format {suffix!r}; use one of {', '.join(EXPORT_SUFFIXES)}")
 
 
 def _csv_field(text: str) -> str:
@@ -50,9 +56,13 @@ def describe(motion: Motion, warnings: list[str]) -> dict:
     """A JSON-ready summary: skeleton (joints, parents, channels, orders), frames, timing, warnings."""
     skeleton = motion.skeleton
     joints = [
-        {"name": name, "parent": skeleton.joint_names[parent] if parent >= 0 else None,
-         "channels": list(skeleton.channels[j]), "rotation_order": skeleton.rotation_order(j) or None,
-         "offset": skeleton.offsets[j].tolist()}
+        {
+            "name": name,
+            "parent": skeleton.joint_names[parent] if parent >= 0 else None,
+            "channels": list(skeleton.channels[j]),
+            "rotation_order": skeleton.rotation_order(j) or None,
+            "offset": skeleton.offsets[j].tolist(),
+        }
         for j, (name, parent) in enumerate(zip(skeleton.joint_names, skeleton.parents))
     ]
     orders = sorted({j["rotation_order"] for j in joints if j["rotation_order"]})

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import so3
-from .errors import MotionDataError
+from .errors import ArgumentError, MotionDataError
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 
@@ -43,7 +43,7 @@ class Motion:
     def __post_init__(self):
         values = np.asarray(self.channel_values, dtype=float)
         if values.ndim != 2 or values.shape[1] != self.skeleton.channel_count:
-            raise ValueError(
+            raise ArgumentError(
                 f"expected channel_values of shape (frames, {self.skeleton.channel_count}), got {values.shape}"
             )
         values.setflags(write=False)
@@ -63,13 +63,35 @@ class Motion:
         return max(self.frame_count - 1, 0) * self.frame_time
 
     def frames(self, start: int | None = None, stop: int | None = None) -> "Motion":
-        """The motion restricted to frames ``start:stop`` (Python slice semantics)."""
+        """The motion restricted to frames ``start:stop`` (Python slice semantics); same as ``motion[start:stop]``."""
         values = self.channel_values[start:stop]
         if len(values) == 0:
             where = f"{self.source}: " if self.source else ""
-            raise MotionDataError(f"{where}frame range {start}:{'' if stop is None else stop} of a "
-                                  f"{self.frame_count}-frame motion is empty")
+            raise MotionDataError(
+                f"{where}frame range {'' if start is None else start}:{'' if stop is None else stop} "
+                f"of a {self.frame_count}-frame motion is empty"
+            )
         return replace(self, channel_values=values)
+
+    def __getitem__(self, index: slice | int) -> "Motion":
+        """Frames by slice (``motion[1:]``, steps allowed) or one frame by index, as a new Motion.
+
+        A step ``k`` keeps every k-th frame and multiplies the frame time by k.
+        """
+        if isinstance(index, (int, np.integer)) and not isinstance(index, bool):
+            position = int(index) + (self.frame_count if index < 0 else 0)
+            if not 0 <= position < self.frame_count:
+                raise IndexError(f"frame {index} of a {self.frame_count}-frame motion")
+            return replace(self, channel_values=self.channel_values[position : position + 1])
+        if not isinstance(index, slice):
+            raise TypeError(f"motion frames are indexed by a slice or an int, not {type(index).__name__}")
+        step = 1 if index.step is None else index.step
+        if step < 1:
+            raise ArgumentError(f"a frame step must be at least 1, got {step}")
+        sliced = self.frames(index.start, index.stop)
+        if step == 1:
+            return sliced
+        return replace(sliced, channel_values=sliced.channel_values[::step], frame_time=self.frame_time * step)
 
     def _columns(self, joint: int, names: tuple[str, ...]) -> list[tuple[int, int]]:
         """(column, axis) of the joint's channels among ``names``, in channel order."""

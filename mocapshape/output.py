@@ -1,17 +1,20 @@
 """Writing output files safely: atomically (temporary file, then rename), never over an input unless asked.
 
-Public functions: atomic_write, check_outputs.
+Public names: atomic_write, check_outputs, REPORT_VERSION.
 """
 
 import os
 import sys
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from .errors import OutputError
 
+REPORT_VERSION = 1  # of every JSON report mocapshape writes
 
-def atomic_write(path, data: str | bytes) -> None:
+
+def atomic_write(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename; ``"-"`` means stdout.
 
     A failure leaves any existing file at ``path`` untouched and no partial file behind.
@@ -27,14 +30,14 @@ def atomic_write(path, data: str | bytes) -> None:
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
-    mode = "wb" if isinstance(data, bytes) else "w"
+    payload = data.encode("utf-8") if isinstance(data, str) else data
     try:
         handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as error:
         raise OutputError(f"{path}: cannot write ({error.strerror})") from None
     try:
-        with os.fdopen(handle, mode, **({} if mode == "wb" else {"encoding": "utf-8", "newline": "\n"})) as stream:
-            stream.write(data)
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(payload)
         os.chmod(temporary, 0o666 & ~_umask())
         os.replace(temporary, target)
     except OSError as error:
@@ -51,7 +54,7 @@ def _umask() -> int:
     return mask
 
 
-def check_outputs(outputs, inputs, *, force: bool = False) -> None:
+def check_outputs(outputs: Iterable[str | Path | None], inputs: Iterable[str | Path], *, force: bool = False) -> None:
     """Before any work: refuse outputs whose folder does not exist, and outputs over an input unless ``force``."""
     resolved_inputs = {Path(p).resolve() for p in inputs if str(p) != "-"}
     for output in outputs:

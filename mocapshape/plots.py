@@ -17,8 +17,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import so3
-from .analysis import check_same_skeleton
-from .groupcurve import GroupCurve, sample
+from .comparison import check_same_skeleton
+from .configuration import configuration_for
+from .motion import Motion
 from .output import atomic_write
 
 _DPI = 100
@@ -41,7 +42,7 @@ def _stem(source) -> str:
     return re.sub(r"\.bvh(?=$|\[)", "", Path(str(source)).name, flags=re.I) if source else "?"
 
 
-def plot_warp(report: dict, path, *, size=(800, 560)) -> None:
+def plot_warp(report: dict, path: str | Path, *, size: tuple[int, int] = (800, 560)) -> None:
     """The warp of an ``align`` report: fractional frame of the moving motion against each reference frame."""
     warp = np.asarray(report["frames_of_moving"], dtype=float)
     reference, moving = report["reference_frames"], report["moving_frames"]
@@ -49,16 +50,29 @@ def plot_warp(report: dict, path, *, size=(800, 560)) -> None:
     axes = figure.add_subplot()
     axes.plot([0, reference - 1], [0, moving - 1], "--", color="#888888", label="uniform timing (diagonal)")
     axes.plot(np.arange(len(warp)), warp, color="#1f77b4", linewidth=2, label="optimal warp")
-    axes.set(xlim=(0, reference - 1), ylim=(0, moving - 1), xlabel=f"frame of reference {_stem(report['reference'])}",
-             ylabel=f"frame of moving {_stem(report['moving'])}")
-    axes.set_title(f"Time warp of {_stem(report['moving'])} onto {_stem(report['reference'])}\n"
-                   f"distance {report['distance_before']:.4g} unaligned -> {report['distance_after']:.4g} aligned")
+    axes.set(
+        xlim=(0, reference - 1),
+        ylim=(0, moving - 1),
+        xlabel=f"frame of reference {_stem(report['reference'])}",
+        ylabel=f"frame of moving {_stem(report['moving'])}",
+    )
+    axes.set_title(
+        f"Time warp of {_stem(report['moving'])} onto {_stem(report['reference'])}\n"
+        f"distance {report['distance_before']:.4g} unaligned -> {report['distance_after']:.4g} aligned"
+    )
     axes.grid(alpha=0.3)
     axes.legend(loc="upper left")
     _save(figure, path)
 
 
-def plot_distances(report: dict, path, labels=None, *, size=(800, 640), top: int = 20) -> None:
+def plot_distances(
+    report: dict,
+    path: str | Path,
+    labels: list[str] | None = None,
+    *,
+    size: tuple[int, int] = (800, 640),
+    top: int = 20,
+) -> None:
     """A ``distance`` report: per-joint shares for a pair, else the distance matrix as a heatmap.
 
     A report of one reference against all (``distance`` a vector) is drawn as bars, nearest 40 files.
@@ -76,8 +90,11 @@ def plot_distances(report: dict, path, labels=None, *, size=(800, 640), top: int
         order = np.argsort(matrix, kind="stable")[:40][::-1]
         axes.barh([files[k] for k in order], matrix[order], color="#1f77b4")
         axes.tick_params(axis="y", labelsize=8 if len(order) > 14 else 10)
-        axes.set(xlabel="elastic distance", title=f"Elastic distance to {_stem(report.get('reference'))}"
-                 + (f" (the {len(order)} nearest)" if len(order) < len(files) else ""))
+        axes.set(
+            xlabel="elastic distance",
+            title=f"Elastic distance to {_stem(report.get('reference'))}"
+            + (f" (the {len(order)} nearest)" if len(order) < len(files) else ""),
+        )
         axes.grid(axis="x", alpha=0.3)
         _save(figure, path)
         return
@@ -86,8 +103,10 @@ def plot_distances(report: dict, path, labels=None, *, size=(800, 640), top: int
         axes.barh([row["joint"] for row in rows], [100 * row["share"] for row in rows], color="#1f77b4")
         axes.set_xlabel("share of the squared elastic distance (%)")
         axes.tick_params(axis="y", labelsize=8 if len(rows) > 14 else 10)
-        axes.set_title(f"{files[0]} vs {files[1]}\nelastic distance {matrix[0][1]:.4g} (unaligned "
-                       f"{np.asarray(report['unaligned'])[0][1]:.4g}); the {len(rows)} largest joint shares")
+        axes.set_title(
+            f"{files[0]} vs {files[1]}\nelastic distance {matrix[0][1]:.4g} (unaligned "
+            f"{np.asarray(report['unaligned'])[0][1]:.4g}); the {len(rows)} largest joint shares"
+        )
         axes.grid(axis="x", alpha=0.3)
         _save(figure, path)
         return
@@ -106,18 +125,26 @@ def plot_distances(report: dict, path, labels=None, *, size=(800, 640), top: int
             axes.axvline(edge - 0.5, color="white", linewidth=2)
         bounds = [0] + edges + [len(ordered)]
         top_axis = axes.secondary_xaxis("top")
-        top_axis.set_xticks([(a + b - 1) / 2 for a, b in zip(bounds, bounds[1:])], [ordered[a] for a in bounds[:-1]],
-                            fontweight="bold")
+        top_axis.set_xticks(
+            [(a + b - 1) / 2 for a, b in zip(bounds, bounds[1:])], [ordered[a] for a in bounds[:-1]], fontweight="bold"
+        )
     if len(files) <= 12:
         for i, row in enumerate(matrix[np.ix_(order, order)]):
             for j, value in enumerate(row):
-                axes.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=8,
-                          color="white" if value < 0.6 * matrix.max() else "black")
+                axes.text(
+                    j,
+                    i,
+                    f"{value:.3g}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if value < 0.6 * matrix.max() else "black",
+                )
     axes.set_title(f"Elastic distances between {len(files)} motions")
     _save(figure, path)
 
 
-def plot_close(report: dict, path, *, size=(1000, 560)) -> None:
+def plot_close(report: dict, path: str | Path, *, size: tuple[int, int] = (1000, 560)) -> None:
     """A ``close`` report: the closure functional per iteration and each joint's rotation gap before and after.
 
     Gaps are on log scales; joints without a gap before and after are left out, a gap of exactly 0 after is drawn
@@ -143,20 +170,25 @@ def plot_close(report: dict, path, *, size=(1000, 560)) -> None:
     bars.set_xlim(left=floor)
     bars.set_yticks(y, joints, fontsize=7 if len(joints) > 20 else 9)
     bars.invert_yaxis()
-    bars.set(xlabel="end-to-start rotation gap (rad)",
-             title="Gap per joint" + (f" ({omitted} joints without a gap left out)" if omitted else ""))
+    bars.set(
+        xlabel="end-to-start rotation gap (rad)",
+        title="Gap per joint" + (f" ({omitted} joints without a gap left out)" if omitted else ""),
+    )
     bars.legend(loc="lower right")
     bars.grid(axis="x", alpha=0.3, which="both")
-    positions = [f"{k} gap (file units): {before[k]:.3g} -> {after.get(k, 0.0):.3g}"
-                 for k in before if k.endswith(" position")]
-    figure.suptitle(f"close: {report.get('iterations', len(history) - 1)} iterations; max rotation gap "
-                    f"{max((before[k] for k in joints), default=0):.3g} -> "
-                    f"{max((after.get(k, 0.0) for k in joints), default=0):.3g} rad"
-                    + (f"\n{'; '.join(positions)}" if positions else ""))
+    positions = [
+        f"{k} gap (file units): {before[k]:.3g} -> {after.get(k, 0.0):.3g}" for k in before if k.endswith(" position")
+    ]
+    figure.suptitle(
+        f"close: {report.get('iterations', len(history) - 1)} iterations; max rotation gap "
+        f"{max((before[k] for k in joints), default=0):.3g} -> "
+        f"{max((after.get(k, 0.0) for k in joints), default=0):.3g} rad"
+        + (f"\n{'; '.join(positions)}" if positions else "")
+    )
     _save(figure, path)
 
 
-def pose_distance_curve(motion, reference) -> np.ndarray:
+def pose_distance_curve(motion: Motion, reference: Motion) -> np.ndarray:
     """Per-frame pose distance (radians), shape (frames of ``motion``,), to ``reference`` at the same normalized time.
 
     Frame i of ``motion`` (at u = i / (frames - 1)) is compared with ``reference`` sampled on its geodesics at
@@ -165,12 +197,22 @@ def pose_distance_curve(motion, reference) -> np.ndarray:
     """
     check_same_skeleton(reference, motion)
     u = np.arange(motion.frame_count) / max(motion.frame_count - 1, 1)
-    sampled = sample(GroupCurve(reference.positions(), reference.rotations()), u * (reference.frame_count - 1))
-    angles = so3.log(motion.rotations() @ np.swapaxes(sampled.rotations, -1, -2))
+    configuration = configuration_for(reference.skeleton)
+    sampled = configuration.space.sample(configuration.curve(reference), u * (reference.frame_count - 1))
+    _, rotations = configuration.pose(sampled)
+    angles = so3.log(motion.rotations() @ np.swapaxes(rotations, -1, -2))
     return np.sqrt(np.einsum("fjk,fjk->f", angles, angles))
 
 
-def plot_blend(blended, first, second, path, weight=None, *, size=(800, 500)) -> None:
+def plot_blend(
+    blended: Motion,
+    first: Motion,
+    second: Motion,
+    path: str | Path,
+    fraction: float | None = None,
+    *,
+    size: tuple[int, int] = (800, 500),
+) -> None:
     """Pose distance of each frame of ``blended`` to ``first`` and to ``second`` at the same normalized time.
 
     The distance between ``first`` and ``second`` themselves (unaligned, same normalized time) is drawn for scale.
@@ -185,8 +227,11 @@ def plot_blend(blended, first, second, path, weight=None, *, size=(800, 500)) ->
     axes.plot(v, pose_distance_curve(first, second), "--", color="#888888", label="A to B (no alignment)")
     axes.set(xlim=(0, 1), xlabel="normalized time u", ylabel="pose distance (rad)")
     axes.set_ylim(bottom=0)
-    axes.set_title("Blend" + (f" with weight {weight:g}" if weight is not None else "")
-                   + ": pose distance to A and B at the same normalized time")
+    axes.set_title(
+        "Blend"
+        + (f" with weight {fraction:g}" if fraction is not None else "")
+        + ": pose distance to A and B at the same normalized time"
+    )
     axes.grid(alpha=0.3)
     axes.legend(loc="upper left")
     _save(figure, path)

@@ -41,7 +41,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from PIL import Image
 
-from .errors import MotionDataError, OutputError
+from .errors import ArgumentError, MotionDataError, OutputError
+from .motion import Motion
 from .output import atomic_write
 
 GIF_MAX_FPS = 50.0
@@ -83,7 +84,7 @@ class Rendered(NamedTuple):
     fps: float
 
 
-def project(points, camera: Camera) -> np.ndarray:
+def project(points: np.ndarray, camera: Camera) -> np.ndarray:
     """Pixel coordinates (..., 2) (x right, y down) of world points (..., 3) in file units."""
     relative = np.asarray(points, dtype=float) - camera.center
     x = camera.pixel[0] + camera.scale * (relative @ camera.right)
@@ -117,7 +118,9 @@ def _view(positions, up, names):
     right = [k for k, name in enumerate(lower) if "right" in name]
     facing = np.zeros(3)
     if left and right:  # the body's left is up x facing, so facing = left x up
-        facing = sum(np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions)
+        facing = sum(
+            np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions
+        )
     if np.linalg.norm(facing) < 1e-9:
         facing = sum(p[-1, 0] - p[0, 0] for p in positions)
     if float(behind @ facing) < 0:
@@ -161,7 +164,7 @@ def _grid(points, up, step=None):
     return np.array(segments)
 
 
-def fit_cameras(motions, size=(640, 480)) -> list[Camera]:
+def fit_cameras(motions: list[Motion], size: tuple[int, int] = (640, 480)) -> list[Camera]:
     """The cameras :func:`render_motions` uses for ``motions`` (already cut to the frame range), one per panel.
 
     ``size`` is the (width, height) of one frame in pixels; the up axis is the first motion's ``up_axis()``.
@@ -189,7 +192,7 @@ def _fit(positions, up, names, size):
     return [Camera(right, screen_up, center, scale, pixel) for _, center, pixel in fits]
 
 
-def frame_plan(motions, fps: float | None = None, *, gif: bool = True) -> tuple[float, np.ndarray]:
+def frame_plan(motions: list[Motion], fps: float | None = None, *, gif: bool = True) -> tuple[float, np.ndarray]:
     """The playback rate and, per output frame, the frame shown of each motion: shape (output frames, motions).
 
     See the module docstring for the rule; ``gif`` applies the ``GIF_MAX_FPS`` cap.
@@ -209,12 +212,14 @@ def ffmpeg_executable() -> str | None:
         return found
     try:
         import imageio_ffmpeg
+
         return imageio_ffmpeg.get_ffmpeg_exe()
     except (ImportError, RuntimeError):
         return None
 
 
 def ffmpeg_available() -> bool:
+    """Whether an ffmpeg executable is available for MP4 output."""
     return ffmpeg_executable() is not None
 
 
@@ -235,7 +240,7 @@ class _Scene:
         body_px = cameras[0].scale * motions[0].skeleton.characteristic_length()
         line_px, dot_px = float(np.clip(body_px / 100, 1.2, 3.5)), float(np.clip(body_px / 45, 2.5, 7))
         self.panels = []
-        for k, (motion, camera, (x0, y0, width, height)) in enumerate(zip(motions, cameras, panels)):
+        for k, (motion, camera, (x0, _y0, width, _height)) in enumerate(zip(motions, cameras, panels)):
             skeleton = motion.skeleton
             ends = skeleton.end_sites
             child = np.concatenate([np.flatnonzero(skeleton.parents >= 0), skeleton.joint_count + np.arange(len(ends))])
@@ -243,21 +248,32 @@ class _Scene:
             pixels = project(self.positions[k], camera)
             grid = project(_grid(self.positions[k], up, _grid_step(self.positions, up)), camera)
             axes.add_collection(LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1))
-            bones = LineCollection([], colors=BONE_COLORS[k % len(BONE_COLORS)], linewidths=line_px * 72 / _DPI,
-                                   capstyle="round", zorder=2)
+            bones = LineCollection(
+                [], colors=BONE_COLORS[k % len(BONE_COLORS)], linewidths=line_px * 72 / _DPI, capstyle="round", zorder=2
+            )
             axes.add_collection(bones)
-            (joints,) = axes.plot([], [], "o", color=JOINT_COLOR, markersize=dot_px * 72 / _DPI,
-                                  markeredgewidth=0, zorder=3)
+            (joints,) = axes.plot(
+                [], [], "o", color=JOINT_COLOR, markersize=dot_px * 72 / _DPI, markeredgewidth=0, zorder=3
+            )
             fits = max(int(width / (0.72 * font * _DPI / 72)), 4)  # characters of bold text that fit the panel
-            label = labels[k] if len(labels[k]) <= fits else labels[k][:fits - 1] + "\u2026"
-            axes.text(x0 + width / 2, font * 0.5 * _DPI / 72, label, ha="center", va="top", fontsize=font,
-                      fontweight="bold")
-            text = axes.text(x0 + 0.5 * font, size[1] - 0.4 * font * _DPI / 72, "", ha="left", va="bottom",
-                             fontsize=font * 0.9, color="#333333")
+            label = labels[k] if len(labels[k]) <= fits else labels[k][: fits - 1] + "\u2026"
+            axes.text(
+                x0 + width / 2, font * 0.5 * _DPI / 72, label, ha="center", va="top", fontsize=font, fontweight="bold"
+            )
+            text = axes.text(
+                x0 + 0.5 * font,
+                size[1] - 0.4 * font * _DPI / 72,
+                "",
+                ha="left",
+                va="bottom",
+                fontsize=font * 0.9,
+                color="#333333",
+            )
             if k:
                 axes.plot([x0, x0], [0, size[1]], color="#999999", linewidth=0.8)
-            self.panels.append((pixels, child, parent, bones, joints, text, starts[k], motion.frame_time,
-                                skeleton.joint_count))
+            self.panels.append(
+                (pixels, child, parent, bones, joints, text, starts[k], motion.frame_time, skeleton.joint_count)
+            )
 
     def draw(self, frames) -> np.ndarray:
         """RGB pixels (height, width, 3) with each motion at its frame ``frames[k]``."""
@@ -271,14 +287,23 @@ class _Scene:
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
 
-def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, size=(640, 480)) -> Rendered:
+def render_motions(
+    motions: Motion | list[Motion],
+    path: str | Path,
+    *,
+    labels: list[str] | None = None,
+    frame_range: tuple[int | None, int | None] | None = None,
+    fps: float | None = None,
+    size: tuple[int, int] = (640, 480),
+) -> Rendered:
     """Draw ``motions`` (a Motion or a list, one skeleton each) side by side as stick figures to ``path``.
 
     Parameters
     ----------
     motions : Motion or list of Motion
     path : str or Path
-        ``.gif`` (animation), ``.mp4`` (animation; needs ffmpeg on the PATH or the imageio-ffmpeg package) or ``.png`` (contact sheet).
+        ``.gif`` (animation), ``.mp4`` (animation; needs ffmpeg on the PATH or the imageio-ffmpeg package) or
+        ``.png`` (contact sheet).
     labels : list of str, optional
         One per motion; default the file names.
     frame_range : (start, stop) or slice, optional
@@ -301,15 +326,16 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
     MotionDataError
         An empty frame range.
     """
-    motions = [motions] if hasattr(motions, "skeleton") else list(motions)
+    motions = [motions] if isinstance(motions, Motion) else list(motions)
     if not motions:
-        raise ValueError("nothing to render")
+        raise ArgumentError("nothing to render")
     kind = Path(path).suffix.lower()
     if kind not in (".gif", ".mp4", ".png"):
         raise OutputError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
     if kind == ".mp4" and not ffmpeg_available():
-        raise OutputError(f"{path}: writing MP4 needs ffmpeg (on the PATH, or pip install imageio-ffmpeg); "
-                          "write .gif instead")
+        raise OutputError(
+            f"{path}: writing MP4 needs ffmpeg (on the PATH, or pip install imageio-ffmpeg); write .gif instead"
+        )
     folder = Path(path).parent
     if not folder.is_dir():
         raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
@@ -334,7 +360,7 @@ def render_motions(motions, path, *, labels=None, frame_range=None, fps=None, si
             picture = scene.draw(plan[pick])
             x, y = (cell % columns) * size[0], cell // columns * size[1]
             # a 1-pixel grey rule between cells (each cell keeps its size; the rule replaces its outer pixels)
-            sheet.paste(Image.fromarray(picture[int(y > 0):, int(x > 0):]), (x + int(x > 0), y + int(y > 0)))
+            sheet.paste(Image.fromarray(picture[int(y > 0) :, int(x > 0) :]), (x + int(x > 0), y + int(y > 0)))
         buffer = io.BytesIO()
         sheet.save(buffer, format="PNG", optimize=True)
         atomic_write(path, buffer.getvalue())
@@ -353,7 +379,7 @@ def _label(motion, k):
 def _palette() -> Image.Image:
     """A fixed GIF palette: the drawing colours, their blends with white (antialiasing) and joint-bone blends."""
     hexes = ("#ffffff", "#000000", "#333333", "#999999", GRID_COLOR, JOINT_COLOR) + BONE_COLORS
-    base = np.array([[int(h[i:i + 2], 16) for i in (1, 3, 5)] for h in hexes], float)
+    base = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in hexes], float)
     blends = [t * base[1:] + (1 - t) * base[0] for t in (0.15, 0.3, 0.5, 0.7, 0.85)]
     blends.append(0.5 * base[5] + 0.5 * base[6:])
     colours = np.round(np.concatenate([base] + blends)).astype(np.uint8)
@@ -377,10 +403,31 @@ def _mp4_bytes(pictures, rate, size, path) -> bytes:
     """H.264 MP4 (yuv420p, even size) encoded by ffmpeg from raw RGB frames."""
     with tempfile.TemporaryDirectory() as folder:
         target = Path(folder) / "out.mp4"
-        command = [ffmpeg_executable(), "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
-                   "-s", f"{size[0]}x{size[1]}", "-r", repr(rate), "-i", "-", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                   "-pix_fmt", "yuv420p", "-movflags", "+faststart", str(target)]
-        process = subprocess.Popen(command, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        command = [
+            ffmpeg_executable(),
+            "-loglevel",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-s",
+            f"{size[0]}x{size[1]}",
+            "-r",
+            repr(rate),
+            "-i",
+            "-",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+            "-movflags",
+            "+faststart",
+            str(target),
+        ]
+        process = subprocess.Popen([str(part) for part in command], stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+        assert process.stdin is not None and process.stderr is not None  # both are pipes
         try:
             for picture in pictures:
                 process.stdin.write(picture.tobytes())

@@ -15,6 +15,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .errors import ArgumentError
+
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 
@@ -50,9 +52,9 @@ class Skeleton:
         parents = np.asarray(self.parents, dtype=np.int64)
         offsets = np.asarray(self.offsets, dtype=float).reshape(len(self.joint_names), 3)
         if parents.shape != (len(self.joint_names),) or len(self.channels) != len(self.joint_names):
-            raise ValueError("joint_names, parents, offsets and channels must have one entry per joint")
+            raise ArgumentError("joint_names, parents, offsets and channels must have one entry per joint")
         if np.any(parents >= np.arange(len(parents))):
-            raise ValueError("every joint's parent must come before it (depth-first order)")
+            raise ArgumentError("every joint's parent must come before it (depth-first order)")
         parents.setflags(write=False)
         offsets.setflags(write=False)
         object.__setattr__(self, "parents", parents)
@@ -93,6 +95,7 @@ class Skeleton:
             raise KeyError(f"no joint named {name!r}") from None
 
     def children(self, joint: int) -> list[int]:
+        """Indices of the joints whose parent is ``joint``, in file order."""
         return [int(j) for j in np.flatnonzero(self.parents == joint)]
 
     def first_difference(self, other: "Skeleton") -> str | None:

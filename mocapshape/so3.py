@@ -7,13 +7,19 @@ Conventions
   intrinsic and composes in the listed order: ``R = Rz(a0) @ Rx(a1) @ Ry(a2)``, which is scipy's uppercase ``seq``.
 - Arrays broadcast over leading axes: ``rotvec`` has shape (..., 3), matrices (..., 3, 3).
 
-Public functions: hat, exp, log, axis_rotation, from_euler, to_euler, geodesic.
+The small-angle series of sin(t)/t, (1 - cos t)/t^2 and (t - sin t)/t^3 live here alone (:func:`_series`), used by
+:func:`exp`, :func:`rotate` and :func:`left_jacobian_transpose_apply`.
+
+Public functions: hat, exp, log, rotate, left_jacobian_transpose_apply, axis_rotation, from_euler, to_euler,
+geodesic.
 """
 
 import warnings
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from .errors import ArgumentError
 
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
 
@@ -26,18 +32,45 @@ def hat(rotvec: np.ndarray) -> np.ndarray:
     return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(rotvec.shape + (3,))
 
 
+def _series(rotvec: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sin(t)/t``, ``(1 - cos t)/t^2`` and ``(t - sin t)/t^3`` of ``t = |rotvec|``, shape rotvec.shape[:-1].
+
+    Taylor series where t is tiny (t^2 < 1e-8), so every value is accurate to machine precision near 0.
+    """
+    theta2 = np.einsum("...i,...i->...", rotvec, rotvec)
+    small = theta2 < 1e-8
+    safe = np.where(small, 1.0, np.sqrt(theta2))
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    return a, b, c
+
+
 def exp(rotvec: np.ndarray) -> np.ndarray:
     """Rodrigues' formula: rotation vectors (..., 3) in radians to matrices (..., 3, 3); exact near angle 0."""
     rotvec = np.asarray(rotvec, dtype=float)
-    theta2 = np.einsum("...i,...i->...", rotvec, rotvec)
-    theta = np.sqrt(theta2)
-    small = theta2 < 1e-8
-    safe = np.where(small, 1.0, theta)
-    # sin(t)/t and (1 - cos t)/t^2 with Taylor series where t is tiny.
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    a, b, _ = _series(rotvec)
     k = hat(rotvec)
     return np.eye(3) + a[..., None, None] * k + b[..., None, None] * (k @ k)
+
+
+def rotate(rotvec: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``exp(rotvec) @ vectors`` without forming matrices, shapes (..., 3) broadcast together."""
+    rotvec = np.asarray(rotvec, dtype=float)
+    a, b, _ = _series(rotvec)
+    cross = np.cross(rotvec, vectors)
+    return vectors + a[..., None] * cross + b[..., None] * np.cross(rotvec, cross)
+
+
+def left_jacobian_transpose_apply(rotvec: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``J_l(x)^T v = v - b x^ v + c x^ x^ v`` (b = (1 - cos t)/t^2, c = (t - sin t)/t^3, t = |x|), shapes (..., 3).
+
+    J_l is the left Jacobian of exp on SO(3): ``exp(x + dx) = exp(J_l(x) dx) exp(x)`` to first order, so the
+    gradient of a function of ``exp(x)`` with respect to x is ``J_l(x)^T`` of its right-trivialized gradient.
+    """
+    _, b, c = _series(rotvec)
+    cross = np.cross(rotvec, vectors)
+    return vectors - b[..., None] * cross + c[..., None] * np.cross(rotvec, cross)
 
 
 def log(matrix: np.ndarray) -> np.ndarray:
@@ -55,7 +88,7 @@ def log(matrix: np.ndarray) -> np.ndarray:
 
 
 def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
-    """Rotation about the coordinate axis ``"X"``, ``"Y"`` or ``"Z"`` by ``angle`` radians, shape angle.shape + (3, 3)."""
+    """Rotation about the coordinate axis ``"X"``, ``"Y"`` or ``"Z"`` by ``angle`` radians: (...) -> (..., 3, 3)."""
     angle = np.asarray(angle, dtype=float)
     c, s = np.cos(angle), np.sin(angle)
     one, zero = np.ones_like(angle), np.zeros_like(angle)
@@ -80,8 +113,9 @@ def from_euler(order: str, angles: np.ndarray) -> np.ndarray:
     return result
 
 
-def to_euler(order: str, matrix: np.ndarray, reference: np.ndarray | None = None,
-             branch_reference: np.ndarray | None = None) -> np.ndarray:
+def to_euler(
+    order: str, matrix: np.ndarray, reference: np.ndarray | None = None, branch_reference: np.ndarray | None = None
+) -> np.ndarray:
     """Euler angles (frames, 3) in radians of the rotations ``matrix`` (frames, 3, 3) in a three-axis ``order``.
 
     A rotation has two Euler triples, ``(a, b, c)`` and ``(a + pi, pi - b, c + pi)``, each up to multiples of 2 pi.
@@ -94,7 +128,7 @@ def to_euler(order: str, matrix: np.ndarray, reference: np.ndarray | None = None
     branches); multiples of 2 pi are still chosen continuous.
     """
     if len(order) != 3 or len(set(order)) != 3:
-        raise ValueError(f"to_euler needs three distinct axes, got {order!r}")
+        raise ArgumentError(f"to_euler needs three distinct axes, got {order!r}")
     matrix = np.asarray(matrix, dtype=float)
     if len(matrix) == 0:
         return np.zeros((0, 3))
@@ -138,8 +172,8 @@ def _resplit_gimbal_lock(order, matrix, angles, reference):
         if best[0] < 1e-6:
             angles[k] = best[3]
             if k + 1 < len(angles):  # keep what follows continuous with the re-split frame
-                tail = np.unwrap(np.concatenate([angles[k:k + 1], angles[k + 1:]]), axis=0)
-                angles[k + 1:] = tail[1:]
+                tail = np.unwrap(np.concatenate([angles[k : k + 1], angles[k + 1 :]]), axis=0)
+                angles[k + 1 :] = tail[1:]
     return angles
 
 

@@ -3,14 +3,25 @@
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner, Result
+
+from mocapshape.cli import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = ROOT / "data" / "fixtures"
 SHARED_BVH = ROOT.parent / "shared" / "bvh"
 BLENDER_REFERENCES = Path(__file__).resolve().parent / "data" / "blender"
 
+# a script that runs inside Blender (imports bpy), not a test module
+collect_ignore = ["blender_readback.py"]
+
 SHARED_FILES = sorted(SHARED_BVH.glob("*/*.bvh")) if SHARED_BVH.is_dir() else []
 FIXTURE_FILES = sorted(FIXTURES.glob("*.bvh"))
+
+
+def run_cli(*args) -> Result:
+    """Run ``mocapshape ARGS`` in-process (click's CliRunner); stdout and stderr are kept apart."""
+    return CliRunner().invoke(cli, [str(a) for a in args])
 
 
 def shared(relative: str) -> Path:

@@ -5,17 +5,11 @@ import sys
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from mocapshape.batch import Entry, collect_inputs, distance_report, nearest_neighbour_summary
+from mocapshape.batch import Entry, collect_inputs, distance_matrix, nearest_neighbour_summary
 from mocapshape.bvh import read_bvh, write_bvh
-from mocapshape.cli import cli
 
-from conftest import FIXTURES, TINY_BVH, shared
-
-
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
+from conftest import FIXTURES, TINY_BVH, run_cli, shared
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +26,7 @@ def library(tmp_path_factory):
 
 def report_bytes(library, tmp_path, *extra):
     out = tmp_path / f"report{len(list(tmp_path.iterdir()))}.json"
-    result = run("distance", library, "--label-pattern", r"^([a-z]+)_", "-o", out, "-q", *extra)
+    result = run_cli("distance", library, "--label-pattern", r"^([a-z]+)_", "-o", out, "-q", *extra)
     assert result.exit_code == 0, result.stderr
     return out.read_bytes()
 
@@ -62,15 +56,12 @@ def test_interrupted_run_resumed_gives_the_same_report(library, tmp_path):
 def test_resume_refuses_a_log_of_other_settings(library, tmp_path):
     log = tmp_path / "pairs.jsonl"
     report_bytes(library, tmp_path, "--jsonl", log, "--max-step", "5")
-    result = run("distance", library, "--jsonl", log, "--resume", "-q", "--json")
+    result = run_cli("distance", library, "--jsonl", log, "--resume", "-q", "--json")
     assert result.exit_code == 65 and "cannot resume" in result.stderr
 
 
 def test_one_nearest_neighbour_accuracy_and_confusion_on_a_known_case():
-    matrix = np.array([[0, 1, 5, 5],
-                       [1, 0, 0.5, 5],
-                       [5, 0.5, 0, 1],
-                       [5, 5, 1, 0]], float)
+    matrix = np.array([[0, 1, 5, 5], [1, 0, 0.5, 5], [5, 0.5, 0, 1], [5, 5, 1, 0]], float)
     summary = nearest_neighbour_summary(matrix, ["a", "a", "b", "b"])
     # 0 -> 1 (a, right), 1 -> 2 (b, wrong), 2 -> 1 (a, wrong), 3 -> 2 (b, right)
     assert summary["accuracy"] == 0.5
@@ -80,11 +71,17 @@ def test_one_nearest_neighbour_accuracy_and_confusion_on_a_known_case():
 
 def test_labels_separate_walks_from_waves(tmp_path):
     """Three walks and three two-handed waves of the Bandai-Namco set: 1-NN gets every one right."""
-    names = ["walk_active_003", "walk_normal_022", "walk_feminine_009",
-             "wave-both-hands_active_005", "wave-both-hands_elderly_013", "wave-both-hands_youthful_019"]
+    names = [
+        "walk_active_003",
+        "walk_normal_022",
+        "walk_feminine_009",
+        "wave-both-hands_active_005",
+        "wave-both-hands_elderly_013",
+        "wave-both-hands_youthful_019",
+    ]
     files = [shared(f"bandai2_classes/dataset-2_{name}.bvh") for name in names]
     out = tmp_path / "report.json"
-    result = run("distance", *files, "--label-pattern", "dataset-2_([^_]+)_", "--nearest", "2", "-o", out, "-q")
+    result = run_cli("distance", *files, "--label-pattern", "dataset-2_([^_]+)_", "--nearest", "2", "-o", out, "-q")
     assert result.exit_code == 0, result.stderr
     report = json.loads(out.read_text())
     elastic = report["classification"]["elastic"]
@@ -102,11 +99,11 @@ def test_bad_files_fail_before_any_work_or_are_skipped_by_name(library, tmp_path
     other = tmp_path / "other_skeleton.bvh"
     other.write_text(TINY_BVH)
     log, out = tmp_path / "pairs.jsonl", tmp_path / "report.json"
-    result = run("distance", library, bad, other, "--jsonl", log, "-o", out, "-q")
+    result = run_cli("distance", library, bad, other, "--jsonl", log, "-o", out, "-q")
     assert result.exit_code == 65
     assert f"{bad}:20:" in result.stderr and f"{other}: its skeleton differs" in result.stderr
     assert not log.exists() and not out.exists()
-    result = run("distance", library, bad, other, "--skip-bad", "-o", out, "-q")
+    result = run_cli("distance", library, bad, other, "--skip-bad", "-o", out, "-q")
     assert result.exit_code == 0
     report = json.loads(out.read_text())
     assert [s["file"] for s in report["skipped"]] == [str(bad), str(other)]
@@ -121,24 +118,24 @@ def test_inputs_from_folders_globs_and_a_labelled_list(library, tmp_path):
     assert [e.path for e in entries[:4]] == [str(library / f"walk_{k}.bvh") for k in range(4)]
     assert entries[0].label == "slow" and entries[-1] == Entry(str(library / "hop_1.bvh"), "bouncy")
     assert len(collect_inputs([str(library)])) == 8
-    assert run("distance", str(tmp_path / "none_*.bvh")).exit_code == 66
+    assert run_cli("distance", str(tmp_path / "none_*.bvh")).exit_code == 66
 
 
 def test_reference_against_many_and_cache_reuse(library, tmp_path):
     cache = tmp_path / "cache"
     entries = [Entry(str(p)) for p in sorted(library.glob("*.bvh"))]
-    first = distance_report(entries[1:], reference=entries[0], cache_dir=cache)
+    first = distance_matrix(entries[1:], reference=entries[0], cache_dir=cache).to_dict()
     assert first["reference"] == entries[0].path and len(first["distance"]) == 7
     assert len(list(cache.glob("*.npy"))) == 8
-    again = distance_report(entries[1:], reference=entries[0], cache_dir=cache)
+    again = distance_matrix(entries[1:], reference=entries[0], cache_dir=cache).to_dict()
     assert again == first
-    full = distance_report(entries)
-    np.testing.assert_allclose(first["distance"], np.array(full["distance"])[0, 1:], rtol=1e-12)
+    full = distance_matrix(entries)
+    np.testing.assert_allclose(first["distance"], full.distance[0, 1:], rtol=1e-12)
 
 
 def test_dask_missing_gives_one_clear_error(library, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)
-    result = run("distance", library, "--dask", "local", "-q", "--json")
+    result = run_cli("distance", library, "--dask", "local", "-q", "--json")
     assert result.exit_code == 1
     assert result.stderr.strip() == "Error: Dask is not installed: pip install 'mocapshape[dask]' (dask[distributed])"
 
@@ -148,5 +145,27 @@ def test_an_existing_dask_cluster_by_scheduler_address(library, tmp_path):
     one = report_bytes(library, tmp_path, "-j", "1")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         assert report_bytes(library, tmp_path, "--scheduler", cluster.scheduler_address) == one
-    result = run("distance", library, "--scheduler", "tcp://127.0.0.1:9", "-q", "--json")
+    result = run_cli("distance", library, "--scheduler", "tcp://127.0.0.1:9", "-q", "--json")
     assert result.exit_code == 1 and "cannot reach the Dask scheduler" in result.stderr
+
+
+@pytest.mark.slow
+def test_distance_matrix_with_sklearn_knn_reproduces_the_cli_accuracy_on_bandai2(tmp_path):
+    """scikit-learn's 1-NN on the library's matrix gives the leave-one-out accuracy the CLI reports."""
+    sklearn = pytest.importorskip("sklearn")
+    from sklearn.model_selection import LeaveOneOut, cross_val_predict
+    from sklearn.neighbors import KNeighborsClassifier
+
+    folder = shared("bandai2_classes/dataset-2_walk_normal_022.bvh").parent
+    log, out = tmp_path / "pairs.jsonl", tmp_path / "report.json"
+    pattern = "dataset-2_([^_]+)_"
+    result = run_cli("distance", folder, "--label-pattern", pattern, "-j", "2", "--jsonl", log, "-o", out, "-q")
+    assert result.exit_code == 0, result.stderr
+    cli_accuracy = json.loads(out.read_text())["classification"]["elastic"]["accuracy"]
+    entries = collect_inputs([str(folder)], label_pattern=pattern)
+    matrix = distance_matrix(entries, jsonl=str(log), resume=True)  # the CLI's pairs, no recomputation
+    assert matrix.distance.shape == (100, 100) and len(set(matrix.labels)) == 10
+    knn = KNeighborsClassifier(n_neighbors=1, metric="precomputed")
+    predicted = cross_val_predict(knn, matrix.distance, matrix.labels, cv=LeaveOneOut())
+    accuracy = np.mean(np.array(predicted) == np.array(matrix.labels))
+    assert sklearn is not None and accuracy == pytest.approx(cli_accuracy, abs=1e-12)

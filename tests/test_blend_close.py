@@ -4,21 +4,14 @@ import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
-from mocapshape import so3
-from mocapshape.analysis import Settings, motion_curve
-from mocapshape.blend import blend_series
+from mocapshape import Metric, so3
+from mocapshape.blending import blend_series
 from mocapshape.bvh import read_bvh
-from mocapshape.cli import cli
-from mocapshape.close import close_loop, closure_error_and_gradient
-from mocapshape.groupcurve import GroupCurve, increments, sample
+from mocapshape.closing import close, closure_error_and_gradient
+from mocapshape.configuration import prepare
 
-from conftest import FIXTURES, corpus_files, shared
-
-
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
+from conftest import FIXTURES, corpus_files, run_cli, shared
 
 
 def wrapped_degrees(a, b):
@@ -27,9 +20,16 @@ def wrapped_degrees(a, b):
 
 def joint_steps(motion) -> np.ndarray:
     """Per-frame rotation change of every rotation joint, radians, shape (frames - 1, joints)."""
-    curve = GroupCurve(motion.positions(), motion.rotations())
-    steps = increments(curve)[:, 3 * len(motion.skeleton.position_joints):]
+    prepared = prepare(motion)
+    steps = prepared.configuration.space.increments(prepared.curve)[:, 3 * len(motion.skeleton.position_joints) :]
     return np.linalg.norm(steps.reshape(len(steps), -1, 3), axis=-1)
+
+
+def resampled_rotations(motion, frames: int) -> np.ndarray:
+    """The motion's rotations at ``frames`` evenly spaced fractional frames, on the geodesics between frames."""
+    prepared = prepare(motion)
+    curve = prepared.configuration.space.sample(prepared.curve, np.linspace(0, motion.frame_count - 1, frames))
+    return curve.points[1]
 
 
 @pytest.fixture(scope="module")
@@ -48,9 +48,8 @@ def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_an
     walk, run_ = walk_and_run
     blended = blend_series(walk, run_, [1.0])[0]
     assert blended.frame_count == run_.frame_count  # its duration at the first motion's (equal) frame rate
-    reference = sample(GroupCurve(run_.positions(), run_.rotations()),
-                       np.linspace(0, run_.frame_count - 1, blended.frame_count))
-    gaps = np.degrees(np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference.rotations, -1, -2)), axis=-1))
+    reference = resampled_rotations(run_, blended.frame_count)
+    gaps = np.degrees(np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference, -1, -2)), axis=-1))
     assert np.mean(gaps) < 0.05 and np.max(gaps) < 0.5
 
 
@@ -59,9 +58,8 @@ def test_blend_weight_one_keeps_every_frame_of_a_faster_second_motion():
     walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh").frames(1, None)
     hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh").frames(1, None)
     blended = blend_series(walk, hop, [1.0])[0]
-    reference = sample(GroupCurve(hop.positions(), hop.rotations()),
-                       np.linspace(0, hop.frame_count - 1, blended.frame_count))
-    gaps = np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference.rotations, -1, -2)), axis=-1)
+    reference = resampled_rotations(hop, blended.frame_count)
+    gaps = np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference, -1, -2)), axis=-1)
     assert np.percentile(gaps, 99) < 0.005 and np.median(gaps) < 1e-9
 
 
@@ -82,7 +80,7 @@ def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and
 def test_blend_without_alignment_differs_and_frame_options_apply(walk_and_run):
     walk, run_ = walk_and_run
     aligned = blend_series(walk, run_, [0.5], frames=200, frame_time=1 / 60)[0]
-    plain = blend_series(walk, run_, [0.5], Settings(align=False), frames=200, frame_time=1 / 60)[0]
+    plain = blend_series(walk, run_, [0.5], Metric(align=False), frames=200, frame_time=1 / 60)[0]
     assert aligned.frame_count == plain.frame_count == 200 and aligned.frame_time == 1 / 60
     assert not np.allclose(aligned.channel_values, plain.channel_values)
 
@@ -90,35 +88,37 @@ def test_blend_without_alignment_differs_and_frame_options_apply(walk_and_run):
 def test_blend_cli_writes_a_series_and_refuses_a_bad_template(tmp_path):
     first, second = FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh"
     out = tmp_path / "blend_{w}.bvh"
-    result = run("blend", first, second, "-w", "0.25", "-w", "0.75", "-o", out, "--range", "1:300")
+    result = run_cli("blend", first, second, "-w", "0.25", "-w", "0.75", "-o", out, "--range", "1:300")
     assert result.exit_code == 0, result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blend_0.25.bvh", "blend_0.75.bvh"]
     assert read_bvh(tmp_path / "blend_0.25.bvh").skeleton.channels == read_bvh(first).skeleton.channels
-    assert run("blend", first, second, "-w", "0.2", "-w", "0.3", "-o", tmp_path / "x.bvh").exit_code == 2
-    assert run("blend", first, FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "y.bvh").exit_code == 65
+    assert run_cli("blend", first, second, "-w", "0.2", "-w", "0.3", "-o", tmp_path / "x.bvh").exit_code == 2
+    assert run_cli("blend", first, FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "y.bvh").exit_code == 65
     assert not (tmp_path / "y.bvh").exists()
 
 
 def test_closure_gradient_matches_finite_differences():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 300)
-    prepared = motion_curve(motion, Settings())
-    weights, u = prepared.coordinate_weights, prepared.q
+    prepared = prepare(motion)
+    weights, u = prepared.diagonal, prepared.q
     closed = np.ones(len(weights), bool)
     closed[[0, 2]] = False  # travel mode: horizontal root axes open
-    phi, gradient = closure_error_and_gradient(u, weights, 1, closed)
+    space, start = prepared.configuration.space, prepared.curve.frames(slice(0, 1))
+    _, gradient = closure_error_and_gradient(u, start, space, weights, closed)
     direction = np.random.default_rng(5).normal(size=u.shape)
     eps = 1e-6
-    plus = closure_error_and_gradient(u + eps * direction, weights, 1, closed)[0]
-    minus = closure_error_and_gradient(u - eps * direction, weights, 1, closed)[0]
+    plus = closure_error_and_gradient(u + eps * direction, start, space, weights, closed)[0]
+    minus = closure_error_and_gradient(u - eps * direction, start, space, weights, closed)[0]
     numeric = (plus - minus) / (2 * eps)
     assert abs(numeric - np.sum(gradient * direction)) < 1e-5 * abs(numeric)
 
 
-@pytest.mark.parametrize("relative, frames", [("cmu_pybvh/cmu_12_01_walk.bvh", "1:"),
-                                              ("sfu_beeveeh/0007_Cartwheel001.bvh", "0:")])
+@pytest.mark.parametrize(
+    "relative, frames", [("cmu_pybvh/cmu_12_01_walk.bvh", "1:"), ("sfu_beeveeh/0007_Cartwheel001.bvh", "0:")]
+)
 def test_close_reaches_1e_6_rad_on_every_joint(relative, frames, tmp_path):
     out, report_path = tmp_path / "loop.bvh", tmp_path / "report.json"
-    result = run("close", shared(relative), "--range", frames, "-o", out, "--report", report_path, "--keep-last")
+    result = run_cli("close", shared(relative), "--range", frames, "-o", out, "--report", report_path, "--keep-last")
     assert result.exit_code == 0, result.stderr
     report = json.loads(report_path.read_text())
     assert report["converged"] and report["max_rotation_error_after"] <= 1e-6
@@ -128,33 +128,38 @@ def test_close_reaches_1e_6_rad_on_every_joint(relative, frames, tmp_path):
     gaps = np.linalg.norm(so3.log(rotations[-1] @ np.swapaxes(rotations[0], -1, -2)), axis=-1)
     assert gaps.max() <= 1e-6
     up = looped.up_axis()
-    assert abs(looped.positions()[-1, 0, up] - looped.positions()[0, 0, up]) <= 1e-6 * \
-        looped.skeleton.characteristic_length()
+    assert (
+        abs(looped.positions()[-1, 0, up] - looped.positions()[0, 0, up])
+        <= 1e-6 * looped.skeleton.characteristic_length()
+    )
 
 
 def test_closed_loop_has_no_seam_jump_when_repeated():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    looped = close_loop(motion).motion  # last frame dropped
+    looped = close(motion).motion  # last frame dropped
     assert looped.frame_count == motion.frame_count - 1
-    repeated = type(looped)(looped.skeleton, np.vstack([looped.channel_values, looped.channel_values[:1]]),
-                            looped.frame_time)
+    repeated = type(looped)(
+        looped.skeleton, np.vstack([looped.channel_values, looped.channel_values[:1]]), looped.frame_time
+    )
     steps = joint_steps(repeated)
     typical = np.percentile(joint_steps(motion), 99, axis=0)
     assert np.all(steps[-1] <= np.maximum(typical, 1e-9))
 
 
-def test_close_a_two_frame_motion(tmp_path):
+def test_close_refuses_fewer_than_three_frames_and_closes_three(tmp_path):
     out = tmp_path / "two.bvh"
-    result = run("close", FIXTURES / "cmu_12_01_walk.bvh", "--range", "1:3", "-o", out, "--keep-last")
+    result = run_cli("close", FIXTURES / "cmu_12_01_walk.bvh", "--range", "1:3", "-o", out, "--keep-last")
+    assert result.exit_code == 65 and "needs at least 3 frames, has 2" in result.stderr and not out.exists()
+    result = run_cli("close", FIXTURES / "cmu_12_01_walk.bvh", "--range", "1:4", "-o", out, "--keep-last")
     assert result.exit_code == 0, result.stderr
     rotations = read_bvh(out).rotations()
-    np.testing.assert_allclose(rotations[1], rotations[0], atol=1e-6)
+    np.testing.assert_allclose(rotations[2], rotations[0], atol=1e-6)
 
 
 def test_an_already_closed_motion_comes_back_unchanged():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    loop = close_loop(motion, keep_last=True).motion
-    again = close_loop(loop, keep_last=True)
+    loop = close(motion, keep_last=True).motion
+    again = close(loop, keep_last=True)
     assert again.iterations == 0
     np.testing.assert_allclose(again.motion.rotations(), loop.rotations(), atol=1e-9)
     np.testing.assert_allclose(again.motion.positions(), loop.positions(), atol=1e-9)
@@ -162,9 +167,11 @@ def test_an_already_closed_motion_comes_back_unchanged():
 
 def test_close_root_modes():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    travel = close_loop(motion, root="travel", keep_last=True).motion.positions()[:, 0]
-    closed = close_loop(motion, root="closed", keep_last=True).motion.positions()[:, 0]
-    assert np.linalg.norm(travel[-1] - travel[0]) > 0.3 * np.linalg.norm(motion.positions()[-1, 0] - motion.positions()[0, 0])
+    travel = close(motion, root="travel", keep_last=True).motion.positions()[:, 0]
+    closed = close(motion, root="closed", keep_last=True).motion.positions()[:, 0]
+    assert np.linalg.norm(travel[-1] - travel[0]) > 0.3 * np.linalg.norm(
+        motion.positions()[-1, 0] - motion.positions()[0, 0]
+    )
     np.testing.assert_allclose(closed[-1], closed[0], atol=1e-6 * motion.skeleton.characteristic_length())
 
 

@@ -10,12 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from mocapshape.bvh import read_bvh
-from mocapshape.cli import cli
 
-from conftest import FIXTURES, shared
+from conftest import FIXTURES, run_cli, shared
 
 pytestmark = pytest.mark.blender
 BLENDER_PYTHON = os.environ.get("MOCAPSHAPE_BLENDER_PYTHON")
@@ -26,8 +24,9 @@ def blender_reads(path: Path, tmp_path: Path) -> dict:
     if not BLENDER_PYTHON:
         pytest.skip("MOCAPSHAPE_BLENDER_PYTHON is not set; run `make test-blender`")
     out = tmp_path / (path.stem + ".blender.json")
-    completed = subprocess.run([BLENDER_PYTHON, str(READBACK), str(path), str(out)], capture_output=True, text=True,
-                               timeout=600)
+    completed = subprocess.run(
+        [BLENDER_PYTHON, str(READBACK), str(path), str(out)], capture_output=True, text=True, timeout=600
+    )
     assert completed.returncode == 0, completed.stderr[-2000:]
     return json.loads(out.read_text())
 
@@ -39,12 +38,13 @@ def assert_blender_agrees(path: Path, tmp_path: Path) -> None:
     assert seen["fps"] == pytest.approx(motion.fps, rel=1e-3)
     columns = [motion.skeleton.index(name) for name in seen["joints"]]
     ours = motion.world_positions()[:, columns]
-    np.testing.assert_allclose(np.array(seen["positions"]), ours, rtol=0,
-                               atol=1e-5 * motion.skeleton.characteristic_length())
+    np.testing.assert_allclose(
+        np.array(seen["positions"]), ours, rtol=0, atol=1e-5 * motion.skeleton.characteristic_length()
+    )
 
 
 def run(*args):
-    result = CliRunner().invoke(cli, [str(a) for a in args])
+    result = run_cli(*args)
     assert result.exit_code == 0, result.stderr
     return result
 
@@ -63,15 +63,29 @@ def test_blender_reads_align_output_mixed_orders(tmp_path):
 
 def test_blender_reads_align_output_six_channels_per_joint(tmp_path):
     out = tmp_path / "aligned.bvh"
-    run("align", shared("bandai1/dataset-1_walk_normal_001.bvh"), shared("bandai1/dataset-1_walk_happy_001.bvh"),
-        "-o", out)
+    run(
+        "align",
+        shared("bandai1/dataset-1_walk_normal_001.bvh"),
+        shared("bandai1/dataset-1_walk_happy_001.bvh"),
+        "-o",
+        out,
+    )
     assert_blender_agrees(out, tmp_path)
 
 
 def test_blender_reads_blend_output(tmp_path):
     out = tmp_path / "blend_{w}.bvh"
-    run("blend", shared("xia_dme/neutral_01_000.bvh"), shared("xia_dme/angry_13_000.bvh"), "-w", "0.3", "-w", "0.7",
-        "-o", out)
+    run(
+        "blend",
+        shared("xia_dme/neutral_01_000.bvh"),
+        shared("xia_dme/angry_13_000.bvh"),
+        "-w",
+        "0.3",
+        "-w",
+        "0.7",
+        "-o",
+        out,
+    )
     for weight in ("0.3", "0.7"):
         assert_blender_agrees(tmp_path / f"blend_{weight}.bvh", tmp_path)
 

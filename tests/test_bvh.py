@@ -11,8 +11,9 @@ from conftest import FIXTURE_FILES, TINY_BVH, corpus_files
 
 def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
     """Equal as float64 bit patterns (so -0.0 differs from 0.0 and NaN equals itself)."""
-    return a.shape == b.shape and np.array_equal(np.ascontiguousarray(a).view(np.int64),
-                                                 np.ascontiguousarray(b).view(np.int64))
+    return a.shape == b.shape and np.array_equal(
+        np.ascontiguousarray(a).view(np.int64), np.ascontiguousarray(b).view(np.int64)
+    )
 
 
 def assert_same_motion(first, second):
@@ -61,10 +62,16 @@ def test_frame_time_keeps_full_precision():
 
 
 def test_real_file_quirks_are_read():
-    """CRLF, tabs, blank lines, lower-case keywords, odd float spellings, names with ':' and spaces, no final newline."""
-    text = (TINY_BVH.replace("ROOT Hips", "root mixamorig:Hips").replace("JOINT Chest", "joint Bip01 Spine")
-            .replace("End Site", "End site").replace("MOTION", "\nMOTION").replace("\n", "\r\n")
-            .replace("0 90 0 0 0 0 0 0 0", ".5 +3 1e-05 -0.000000 0 0 0 0 0").rstrip())
+    """CRLF, tabs, blank lines, lower-case keywords, odd floats, names with ':' and spaces, no final newline."""
+    text = (
+        TINY_BVH.replace("ROOT Hips", "root mixamorig:Hips")
+        .replace("JOINT Chest", "joint Bip01 Spine")
+        .replace("End Site", "End site")
+        .replace("MOTION", "\nMOTION")
+        .replace("\n", "\r\n")
+        .replace("0 90 0 0 0 0 0 0 0", ".5 +3 1e-05 -0.000000 0 0 0 0 0")
+        .rstrip()
+    )
     motion = parse_bvh(text)
     assert motion.skeleton.joint_names == ("mixamorig:Hips", "Bip01 Spine")
     assert motion.frame_count == 3
@@ -112,10 +119,16 @@ MALFORMED = {
     "inf value": (lines_replaced(19, "0 90 0 0 0 0 0 0 -inf"), 19, "non-finite value -inf"),
     "not a number": (lines_replaced(20, "1 90 0 10 0 0 5,0 0 0"), 20, "'5,0' is not a number"),
     "unknown channel": (lines_replaced(9, "\t\tCHANNELS 3 Zrotation Xrotation Yrot"), 9, "unknown channel 'Yrot'"),
-    "channel count too high": (lines_replaced(9, "\t\tCHANNELS 4 Zrotation Xrotation Yrotation"), 9,
-                               "CHANNELS declares 4 channels but lists 3"),
-    "channel count too low": (lines_replaced(9, "\t\tCHANNELS 2 Zrotation Xrotation Yrotation"), 9,
-                              "CHANNELS declares 2 channels but lists more"),
+    "channel count too high": (
+        lines_replaced(9, "\t\tCHANNELS 4 Zrotation Xrotation Yrotation"),
+        9,
+        "CHANNELS declares 4 channels but lists 3",
+    ),
+    "channel count too low": (
+        lines_replaced(9, "\t\tCHANNELS 2 Zrotation Xrotation Yrotation"),
+        9,
+        "CHANNELS declares 2 channels but lists more",
+    ),
     "missing brace": (lines_replaced(14), 14, "joint 'Hips' (line 2) is not closed before MOTION"),
     "extra brace": (lines_replaced(14, "\t}", "\t}"), 16, "expected 'ROOT', found '}'"),
     "Frames: 0": (lines_replaced(17, "Frames: 0").split("0 90 0")[0], 17, "'Frames: 0': the file has no motion"),

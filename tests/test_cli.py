@@ -6,36 +6,31 @@ import sys
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from mocapshape.bvh import read_bvh
 from mocapshape.cli import cli
 
-from conftest import FIXTURES, TINY_BVH, corpus_files
+from conftest import FIXTURES, TINY_BVH, corpus_files, run_cli
 
 WALK = FIXTURES / "cmu_12_01_walk.bvh"
 
 
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
-
-
 def test_version_and_help_on_every_subcommand():
-    assert run("--version").output.startswith("mocapshape, version ")
+    assert run_cli("--version").output.startswith("mocapshape, version ")
     for command in cli.commands:
-        result = run(command, "--help")
+        result = run_cli(command, "--help")
         assert result.exit_code == 0 and "Exit codes" in result.output, command
 
 
 @pytest.mark.parametrize("path", corpus_files())
 def test_info_json_and_convert_round_trip_on_every_real_file(path, tmp_path):
-    result = run("info", "--json", path)
+    result = run_cli("info", "--json", path)
     assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)[0]
     motion = read_bvh(path, warnings=[])
     assert report["frames"] == motion.frame_count and report["joints"] == motion.skeleton.joint_count
     out = tmp_path / "out.bvh"
-    assert run("convert", path, "-o", out).exit_code == 0
+    assert run_cli("convert", path, "-o", out).exit_code == 0
     again = read_bvh(out, warnings=[])
     assert np.array_equal(again.channel_values.view(np.int64), motion.channel_values.view(np.int64))
 
@@ -43,7 +38,7 @@ def test_info_json_and_convert_round_trip_on_every_real_file(path, tmp_path):
 def test_info_table_shows_timing_and_warnings(tmp_path):
     path = tmp_path / "mismatch.bvh"
     path.write_text(TINY_BVH.replace("Frames: 3", "Frames: 4"))
-    result = run("info", path)
+    result = run_cli("info", path)
     assert result.exit_code == 0
     assert "2 joints" in result.stdout and "3 frames" in result.stdout
     assert "'Frames: 4' but 3 frame rows follow" in result.stdout
@@ -54,7 +49,7 @@ def test_bad_input_gives_one_line_on_stderr_and_exit_65(tmp_path):
     path.write_text(TINY_BVH.replace("1 90 0 10 0 0 5 0 0", "1 90 0"))
     out = tmp_path / "out.bvh"
     out.write_text("keep me")
-    result = run("convert", path, "-o", out)
+    result = run_cli("convert", path, "-o", out)
     assert result.exit_code == 65
     assert result.stdout == ""
     assert result.stderr == f"Error: {path}:20: frame row has 3 values, expected 9 (one per declared channel)\n"
@@ -63,34 +58,34 @@ def test_bad_input_gives_one_line_on_stderr_and_exit_65(tmp_path):
 
 
 def test_missing_input_exit_66_and_strict_refuses_mismatch(tmp_path):
-    assert run("info", tmp_path / "none.bvh").exit_code == 66
+    assert run_cli("info", tmp_path / "none.bvh").exit_code == 66
     path = tmp_path / "mismatch.bvh"
     path.write_text(TINY_BVH.replace("Frames: 3", "Frames: 4"))
-    result = run("info", "--strict", path)
+    result = run_cli("info", "--strict", path)
     assert result.exit_code == 65 and ":17: 'Frames: 4' but 3 frame rows follow (strict mode)" in result.stderr
 
 
 def test_convert_refuses_to_overwrite_its_input(tmp_path):
     path = tmp_path / "walk.bvh"
     path.write_text(TINY_BVH)
-    result = run("convert", path, "-o", path)
+    result = run_cli("convert", path, "-o", path)
     assert result.exit_code == 73 and "would overwrite an input" in result.stderr
     assert path.read_text() == TINY_BVH
-    assert run("convert", path, "-o", path, "--force").exit_code == 0
+    assert run_cli("convert", path, "-o", path, "--force").exit_code == 0
 
 
 def test_convert_frame_range_drops_tpose_and_writes_to_stdout():
-    result = run("convert", WALK, "--frames", "1:", "-o", "-")
+    result = run_cli("convert", WALK, "--frames", "1:", "-o", "-")
     assert result.exit_code == 0
     original = read_bvh(WALK)
     assert f"Frames: {original.frame_count - 1}\n" in result.stdout
-    assert run("convert", WALK, "--frames", "x", "-o", "-").exit_code == 2
+    assert run_cli("convert", WALK, "--frames", "x", "-o", "-").exit_code == 2
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".npz", ".json"])
 def test_convert_exports_world_positions(suffix, tmp_path):
     out = tmp_path / f"positions{suffix}"
-    assert run("convert", WALK, "--frames", "1:11", "-o", out).exit_code == 0
+    assert run_cli("convert", WALK, "--frames", "1:11", "-o", out).exit_code == 0
     expected = read_bvh(WALK).frames(1, 11).world_positions()
     if suffix == ".csv":
         table = np.loadtxt(out, delimiter=",", skiprows=1)

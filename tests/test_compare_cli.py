@@ -4,29 +4,23 @@ import json
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 
 from mocapshape.bvh import read_bvh
-from mocapshape.cli import cli
 
-from conftest import FIXTURES, shared
+from conftest import FIXTURES, run_cli, shared
 
 WALK = FIXTURES / "cmu_131_01_walk.bvh"
 HOP = FIXTURES / "cmu_131_03_hop.bvh"
 OTHER_SKELETON = FIXTURES / "cmu_12_01_walk.bvh"
 
 
-def run(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args])
-
-
 def test_distance_json_report_is_symmetric_with_zero_diagonal_and_names_its_settings(tmp_path):
     short = []
     for name, frames in (("a", "1:300"), ("b", "300:600"), ("c", "600:")):
         out = tmp_path / f"{name}.bvh"
-        assert run("convert", WALK, "--frames", frames, "-o", out).exit_code == 0
+        assert run_cli("convert", WALK, "--frames", frames, "-o", out).exit_code == 0
         short.append(out)
-    result = run("distance", *short, "--json")
+    result = run_cli("distance", *short, "--json")
     assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)
     matrix = np.array(report["distance"])
@@ -40,45 +34,51 @@ def test_distance_json_report_is_symmetric_with_zero_diagonal_and_names_its_sett
 
 
 def test_distance_pair_has_per_joint_shares_summing_to_one_and_csv_matrix(tmp_path):
-    result = run("distance", WALK, HOP, "--frames", "1:400", "--json")
+    result = run_cli("distance", WALK, HOP, "--frames", "1:400", "--json")
     report = json.loads(result.stdout)
     shares = [row["share"] for row in report["pair"]["per_joint"]]
     assert sum(shares) == pytest.approx(1.0)
     assert report["pair"]["forward"] == pytest.approx(report["forward"][0][1])
-    csv = run("distance", WALK, HOP, "--frames", "1:400", "--csv").stdout.splitlines()
+    csv = run_cli("distance", WALK, HOP, "--frames", "1:400", "--csv").stdout.splitlines()
     assert csv[0] == f"file,{WALK},{HOP}"
     assert float(csv[1].split(",")[2]) == pytest.approx(report["distance"][0][1])
 
 
 def test_distance_options_change_what_is_compared(tmp_path):
     base = ("distance", WALK, HOP, "--frames", "1:300", "--json")
-    full = json.loads(run(*base).stdout)
-    no_align = json.loads(run(*base, "--no-align").stdout)
+    full = json.loads(run_cli(*base).stdout)
+    no_align = json.loads(run_cli(*base, "--no-align").stdout)
     assert no_align["distance"][0][1] == pytest.approx(full["unaligned"][0][1])
-    legs = json.loads(run(*base, "--joints", "LeftHip,LeftKnee,RightHip,RightKnee").stdout)
+    legs = json.loads(run_cli(*base, "--joints", "LeftHip,LeftKnee,RightHip,RightKnee").stdout)
     assert {row["joint"] for row in legs["pair"]["per_joint"] if row["squared"] > 0} <= {
-        "LeftHip", "LeftKnee", "RightHip", "RightKnee"}
+        "LeftHip",
+        "LeftKnee",
+        "RightHip",
+        "RightKnee",
+    }
     weights = tmp_path / "weights.csv"
     weights.write_text("# joint,weight\nRThumb,0\nLThumb,0\n")
-    no_thumbs = json.loads(run(*base, "--joint-weights", weights).stdout)
-    excluded = json.loads(run(*base, "--exclude", "RThumb,LThumb").stdout)
+    no_thumbs = json.loads(run_cli(*base, "--joint-weights", weights).stdout)
+    excluded = json.loads(run_cli(*base, "--exclude", "RThumb,LThumb").stdout)
     assert no_thumbs["distance"][0][1] == pytest.approx(excluded["distance"][0][1])
     assert no_thumbs["distance"][0][1] < full["distance"][0][1]
-    no_root = json.loads(run(*base, "--translation-weight", "0").stdout)
+    no_root = json.loads(run_cli(*base, "--translation-weight", "0").stdout)
     assert no_root["settings"]["translation_weight"] == 0
-    assert run(*base, "--joints", "Nobody").exit_code == 65
+    assert run_cli(*base, "--joints", "Nobody").exit_code == 65
 
 
 def test_distance_between_different_skeletons_names_the_first_difference():
-    result = run("distance", WALK, OTHER_SKELETON)
+    result = run_cli("distance", WALK, OTHER_SKELETON)
     assert result.exit_code == 65
-    assert result.stderr == (f"Error: {OTHER_SKELETON}: its skeleton differs from that of {WALK} (the first input): "
-                             "joint 2 is 'LeftHip' in one and 'LeftUpLeg' in the other\n")
+    assert result.stderr == (
+        f"Error: {OTHER_SKELETON}: its skeleton differs from that of {WALK} (the first input): "
+        "joint 2 is 'LeftHip' in one and 'LeftUpLeg' in the other\n"
+    )
 
 
 def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_path):
     out, warp = tmp_path / "hop_on_walk.bvh", tmp_path / "warp.json"
-    result = run("align", WALK, HOP, "-o", out, "--warp", warp, "--frames", "1:500")
+    result = run_cli("align", WALK, HOP, "-o", out, "--warp", warp, "--frames", "1:500")
     assert result.exit_code == 0, result.stderr
     aligned, reference, moving = read_bvh(out), read_bvh(WALK).frames(1, 500), read_bvh(HOP).frames(1, 500)
     assert aligned.frame_count == reference.frame_count and aligned.frame_time == reference.frame_time
@@ -96,15 +96,14 @@ def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_
 
 def test_align_of_a_motion_onto_itself_is_the_identity(tmp_path):
     out = tmp_path / "same.bvh"
-    assert run("align", WALK, WALK, "-o", out, "--frames", "1:200").exit_code == 0
-    np.testing.assert_allclose(read_bvh(out).channel_values, read_bvh(WALK).frames(1, 200).channel_values,
-                               atol=1e-9)
+    assert run_cli("align", WALK, WALK, "-o", out, "--frames", "1:200").exit_code == 0
+    np.testing.assert_allclose(read_bvh(out).channel_values, read_bvh(WALK).frames(1, 200).channel_values, atol=1e-9)
 
 
 def test_align_refuses_to_overwrite_inputs_and_bad_usage(tmp_path):
-    assert run("align", WALK, HOP, "-o", HOP).exit_code == 73
-    assert run("align", WALK, HOP, "-o", "-", "--json").exit_code == 2
-    assert run("distance", WALK).exit_code == 2
+    assert run_cli("align", WALK, HOP, "-o", HOP).exit_code == 73
+    assert run_cli("align", WALK, HOP, "-o", "-", "--json").exit_code == 2
+    assert run_cli("distance", WALK).exit_code == 2
 
 
 def test_align_across_frame_rates(tmp_path):
@@ -112,13 +111,15 @@ def test_align_across_frame_rates(tmp_path):
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     slow = tmp_path / "slow.bvh"
     from mocapshape.bvh import write_bvh
+
     write_bvh(type(motion)(motion.skeleton, motion.channel_values[::4], motion.frame_time * 4), slow)
     out = tmp_path / "out.bvh"
-    assert run("align", shared("xia_dme/neutral_01_000.bvh"), slow, "-o", out).exit_code == 0
+    assert run_cli("align", shared("xia_dme/neutral_01_000.bvh"), slow, "-o", out).exit_code == 0
     aligned = read_bvh(out)
     assert aligned.frame_count == motion.frame_count and aligned.frame_time == motion.frame_time
-    np.testing.assert_allclose(aligned.world_positions(), motion.world_positions(), atol=0.05 *
-                               motion.skeleton.characteristic_length())
+    np.testing.assert_allclose(
+        aligned.world_positions(), motion.world_positions(), atol=0.05 * motion.skeleton.characteristic_length()
+    )
 
 
 def test_bad_outputs_and_inputs_of_the_analysis_commands_are_one_line_errors(tmp_path):
@@ -139,7 +140,7 @@ def test_bad_outputs_and_inputs_of_the_analysis_commands_are_one_line_errors(tmp
         (("align", WALK, HOP, "-o", tmp_path / "aligned.bvh", "--plot", missing / "w.png"), 73),
     ]
     for arguments, code in cases:
-        result = run(*arguments)
+        result = run_cli(*arguments)
         assert result.exit_code == code, (arguments, result.stderr)
         assert result.stderr.startswith("Error: ") and result.stderr.count("\n") == 1, result.stderr
         assert "Traceback" not in result.stderr
@@ -147,6 +148,6 @@ def test_bad_outputs_and_inputs_of_the_analysis_commands_are_one_line_errors(tmp
 
 
 def test_distance_of_a_file_to_itself_is_zero_and_strict_warnings_show():
-    result = run("distance", WALK, WALK, "--frames", "1:100", "--json")
+    result = run_cli("distance", WALK, WALK, "--frames", "1:100", "--json")
     assert result.exit_code == 0, result.stderr
     assert json.loads(result.stdout)["distance"][0][1] == 0.0

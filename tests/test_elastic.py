@@ -5,11 +5,10 @@ import functools
 import numpy as np
 import pytest
 
-from mocapshape import elastic
-from mocapshape.analysis import Settings, align_time, compare, motion_curve
+from mocapshape import align, distance, elastic
 from mocapshape.bvh import read_bvh
-from mocapshape.elastic import Warp, elastic_distance, parametrized_distance, warp_cost, warp_distance
-from mocapshape.groupcurve import sample
+from mocapshape.configuration import prepare
+from mocapshape.elastic import Warp, elastic_distance, parametrized_distance, warp_cost
 
 from conftest import FIXTURES, shared
 
@@ -41,7 +40,7 @@ def test_dp_is_optimal_against_brute_force_on_a_tiny_grid():
     n0, n1, max_step = 6, 5, 3
     q0, q1, weights = rng.normal(size=(n0, 2)), rng.normal(size=(n1, 2)), np.ones(2)
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def best(i, j):
         if i == 0 and j == 0:
             return 0.0
@@ -63,8 +62,14 @@ def test_dp_is_optimal_against_brute_force_on_a_tiny_grid():
 def _interval_cost(q0, q1, warp, start, stop, samples=4000):
     """Midpoint rule on a fine grid aligned with all breakpoints (exact for piecewise constants)."""
     n0, n1 = len(q0), len(q1)
-    points = np.unique(np.concatenate([np.linspace(start, stop, samples + 1),
-                                       np.clip(np.interp(np.arange(n1 + 1) / n1, warp.phi, warp.t), start, stop)]))
+    points = np.unique(
+        np.concatenate(
+            [
+                np.linspace(start, stop, samples + 1),
+                np.clip(np.interp(np.arange(n1 + 1) / n1, warp.phi, warp.t), start, stop),
+            ]
+        )
+    )
     middles, lengths = (points[1:] + points[:-1]) / 2, np.diff(points)
     slope = (np.interp(stop, warp.t, warp.phi) - np.interp(start, warp.t, warp.phi)) / (stop - start)
     a = q0[np.minimum((middles * n0).astype(int), n0 - 1)]
@@ -81,38 +86,39 @@ def test_elastic_distance_is_never_more_than_unaligned_and_zero_to_itself():
 
 def warped_copy(motion, amplitude=0.05):
     """``motion o phi`` with the smooth warp phi(t) = t + amplitude sin(2 pi t), sampled on the same frames."""
-    prepared = motion_curve(motion, Settings())
+    prepared = prepare(motion)
     n = motion.frame_count
     theta = np.arange(n) / (n - 1)
     phi = theta + amplitude * np.sin(2 * np.pi * theta)
-    curve = sample(prepared.curve, phi * (n - 1))
-    return motion.with_pose(curve.positions, curve.rotations), phi
+    curve = prepared.configuration.space.sample(prepared.curve, phi * (n - 1))
+    return motion.with_pose(*curve.points), phi
 
 
 def test_distance_to_reparametrized_self_is_small_for_a_real_31_joint_motion():
     """d_S(c, c o phi) against d_P(c, c o phi): measured 6.2 % on this walk (issue target 2 %, see next test)."""
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     warped, _ = warped_copy(motion)
-    settings = Settings()
-    pair = compare(motion_curve(motion, settings), motion_curve(warped, settings), settings)
-    assert pair.forward.distance < 0.07 * pair.unaligned
+    pair = distance(motion, warped)
+    assert pair.forward < 0.07 * pair.unaligned
 
 
-@pytest.mark.xfail(strict=True, reason="DP on the 35-slope grid leaves a floor of about 4 % even on analytic curves, "
-                   "and resampling real 120 fps data adds more; the 2 % target is not met yet")
+@pytest.mark.xfail(
+    strict=True,
+    reason="DP on the 35-slope grid leaves a floor of about 4 % even on analytic curves, "
+    "and resampling real 120 fps data adds more; the 2 % target is not met yet",
+)
 def test_distance_to_reparametrized_self_meets_two_percent_target():
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     warped, _ = warped_copy(motion)
-    settings = Settings()
-    pair = compare(motion_curve(motion, settings), motion_curve(warped, settings), settings)
-    assert pair.forward.distance <= 0.02 * pair.unaligned
+    pair = distance(motion, warped)
+    assert pair.forward <= 0.02 * pair.unaligned
 
 
 def test_align_recovers_a_known_warp_within_one_frame():
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     warped, phi = warped_copy(motion, amplitude=0.06)
     n = motion.frame_count
-    _, frames_of_moving, _ = align_time(motion, warped, Settings())
+    frames_of_moving = align(motion, warped).frames_of_moving
     truth = np.interp(np.arange(n) / (n - 1), phi, np.arange(n) / (n - 1)) * (n - 1)  # phi^-1 in frames
     assert np.mean(np.abs(frames_of_moving - truth)) < 1.0
 
@@ -120,11 +126,10 @@ def test_align_recovers_a_known_warp_within_one_frame():
 def test_coarse_to_fine_is_within_one_percent_of_the_full_table():
     first = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     second = read_bvh(shared("xia_dme/strutting_01_000.bvh"))
-    settings = Settings()
-    a, b = motion_curve(first, settings), motion_curve(second, settings)
-    full = elastic_distance(a.q, b.q, a.coordinate_weights, coarse_to_fine=False).distance
+    a, b = prepare(first), prepare(second)
+    full = elastic_distance(a.q, b.q, a.diagonal, coarse_to_fine=False).distance
     assert (first.frame_count + 1) * (second.frame_count + 1) > elastic.FULL_TABLE_CELLS  # banded by default
-    banded = elastic_distance(a.q, b.q, a.coordinate_weights, coarse_to_fine=True).distance
+    banded = elastic_distance(a.q, b.q, a.diagonal, coarse_to_fine=True).distance
     assert full <= banded <= 1.01 * full
 
 
@@ -132,11 +137,10 @@ def test_coarse_to_fine_handles_frame_counts_five_times_apart():
     """A walk against a copy of itself at a fifth of the frames: the coarse levels need the steep slopes too."""
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
     short = type(motion)(motion.skeleton, motion.channel_values[::5], motion.frame_time * 5, "short.bvh")
-    settings = Settings()
-    a, b = motion_curve(motion, settings), motion_curve(short, settings)
+    a, b = prepare(motion), prepare(short)
     for q0, q1 in ((a.q, b.q), (b.q, a.q)):
-        full = elastic_distance(q0, q1, a.coordinate_weights, coarse_to_fine=False).distance
-        banded = elastic_distance(q0, q1, a.coordinate_weights).distance
+        full = elastic_distance(q0, q1, a.diagonal, coarse_to_fine=False).distance
+        banded = elastic_distance(q0, q1, a.diagonal).distance
         assert full <= banded <= 1.01 * full
 
 
@@ -145,20 +149,19 @@ def test_distance_invariant_to_left_rotation_of_a_joint_in_both_motions():
     nothing, although each SRV changes (it is rotated by h)."""
     from mocapshape import so3
 
-    settings = Settings()
     turn = so3.exp(np.array([0.3, -1.1, 0.4]))
 
     def turned(motion):
-        curve = motion_curve(motion, settings).curve
-        rotations = curve.rotations.copy()
+        positions, rotations = prepare(motion).curve.points
+        rotations = rotations.copy()
         rotations[:, 5] = turn @ rotations[:, 5]
-        return motion.with_pose(curve.positions, rotations)
+        return motion.with_pose(positions, rotations)
 
     first = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 200)
     second = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(200, 420)
-    plain = compare(motion_curve(first, settings), motion_curve(second, settings), settings)
-    moved = compare(motion_curve(turned(first), settings), motion_curve(turned(second), settings), settings)
-    assert not np.allclose(motion_curve(turned(first), settings).q, motion_curve(first, settings).q)
+    plain = distance(first, second)
+    moved = distance(turned(first), turned(second))
+    assert not np.allclose(prepare(turned(first)).q, prepare(first).q)
     assert moved.distance == pytest.approx(plain.distance, rel=1e-9)
     assert moved.unaligned == pytest.approx(plain.unaligned, rel=1e-9)
 
@@ -168,10 +171,9 @@ def test_different_frame_rates_and_counts_work():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
     half = type(motion)(motion.skeleton, motion.channel_values[::2], motion.frame_time * 2, "half.bvh")
     other = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
-    settings = Settings()
-    near = compare(motion_curve(motion, settings), motion_curve(half, settings), settings).distance
-    assert motion_curve(motion, settings).q.shape[0] != motion_curve(half, settings).q.shape[0]
-    assert near < 0.5 * compare(motion_curve(motion, settings), motion_curve(other, settings), settings).distance
+    near = distance(motion, half).distance
+    assert prepare(motion).q.shape[0] != prepare(half).q.shape[0]
+    assert near < 0.5 * distance(motion, other).distance
 
 
 def test_frame_counts_further_apart_than_the_slopes_fall_back_to_the_straight_warp():

@@ -1,36 +1,112 @@
-"""Imports point one way: the core never imports the CLI, click or rich; only cli.py imports click and rich."""
+"""Imports point one way, by an explicit table of layers: base < maths < model < operations < pictures < cli.
+
+A module may import modules of its own layer and of the layers below it, never above. Terminal libraries (click,
+rich) are imported only by the CLI, picture libraries (matplotlib, Pillow) only by the picture modules. Every
+module of the package must be in the table, so a new module has to be placed.
+"""
 
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "mocapshape"
+
+LAYERS = [
+    ("base", {"errors", "version"}),
+    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing"}),
+    ("model", {"skeleton", "motion", "bvh", "output", "metric", "configuration", "correspondence", "presets"}),
+    (
+        "operations",
+        {
+            "prepared",
+            "comparison",
+            "alignment",
+            "blending",
+            "closing",
+            "contacts",
+            "footplant",
+            "heading",
+            "editing",
+            "batch",
+            "batch.inputs",
+            "batch.cache",
+            "batch.backends",
+            "batch.pairlog",
+            "batch.classification",
+            "batch.matrix",
+        },
+    ),
+    ("pictures", {"export", "plots", "render"}),
+    ("cli", {"cli", "__main__"}),
+    ("facade", {"__init__"}),
+]
+RANK = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
 TERMINAL = {"click", "rich"}
-FRONT_ENDS = {"cli", "__main__"}
+PICTURES = {"matplotlib", "PIL"}
 
 
-def imported_modules(path: Path) -> set[str]:
-    names = set()
+def module_name(path: Path) -> str:
+    relative = path.relative_to(PACKAGE).with_suffix("")
+    parts = list(relative.parts)
+    if parts[-1] == "__init__" and len(parts) > 1:
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def imports(path: Path) -> tuple[set[str], set[str]]:
+    """(package modules, external top-level packages) imported by a file; relative imports resolved."""
+    package_parts = module_name(path).split(".")[:-1] if path.name != "__init__.py" else module_name(path).split(".")
+    if module_name(path) == "__init__":
+        package_parts = []
+    internal, external = set(), set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
+            for alias in node.names:
+                if alias.name.startswith("mocapshape"):
+                    internal.add(alias.name.removeprefix("mocapshape").lstrip(".") or "__init__")
+                else:
+                    external.add(alias.name.split(".")[0])
         elif isinstance(node, ast.ImportFrom):
-            prefix = "mocapshape." if node.level else ""
-            names.add(prefix + (node.module or ""))
-    return names
+            if node.level:
+                base = package_parts[: len(package_parts) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+                names = [target] if node.module else [".".join(base + [a.name]) for a in node.names]
+                internal.update(name or "__init__" for name in names)
+            elif (node.module or "").startswith("mocapshape"):
+                internal.add(node.module.removeprefix("mocapshape").lstrip(".") or "__init__")
+            else:
+                external.add((node.module or "").split(".")[0])
+    return internal, external
 
 
-def test_only_the_cli_imports_click_or_rich_and_nothing_imports_the_cli():
-    for path in PACKAGE.glob("*.py"):
-        if path.stem in FRONT_ENDS:
-            continue
-        modules = imported_modules(path)
-        assert not {m.split(".")[0] for m in modules} & TERMINAL, f"{path.name} imports a terminal library"
-        assert "mocapshape.cli" not in modules, f"{path.name} imports the CLI"
+MODULES = sorted(PACKAGE.rglob("*.py"))
 
 
-def test_maths_modules_know_nothing_of_files_or_motions():
-    for stem in ("so3", "groupcurve", "srv", "elastic"):
-        path = PACKAGE / f"{stem}.py"
-        if path.exists():
-            modules = imported_modules(path)
-            assert not modules & {"mocapshape.bvh", "mocapshape.motion", "mocapshape.output"}, stem
+def test_every_module_has_a_layer():
+    missing = [module_name(p) for p in MODULES if module_name(p) not in RANK]
+    assert not missing, f"place these modules in LAYERS: {missing}"
+
+
+def test_imports_only_point_down_or_sideways():
+    upward = []
+    for path in MODULES:
+        name = module_name(path)
+        for target in imports(path)[0]:
+            if target in RANK and RANK[target] > RANK[name]:
+                upward.append(f"{name} ({LAYERS[RANK[name]][0]}) imports {target} ({LAYERS[RANK[target]][0]})")
+    assert not upward, upward
+
+
+def test_terminal_libraries_only_in_the_cli_and_picture_libraries_only_in_pictures():
+    for path in MODULES:
+        name, external = module_name(path), imports(path)[1]
+        if LAYERS[RANK[name]][0] != "cli":
+            assert not external & TERMINAL, f"{name} imports {external & TERMINAL}"
+        if LAYERS[RANK[name]][0] != "pictures":
+            assert not external & PICTURES, f"{name} imports {external & PICTURES}"
+
+
+def test_the_table_sees_relative_imports():
+    """A check that cannot fail is no check: the resolver must find what closing.py imports."""
+    internal, external = imports(PACKAGE / "closing.py")
+    assert {"configuration", "manifold", "srv"} <= internal and "numpy" in external
+    assert "comparison" in imports(PACKAGE / "batch" / "backends.py")[0]

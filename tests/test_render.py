@@ -13,17 +13,25 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import FIXTURES
-from mocapshape.analysis import Settings, align_time, warp_report
-from mocapshape.blend import blend_series
+from mocapshape.alignment import align
+from mocapshape.blending import blend_series
 from mocapshape.bvh import parse_bvh, read_bvh
-from mocapshape.close import close_loop
+from mocapshape.closing import close
 from mocapshape.errors import MotionDataError, OutputError, SkeletonMismatchError
 from mocapshape.plots import plot_blend, plot_close, plot_distances, plot_warp, pose_distance_curve
-from mocapshape.render import (GIF_MAX_FPS, JOINT_COLOR, ffmpeg_available, fit_cameras, frame_plan, project,
-                               render_motions)
+from mocapshape.render import (
+    GIF_MAX_FPS,
+    JOINT_COLOR,
+    ffmpeg_available,
+    fit_cameras,
+    frame_plan,
+    project,
+    render_motions,
+)
 
-JOINT_RGB = np.array([int(JOINT_COLOR[i:i + 2], 16) for i in (1, 3, 5)])
+from conftest import FIXTURES, run_cli
+
+JOINT_RGB = np.array([int(JOINT_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +69,7 @@ def is_joint_colour(pixels):
 
 # --- timing rule ---------------------------------------------------------------------------------------------------
 
+
 def test_frame_plan_subsamples_120_fps_gifs_to_40_fps(walk):
     motion = walk.frames(1, 501)
     rate, plan = frame_plan([motion])
@@ -76,13 +85,14 @@ def test_frame_plan_subsamples_120_fps_gifs_to_40_fps(walk):
 
 def test_frame_plan_of_motions_of_different_lengths_holds_the_shorter(walk, hop):
     short, long = walk.frames(1, 31), hop.frames(1, 91)
-    rate, plan = frame_plan([short, long])
+    _rate, plan = frame_plan([short, long])
     assert plan.shape == (30, 2)
     assert plan[-1].tolist() == [29, 87] and plan[15:, 0].max() == 29
     assert np.all(np.diff(plan[:, 1]) > 0), "every output frame shows a new frame of the longest motion"
 
 
 # --- renders -------------------------------------------------------------------------------------------------------
+
 
 def test_gif_has_the_predicted_size_frame_count_and_timing(walk, tmp_path):
     path = tmp_path / "walk.gif"
@@ -109,7 +119,7 @@ def test_png_contact_sheet_of_one_motion(walk, tmp_path):
     pixels = np.asarray(image.convert("RGB")).astype(int)
     for cell in range(8):
         x, y = cell % 4 * 300, cell // 4 * 200
-        assert_not_blank(pixels[y + 2:y + 200, x + 2:x + 300])
+        assert_not_blank(pixels[y + 2 : y + 200, x + 2 : x + 300])
 
 
 def test_compare_sheet_has_one_labelled_panel_per_motion_on_one_scale(walk, hop, tmp_path):
@@ -126,16 +136,16 @@ def test_compare_sheet_has_one_labelled_panel_per_motion_on_one_scale(walk, hop,
     assert pixels.shape == (8 * 240, 600, 3)
     for row in range(8):
         for panel in range(2):
-            assert_not_blank(pixels[row * 240 + 2:(row + 1) * 240, panel * 300 + 2:(panel + 1) * 300])
+            assert_not_blank(pixels[row * 240 + 2 : (row + 1) * 240, panel * 300 + 2 : (panel + 1) * 300])
 
 
 def check_joints_where_projected(picture, motion, camera, frame=0):
     """Every joint's predicted pixel (or a neighbour) has the joint colour."""
-    pixels = project(motion.world_positions()[frame, :motion.skeleton.joint_count], camera)
+    pixels = project(motion.world_positions()[frame, : motion.skeleton.joint_count], camera)
     misses = []
     for name, (x, y) in zip(motion.skeleton.joint_names, pixels):
         column, row = int(np.floor(x)), int(np.floor(y))
-        patch = picture[max(row - 1, 0):row + 2, max(column - 1, 0):column + 2]
+        patch = picture[max(row - 1, 0) : row + 2, max(column - 1, 0) : column + 2]
         if not is_joint_colour(patch).any():
             misses.append((name, round(x, 1), round(y, 1)))
     assert not misses, f"no joint drawn at the projected pixel of {misses}"
@@ -225,7 +235,7 @@ def test_a_z_up_file_is_drawn_with_z_up(tmp_path):
 
 
 def test_render_errors(walk, tmp_path):
-    with pytest.raises(OutputError, match="use .gif"):
+    with pytest.raises(OutputError, match=r"use \.gif"):
         render_motions(walk, tmp_path / "a.jpg")
     with pytest.raises(MotionDataError):
         render_motions(walk, tmp_path / "a.gif", frame_range=(5000, 6000))
@@ -253,12 +263,15 @@ def test_mp4_needs_ffmpeg(walk, tmp_path):
 
 
 def test_core_modules_import_no_cli_libraries():
-    code = ("import sys, mocapshape.render, mocapshape.plots; "
-            "bad = [m for m in ('click', 'rich', 'matplotlib.pyplot') if m in sys.modules]; assert not bad, bad")
+    code = (
+        "import sys, mocapshape.render, mocapshape.plots; "
+        "bad = [m for m in ('click', 'rich', 'matplotlib.pyplot') if m in sys.modules]; assert not bad, bad"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 # --- plots ---------------------------------------------------------------------------------------------------------
+
 
 def check_plot(path, size):
     image = Image.open(path)
@@ -268,8 +281,7 @@ def check_plot(path, size):
 
 def test_plot_warp(walk, hop, tmp_path):
     a, b = walk.frames(1, 200), hop.frames(1, 250)
-    _, frames, pair = align_time(a, b, Settings())
-    report = warp_report(a, b, frames, pair, Settings())
+    report = align(a, b).report()
     plot_warp(report, tmp_path / "warp.png")
     check_plot(tmp_path / "warp.png", (800, 560))
 
@@ -286,8 +298,10 @@ def distance_like_report(files, labels=None, pair=False):
         report["labels"] = labels
     if pair:
         shares = rng.dirichlet(np.ones(31))
-        report["pair"] = {"forward": 3.0, "per_joint": [{"joint": f"Joint{k}", "squared": 9 * s, "share": s}
-                                                         for k, s in enumerate(shares)]}
+        report["pair"] = {
+            "forward": 3.0,
+            "per_joint": [{"joint": f"Joint{k}", "squared": 9 * s, "share": s} for k, s in enumerate(shares)],
+        }
     return report
 
 
@@ -306,7 +320,7 @@ def test_plot_distances_pair_matrix_and_reference(tmp_path):
 
 
 def test_plot_close(walk12, tmp_path):
-    report = close_loop(walk12.frames(1, 200), tolerance=1e-6).report()
+    report = close(walk12.frames(1, 200), tolerance=1e-6).report()
     plot_close(report, tmp_path / "close.png")
     check_plot(tmp_path / "close.png", (1000, 560))
 
@@ -333,15 +347,8 @@ def test_plot_blend(walk, hop, tmp_path):
     a, b = walk.frames(1, 150), hop.frames(1, 180)
     blended = blend_series(a, b, [0.0, 0.5])
     assert np.allclose(pose_distance_curve(blended[0], a), 0, atol=1e-6)
-    plot_blend(blended[1], a, b, tmp_path / "blend.png", weight=0.5)
+    plot_blend(blended[1], a, b, tmp_path / "blend.png", fraction=0.5)
     check_plot(tmp_path / "blend.png", (800, 500))
-
-
-def _cli(*args):
-    from click.testing import CliRunner
-
-    from mocapshape.cli import cli
-    return CliRunner().invoke(cli, [str(a) for a in args])
 
 
 def test_render_command_and_plot_options_write_pictures(tmp_path):
@@ -349,18 +356,20 @@ def test_render_command_and_plot_options_write_pictures(tmp_path):
 
     walk, hop = FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh"
     gif = tmp_path / "pair.gif"
-    result = _cli("render", walk, "--compare", hop, "-o", gif, "--frames", "1:61", "--size", "320x200")
+    result = run_cli("render", walk, "--compare", hop, "-o", gif, "--frames", "1:61", "--size", "320x200")
     assert result.exit_code == 0, result.stderr
     with Image.open(gif) as image:
         assert image.size == (320, 200) and image.n_frames == 20  # 1 + floor(59 / 120 * 40): 60 frames shown at 40 fps
-    assert _cli("render", walk, "-o", tmp_path / "x.gif", "--size", "10x10").exit_code == 2
-    runs = [("align", walk, hop, "-o", tmp_path / "a.bvh", "--frames", "1:200"),
-            ("blend", walk, hop, "-o", tmp_path / "b.bvh", "--range", "1:200"),
-            ("close", FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "c.bvh", "--range", "1:"),
-            ("distance", walk, hop, "--frames", "1:200", "--json")]
+    assert run_cli("render", walk, "-o", tmp_path / "x.gif", "--size", "10x10").exit_code == 2
+    runs = [
+        ("align", walk, hop, "-o", tmp_path / "a.bvh", "--frames", "1:200"),
+        ("blend", walk, hop, "-o", tmp_path / "b.bvh", "--range", "1:200"),
+        ("close", FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "c.bvh", "--range", "1:"),
+        ("distance", walk, hop, "--frames", "1:200", "--json"),
+    ]
     for k, arguments in enumerate(runs):
         picture = tmp_path / f"plot{k}.png"
-        result = _cli(*arguments, "--plot", picture)
+        result = run_cli(*arguments, "--plot", picture)
         assert result.exit_code == 0, result.stderr
         with Image.open(picture) as image:
             pixels = np.asarray(image.convert("L"), float)

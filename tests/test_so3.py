@@ -47,8 +47,11 @@ def test_from_euler_composes_in_listed_order_like_scipy_intrinsic(order):
     angles = np.random.default_rng(1).uniform(-3, 3, size=(20, 3))
     expected = Rotation.from_euler(order, angles).as_matrix()
     np.testing.assert_allclose(so3.from_euler(order, angles), expected, atol=1e-12)
-    manual = so3.axis_rotation(order[0], angles[:, 0]) @ so3.axis_rotation(order[1], angles[:, 1]) @ \
-        so3.axis_rotation(order[2], angles[:, 2])
+    manual = (
+        so3.axis_rotation(order[0], angles[:, 0])
+        @ so3.axis_rotation(order[1], angles[:, 1])
+        @ so3.axis_rotation(order[2], angles[:, 2])
+    )
     np.testing.assert_allclose(so3.from_euler(order, angles), manual, atol=1e-12)
 
 

@@ -1,0 +1,23 @@
+"""Batch distance reports over motion libraries, split by job.
+
+- :mod:`.inputs`: files, folders, globs, list files and labels;
+- :mod:`.cache`: prepared SRVs on disk;
+- :mod:`.backends`: in-process, worker processes, Dask;
+- :mod:`.pairlog`: the JSON Lines log and resume;
+- :mod:`.classification`: leave-one-out 1-NN and neighbour lists;
+- :mod:`.matrix`: :func:`distance_matrix` and its :class:`DistanceMatrix` (reports as JSON and CSV).
+"""
+
+from .classification import nearest_lists, nearest_neighbour_summary
+from .inputs import BatchInputError, Entry, collect_inputs
+from .matrix import DistanceMatrix, distance_matrix
+
+__all__ = [
+    "BatchInputError",
+    "DistanceMatrix",
+    "Entry",
+    "collect_inputs",
+    "distance_matrix",
+    "nearest_lists",
+    "nearest_neighbour_summary",
+]

@@ -1,0 +1,385 @@
+"""Distance matrices over many motions: each input prepared once, pairs on a backend, resumable, with 1-NN.
+
+A run: collect inputs (:mod:`.inputs`) -> prepare each motion once (read, SRV; optionally from the on-disk cache,
+:mod:`.cache`) -> compute the pairs in chunks on a backend (:mod:`.backends`) -> stream each finished pair to a JSON
+Lines log (:mod:`.pairlog`) -> a :class:`DistanceMatrix` (arrays, names, labels; JSON and CSV reports).
+
+Only distances are kept per pair, never warps: a run of N motions holds its N SRVs and three N x N float64 matrices.
+The result depends only on the inputs and the metric, not on the backend or worker count.
+
+Public names: DistanceMatrix, distance_matrix, prepare_all.
+"""
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..bvh import read_bvh
+from ..comparison import PairResult, compare_srvs, pair_result
+from ..configuration import Configuration, PreparedMotion, configuration_for, prepare
+from ..errors import MocapshapeError, MotionDataError, OutputError, SkeletonMismatchError
+from ..metric import Metric
+from ..motion import Motion
+from ..output import REPORT_VERSION
+from ..version import __version__
+from .backends import Row, run_pairs
+from .cache import SrvCache
+from .classification import nearest_lists, nearest_neighbour_summary
+from .inputs import BatchInputError, Entry
+from .pairlog import PairLog
+
+Input = Motion | str | Path | Entry
+
+
+@dataclass(frozen=True, eq=False)
+class DistanceMatrix:
+    """Distances between every pair of motions, or from one reference motion to each of the others.
+
+    Attributes
+    ----------
+    names : list of str, (files,)
+        The motions' sources (file paths), in input order; the reference is not among them.
+    labels : list of str or None, (files,)
+    frames : list of int, (files,)
+    distance : ndarray, shape (files, files), or (files,) from the reference
+        The symmetric elastic distance (mean of both warp directions). ``np.asarray(matrix)`` gives it, so a
+        DistanceMatrix can be passed where scikit-learn expects a precomputed metric.
+    forward : ndarray, same shape
+        ``forward[i, j]`` warps motion j onto motion i (from the reference: each motion warped onto it).
+    backward : ndarray, same shape
+        The other direction (``forward.T`` for all pairs).
+    unaligned : ndarray, same shape
+        The parametrized distance d_P.
+    configuration : Configuration
+        The metric and the skeleton layout (the first input's).
+    reference : str or None
+    skipped : list of dict
+        Inputs left out by ``skip_bad``: ``{"file", "error"}``.
+    pair : PairResult or None
+        For exactly two motions: the pair with its per-joint shares.
+
+    Examples
+    --------
+    >>> import mocapshape
+    >>> walk = mocapshape.read("data/fixtures/cmu_131_01_walk.bvh")
+    >>> clips = [walk[1:200], walk[200:400], walk[400:600]]
+    >>> matrix = mocapshape.distance_matrix(clips, labels=["a", "a", "b"])
+    >>> matrix.distance.shape, bool(np.all(matrix.distance == matrix.distance.T))
+    ((3, 3), True)
+    """
+
+    names: list[str]
+    labels: list[str | None]
+    frames: list[int]
+    distance: np.ndarray
+    forward: np.ndarray
+    backward: np.ndarray
+    unaligned: np.ndarray
+    configuration: Configuration
+    reference: str | None = None
+    skipped: tuple[dict[str, str], ...] = ()
+    pair: PairResult | None = None
+
+    def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
+        return np.asarray(self.distance, dtype=dtype)
+
+    def classification(self) -> dict[str, dict[str, Any]] | None:
+        """Leave-one-out 1-NN summaries for the elastic and the unaligned distances (None without labels)."""
+        if self.reference is not None or not any(label is not None for label in self.labels):
+            return None
+        return {
+            name: nearest_neighbour_summary(matrix, self.labels)
+            for name, matrix in (("elastic", self.distance), ("unaligned", self.unaligned))
+        }
+
+    def to_dict(self, nearest: int = 0) -> dict[str, Any]:
+        """The JSON report: files, frames, settings, the matrices, labels and 1-NN, and ``nearest`` neighbours."""
+        report: dict[str, Any] = {
+            "version": REPORT_VERSION,
+            "files": self.names,
+            "frames": self.frames,
+            "settings": self.configuration.describe(),
+            "skipped": list(self.skipped),
+        }
+        if self.reference is not None:
+            report["reference"] = self.reference
+        report.update(distance=self.distance.tolist(), forward=self.forward.tolist(), unaligned=self.unaligned.tolist())
+        if self.reference is not None:
+            report["backward"] = self.backward.tolist()
+            return report
+        classification = self.classification()
+        if classification is not None:
+            report["labels"] = self.labels
+            report["classification"] = classification
+        if self.pair is not None:
+            report["pair"] = {"forward": self.pair.forward, "per_joint": self.pair.per_joint}
+        if nearest:
+            report["nearest"] = nearest_lists(self.names, self.distance, nearest)
+        return report
+
+    def to_json(self, nearest: int = 0) -> str:
+        """:meth:`to_dict` as indented JSON text with a final newline."""
+        return json.dumps(self.to_dict(nearest), indent=2) + "\n"
+
+    def to_csv(self, key: str = "distance") -> str:
+        """The ``key`` matrix ("distance", "forward", "backward" or "unaligned") as CSV, file names as header and
+        first column (for a reference run, one row: the reference)."""
+        matrix = np.atleast_2d(getattr(self, key))
+        rows = [self.reference] if self.reference is not None else self.names
+        lines = [",".join(["file"] + [_csv_quote(n) for n in self.names])]
+        lines += [",".join([_csv_quote(name)] + [repr(float(v)) for v in row]) for name, row in zip(rows, matrix)]
+        return "\n".join(lines) + "\n"
+
+
+def _csv_quote(text: str) -> str:
+    return '"' + text.replace('"', '""') + '"' if any(c in text for c in ',"\n') else text
+
+
+@dataclass(frozen=True)
+class _Source:
+    name: str
+    label: str | None
+    motion: Motion | None  # in memory; else read from ``name``
+
+
+def _sources(items: Sequence[Input], labels: Sequence[str | None] | None) -> list[_Source]:
+    if labels is not None and len(labels) != len(items):
+        raise MotionDataError(f"{len(labels)} labels for {len(items)} motions")
+    sources = []
+    for k, item in enumerate(items):
+        label = labels[k] if labels is not None else None
+        if isinstance(item, Entry):
+            sources.append(_Source(item.path, item.label if label is None else label, None))
+        elif isinstance(item, Motion):
+            sources.append(_Source(item.source or f"motion {k}", label, item))
+        else:
+            sources.append(_Source(str(item), label, None))
+    return sources
+
+
+def prepare_all(
+    sources: list[_Source],
+    metric: Metric,
+    *,
+    frame_range: tuple | None = None,
+    cache_dir: str | None = None,
+    skip_bad: bool = False,
+    strict: bool = False,
+    warnings: list | None = None,
+) -> tuple[list[PreparedMotion], list[_Source], list[dict[str, str]]]:
+    """Read and transform every input once: (prepared, the sources kept, skipped).
+
+    The configuration comes from the first readable input's skeleton; an input whose skeleton differs, or that
+    cannot be read, is a problem: all problems are collected first, then raised together (before any pair work)
+    or, with ``skip_bad``, reported as skipped.
+    """
+    motions, problems, codes = [], [], []
+    for source in sources:
+        try:
+            motion = source.motion or read_bvh(
+                source.name, strict=strict, warnings=warnings if warnings is not None else []
+            )
+            motions.append((source, motion.frames(*frame_range) if frame_range else motion))
+        except MocapshapeError as error:
+            problems.append((source.name, str(error)))
+            codes.append(error.exit_code)
+    if not motions:
+        raise BatchInputError(problems or [("", "no inputs")], codes)
+    reference = motions[0][1]
+    configuration = configuration_for(reference.skeleton, metric)
+    cache = (
+        SrvCache(cache_dir, metric.to_json(), __version__, frame_range, configuration.diagonal)
+        if cache_dir is not None
+        else None
+    )
+    prepared, kept = [], []
+    for source, motion in motions:
+        try:
+            difference = reference.skeleton.first_difference(motion.skeleton)
+            if difference:
+                raise SkeletonMismatchError(
+                    f"{source.name}: its skeleton differs from that of {reference.source} "
+                    f"(the first input): {difference}"
+                )
+            prepared.append(_prepare_cached(source, motion, configuration, cache))
+            kept.append(source)
+        except OutputError:
+            raise  # the cache folder, not this input, is at fault
+        except MocapshapeError as error:
+            problems.append((source.name, str(error)))
+            codes.append(error.exit_code)
+    if problems and not skip_bad:
+        raise BatchInputError(problems, codes)
+    return prepared, kept, [{"file": path, "error": message} for path, message in problems]
+
+
+def _prepare_cached(
+    source: _Source, motion: Motion, configuration: Configuration, cache: SrvCache | None
+) -> PreparedMotion:
+    if cache is None or source.motion is not None:
+        return prepare(motion, configuration=configuration)
+    data = Path(source.name).read_bytes()
+    q = cache.load(data)
+    if q is not None:
+        return PreparedMotion(motion, configuration, configuration.curve(motion), q)
+    prepared = prepare(motion, configuration=configuration)
+    cache.store(data, prepared.q)
+    return prepared
+
+
+def distance_matrix(
+    motions: Sequence[Input],
+    metric: Metric | None = None,
+    *,
+    labels: Sequence[str | None] | None = None,
+    reference: Input | None = None,
+    frame_range: tuple[int | None, int | None] | None = None,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    jsonl: str | None = None,
+    resume: bool = False,
+    cache_dir: str | None = None,
+    skip_bad: bool = False,
+    strict: bool = False,
+    warnings: list | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> DistanceMatrix:
+    """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
+
+    Parameters
+    ----------
+    motions : sequence of Motion, path or Entry
+        In-memory motions, BVH paths, or :class:`~mocapshape.batch.inputs.Entry` (path and label).
+    metric : Metric, optional
+    labels : sequence of str or None, optional
+        One class label per motion, for leave-one-out 1-NN (Entry labels otherwise).
+    reference : Motion, path or Entry, optional
+        Compare this one against each motion instead of all pairs.
+    frame_range : (start, stop), optional
+        Use these frames of every input.
+    jobs : int
+        Local worker processes (or Dask workers with ``scheduler="local"``).
+    scheduler : str, optional
+        ``"local"`` for an embedded Dask cluster, or the address of a Dask scheduler.
+    jsonl : str, optional
+        Stream every finished pair to this JSON Lines file; ``resume`` continues the run it logs.
+    cache_dir : str, optional
+        Keep SRVs on disk, keyed by file content, frame range, metric and package version.
+    skip_bad : bool
+        Leave out unreadable inputs and inputs of another skeleton (listed in ``skipped``) instead of failing.
+    strict : bool
+        Refuse files whose ``Frames:`` count disagrees with the rows.
+    warnings : list, optional
+        Reading warnings are appended here.
+    on_progress : callable, optional
+        ``on_progress(done, total)`` as pairs finish.
+    """
+    metric = metric or Metric()
+    everything = _sources(
+        ([reference] if reference is not None else []) + list(motions),
+        None if labels is None else ([None] if reference is not None else []) + list(labels),
+    )
+    prepared, kept, skipped = prepare_all(
+        everything,
+        metric,
+        frame_range=frame_range,
+        cache_dir=cache_dir,
+        skip_bad=skip_bad,
+        strict=strict,
+        warnings=warnings,
+    )
+    if reference is not None and (not kept or kept[0] is not everything[0]):
+        raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
+    names = [p.name for p in kept]
+    n = len(names)
+    if n < 2:
+        raise MotionDataError("distance needs at least two usable motions")
+    configuration = prepared[0].configuration
+    pairs = (
+        [(0, k) for k in range(1, n)] if reference is not None else [(i, j) for i in range(n) for j in range(i + 1, n)]
+    )
+    header = {
+        "type": "mocapshape pair log",
+        "version": REPORT_VERSION,
+        "package": __version__,
+        "files": names,
+        "metric": metric.to_json(),
+        "frame_range": list(frame_range) if frame_range else None,
+        "reference": reference is not None,
+    }
+    log = PairLog(jsonl, header, resume) if jsonl else None
+    results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
+    todo = [pair for pair in pairs if pair not in results]
+    total, finished = len(pairs), len(pairs) - len(todo)
+    detail: dict[tuple[int, int], Any] = {}
+
+    def collect(rows: list[Row]) -> None:
+        nonlocal finished
+        for i, j, *values in rows:
+            results[(i, j)] = tuple(values[:3])
+            if len(values) > 3:
+                detail[(i, j)] = values[3]
+        if log:
+            log.add(rows, names)
+        finished += len(rows)
+        if on_progress:
+            on_progress(finished, total)
+
+    if on_progress:
+        on_progress(finished, total)
+    two = n == 2 and reference is None
+    try:
+        run_pairs(
+            [p.q for p in prepared],
+            configuration.diagonal,
+            metric,
+            todo,
+            jobs=jobs,
+            scheduler=scheduler,
+            on_result=collect,
+            detail=two,
+        )
+    finally:
+        if log:
+            log.close()
+    return _assemble(
+        names, kept, prepared, results, detail if two else None, configuration, reference is not None, skipped
+    )
+
+
+def _assemble(names, kept, prepared, results, detail, configuration, has_reference, skipped) -> DistanceMatrix:
+    n = len(names)
+    forward, unaligned = np.zeros((n, n)), np.zeros((n, n))
+    for (i, j), (f, b, u) in results.items():
+        forward[i, j], forward[j, i] = f, b
+        unaligned[i, j] = unaligned[j, i] = u
+    distance = 0.5 * (forward + forward.T)
+    frames = [p.motion.frame_count for p in prepared]
+    labels = [source.label for source in kept]
+    if has_reference:
+        return DistanceMatrix(
+            names[1:],
+            labels[1:],
+            frames[1:],
+            distance[0, 1:],
+            forward[0, 1:],
+            forward[1:, 0],
+            unaligned[0, 1:],
+            configuration,
+            names[0],
+            tuple(skipped),
+        )
+    pair = None
+    if detail is not None:
+        if (0, 1) not in detail:  # resumed from a log, which keeps distances only
+            detail[(0, 1)] = compare_srvs(
+                prepared[0].q, prepared[1].q, configuration.diagonal, configuration.metric, both_directions=False
+            ).forward
+        pair = pair_result(detail[(0, 1)], forward[1, 0], unaligned[0, 1], configuration)
+    return DistanceMatrix(
+        names, labels, frames, distance, forward, forward.T.copy(), unaligned, configuration, None, tuple(skipped), pair
+    )

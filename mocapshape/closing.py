@@ -1,0 +1,243 @@
+"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (METHOD.md section 5).
+
+With ``r(u)`` the end of the curve with SRV u started at the identity (so ``r = c(1) c(0)^-1``), the closure
+error is ``phi(u) = 1/2 |log r(u)|^2`` over the closed factors, with the inner product of the metric
+(:mod:`mocapshape.configuration`; by default rotations weigh 1, translations 1/L^2). Its L2 gradient is the seed's
+``|u| a + <a, u/|u|> u`` with ``a = W^-1 (dphi/dstep)``; on SO(3) ``dphi/dstep_i = J_l(step_i)^T P_i^T log R``, P_i the
+product of the later factors, which is exact for the discrete curve. Steps: ``2 phi / <grad phi, grad>`` (exact
+for a linear isotropic residual; the minimum is 0), halved until Armijo's condition holds.
+
+What is closed (``root``): every joint rotation always, and for joints with position channels:
+``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
+``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
+joints) are left open.
+
+Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .bvh import as_motion
+from .configuration import Configuration, configuration_for, prepare
+from .errors import ArgumentError, MotionDataError, NotConvergedError
+from .manifold import Curve, ProductSpace
+from .metric import Metric
+from .motion import Motion
+from .srv import srv_inverse, weighted_norm
+
+ROOT_MODES = ("travel", "closed", "free")
+
+
+def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray:
+    """Which algebra coordinates are closed, shape (dimension,): translations by ``root``, every rotation, and only
+    where the metric's weight is > 0."""
+    masks = []
+    for family in configuration.space.families:
+        closed = np.ones((family.count, 3), bool)
+        if family.kind == "R3" and root != "closed":
+            closed[:] = False
+            if root == "travel":
+                closed[:, up] = True
+        masks.append(closed.ravel())
+    return np.concatenate(masks) & (configuration.diagonal > 0)
+
+
+def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The norms |u_i| (N,) and the curve's steps ``u_i |u_i| / N`` (N, dimension)."""
+    norms = weighted_norm(u, diagonal)
+    return norms, u * norms[:, None] / len(u)
+
+
+def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
+    """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
+    (count, 3) per family: translations in file units, rotation vectors in radians."""
+    steps = _steps(u, diagonal)[1]
+    return [
+        family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
+        for family, columns, points in zip(space.families, space.slices, start.points)
+    ]
+
+
+def closure_error_and_gradient(
+    u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray, closed: np.ndarray
+) -> tuple[float, np.ndarray]:
+    """phi(u) and its Euclidean gradient d phi / d u, shape (N, dimension), closing the coordinates ``closed``.
+
+    Each family gives phi and ``d phi / d steps`` (:meth:`~mocapshape.manifold.Rotations.closure`); the chain rule
+    through ``step_i = u_i |u_i| / N`` gives ``d phi / d u_i = (|u_i| g_i + W u_i <u_i, g_i> / |u_i|) / N``.
+    """
+    n = len(u)
+    norms, steps = _steps(u, diagonal)
+    twice_phi, step_gradient = 0.0, np.empty_like(u)
+    for family, columns, points in zip(space.families, space.slices, start.points):
+        shape = (n, family.count, 3)
+        _, part, gradient = family.closure(
+            steps[:, columns].reshape(shape),
+            points[0],
+            diagonal[columns].reshape(shape[1:]),
+            closed[columns].reshape(shape[1:]),
+        )
+        twice_phi += part
+        step_gradient[:, columns] = gradient.reshape(n, -1)
+    safe = np.where(norms > 0, norms, 1.0)
+    along = np.einsum("nk,nk->n", u, step_gradient)
+    gradient = (norms[:, None] * step_gradient + (diagonal * u) * (along / safe)[:, None]) / n
+    return 0.5 * twice_phi, gradient
+
+
+@dataclass(frozen=True)
+class Closure:
+    """The closed motion and how the flow went (:func:`close`).
+
+    Attributes
+    ----------
+    motion : Motion
+    iterations : int
+    converged : bool
+    errors_before, errors_after : dict of str to float
+        End-to-start gap per factor: radians for rotations, file units for ``"<joint> position"`` (closed axes).
+    relative_change : float
+        ``||u - q0|| / ||q0||``: how far the SRV moved.
+    phi_history : list of float
+        The closure error phi after each iteration (the first is the input's).
+    """
+
+    motion: Motion
+    iterations: int
+    converged: bool
+    errors_before: dict[str, float]
+    errors_after: dict[str, float]
+    relative_change: float
+    phi_history: list[float]
+
+    def report(self) -> dict[str, Any]:
+        """JSON-ready summary of the closing."""
+        return {
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "relative_change": self.relative_change,
+            "max_rotation_error_before": max(v for k, v in self.errors_before.items() if "position" not in k),
+            "max_rotation_error_after": max(v for k, v in self.errors_after.items() if "position" not in k),
+            "closure_error_before": self.errors_before,
+            "closure_error_after": self.errors_after,
+            "phi_history": self.phi_history,
+            "units": "radians for joint rotations, file length unit for '<joint> position' (closed axes only)",
+        }
+
+
+def close(
+    motion: Motion | str | Path,
+    metric: Metric | None = None,
+    *,
+    root: str = "travel",
+    up: int | None = None,
+    tolerance: float = 1e-7,
+    max_iterations: int = 2000,
+    keep_last: bool = False,
+) -> Closure:
+    """Close ``motion`` into a loop by gradient flow on its SRV.
+
+    Parameters
+    ----------
+    motion : Motion or path
+    metric : Metric, optional
+        The inner product of the flow (joint weights, translation weight, excluded joints stay open).
+    root : {"travel", "closed", "free"}
+        What is closed of joints with position channels (see the module docstring).
+    up : int, optional
+        Up axis (0 X, 1 Y, 2 Z) for "travel"; default ``motion.up_axis()``.
+    tolerance : float
+        Stop when every closed joint's rotation gap is at most this (radians) and every closed translation gap at
+        most ``tolerance * L`` (L the rest-pose span).
+    max_iterations : int
+    keep_last : bool
+        Keep the last frame (equal to the first on closed factors); by default it is dropped, so that playing the
+        frames in a loop repeats no pose.
+
+    Returns
+    -------
+    Closure
+
+    Raises
+    ------
+    NotConvergedError
+        When the tolerance is not reached in ``max_iterations``; its ``result`` is the Closure reached.
+
+    Examples
+    --------
+    >>> import mocapshape
+    >>> walk = mocapshape.read("data/fixtures/cmu_12_01_walk.bvh")[1:]
+    >>> loop = mocapshape.close(walk)
+    >>> loop.converged and loop.motion.frame_count == walk.frame_count - 1
+    True
+    """
+    motion = as_motion(motion)
+    if root not in ROOT_MODES:
+        raise ArgumentError(f"root must be one of {', '.join(ROOT_MODES)}, got {root!r}")
+    if up is not None and up not in (0, 1, 2):
+        raise ArgumentError(f"up must be 0, 1 or 2 (X, Y, Z), got {up!r}")
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ArgumentError(f"tolerance must be a positive number of radians, got {tolerance!r}")
+    if motion.frame_count < 3:
+        raise MotionDataError(f"{motion.source}: closing a loop needs at least 3 frames, has {motion.frame_count}")
+    configuration = configuration_for(motion.skeleton, metric)
+    prepared = prepare(motion, configuration=configuration)
+    space, diagonal, q0 = configuration.space, configuration.diagonal, prepared.q
+    start = prepared.curve.frames(slice(0, 1))
+    closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
+    closed_factors = closed.reshape(-1, 3).any(axis=1)
+    # rotations in radians; translations relative to the rest-pose span L
+    scale = np.concatenate(
+        [np.full(f.count, motion.skeleton.characteristic_length() if f.kind == "R3" else 1.0) for f in space.families]
+    )
+    metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
+
+    def gaps(u):
+        """Each factor's gap (factors,): the norm of its closed coordinates' gap."""
+        vectors = np.concatenate([gap.reshape(-1) for gap in closure_errors(u, start, space, diagonal)])
+        translation = np.concatenate([np.full(3 * f.count, f.kind == "R3") for f in space.families])
+        vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
+        return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
+
+    def done(u):
+        return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
+
+    u = q0.copy()
+    phi, euclidean = closure_error_and_gradient(u, start, space, diagonal, closed)
+    history, iterations = [float(phi)], 0
+    while not done(u) and iterations < max_iterations:
+        direction = len(u) * metric_inverse * euclidean  # the L2 gradient
+        slope = float(np.sum(euclidean * direction))
+        if slope <= 0:
+            break
+        step = 2 * phi / slope  # closes a linear, isotropic residual in one step
+        while True:
+            trial = u - step * direction
+            trial_phi, trial_euclidean = closure_error_and_gradient(trial, start, space, diagonal, closed)
+            if trial_phi <= phi - 1e-4 * step * slope or step < 1e-12:
+                break
+            step *= 0.5
+        u, phi, euclidean = trial, trial_phi, trial_euclidean
+        history.append(float(phi))
+        iterations += 1
+    curve = srv_inverse(u, start, space, diagonal)
+    if not keep_last:
+        curve = curve.frames(slice(0, -1))
+    positions, rotations = configuration.pose(curve)
+    closed_motion = motion.with_pose(positions, rotations, reference_frames=np.arange(curve.frame_count))
+
+    def named(u):
+        return {name: float(v) for name, v in zip(space.names, gaps(u))}
+
+    moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
+    change = float(moved / max(float(size), 1e-300))
+    result = Closure(closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history)
+    if not result.converged:
+        raise NotConvergedError(
+            f"{motion.source}: closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations", result
+        )
+    return result

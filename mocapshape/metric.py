@@ -1,0 +1,169 @@
+"""The :class:`Metric`: everything that decides how two motions are compared, in one frozen object.
+
+A metric is the inner product on the configuration space's algebra (which joints count, with which weights, and
+how translations weigh against rotations) plus how the optimal time warp is searched. It is serialized canonically
+(:meth:`Metric.to_json`: sorted keys, no spaces); caches and resumable logs are keyed by that text and the package
+version, so any change of the metric invalidates them.
+
+Public names: Metric, read_joint_weights.
+"""
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from .errors import ArgumentError, InputNotFoundError, MotionDataError
+
+
+@dataclass(frozen=True)
+class Metric:
+    """How motions are compared. Frozen; build a changed copy with ``dataclasses.replace``.
+
+    Attributes
+    ----------
+    joint_weights : tuple of (str, float), default ()
+        Inner-product weight of named joints' rotation factors; a dict is accepted and stored sorted by name.
+        Joints not named weigh 1, so a rotation of one radian per unit parameter has unit norm. Translation
+        factors weigh ``translation_weight``.
+    joints : tuple of str or None, default None
+        Compare only these joints; None compares all.
+    exclude : tuple of str, default ()
+        Leave these joints out (weight 0).
+    translation_weight : float or None, default None
+        Weight of the translation factors (joints with position channels, e.g. the root path). None: ``1 / L^2``
+        with L the rest-pose span of the skeleton (its largest distance between two points, file units), so moving
+        one body span counts like turning one radian. 0 ignores root paths.
+    align : bool, default True
+        Minimize over time warps (the elastic distance d_S); False gives the parametrized distance d_P.
+    max_step : int, default 7
+        Warp steps (a, b) with gcd(a, b) = 1 and a, b <= max_step; 7 gives 35 slopes.
+    coarse_to_fine : bool, default True
+        Solve large dynamic-programming tables coarse-to-fine in a band; False always solves the full table.
+    band : int, default 12
+        Half-width, in grid cells, of the band around the coarse path.
+    """
+
+    joint_weights: tuple[tuple[str, float], ...] | Mapping[str, float] = ()
+    joints: tuple[str, ...] | None = None
+    exclude: tuple[str, ...] = ()
+    translation_weight: float | None = None
+    align: bool = True
+    max_step: int = 7
+    coarse_to_fine: bool = True
+    band: int = 12
+
+    def __post_init__(self) -> None:
+        weights = self.joint_weights
+        items = weights.items() if isinstance(weights, Mapping) else weights
+        normalized = tuple(sorted((str(name), _weight(value, f"joint weight of {name!r}")) for name, value in items))
+        object.__setattr__(self, "joint_weights", normalized)
+        if self.joints is not None:
+            object.__setattr__(self, "joints", _names(self.joints, "joints"))
+        object.__setattr__(self, "exclude", _names(self.exclude, "exclude"))
+        if self.translation_weight is not None:
+            object.__setattr__(self, "translation_weight", _weight(self.translation_weight, "translation_weight"))
+        if isinstance(self.max_step, bool) or not isinstance(self.max_step, int) or not 1 <= self.max_step <= 20:
+            raise ArgumentError(f"max_step must be a whole number from 1 to 20, got {self.max_step!r}")
+        if isinstance(self.band, bool) or not isinstance(self.band, int) or self.band < 1:
+            raise ArgumentError(f"band must be a whole number of at least 1, got {self.band!r}")
+
+    @property
+    def weights_by_joint(self) -> dict[str, float]:
+        """``joint_weights`` as a dict."""
+        return dict(self.joint_weights)
+
+    def weight_of(self, joint: str) -> float:
+        """The weight given to ``joint`` by ``joint_weights`` (1 if it is not named)."""
+        return self.weights_by_joint.get(joint, 1.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-ready values (``joint_weights`` as an object)."""
+        values = asdict(self)
+        values["joint_weights"] = self.weights_by_joint
+        values["joints"] = None if self.joints is None else list(self.joints)
+        values["exclude"] = list(self.exclude)
+        return values
+
+    def to_json(self) -> str:
+        """Canonical JSON: sorted keys, no spaces; equal metrics give equal text.
+
+        >>> Metric(max_step=5).to_json()
+        '{"align":true,"band":12,"coarse_to_fine":true,"exclude":[],"joint_weights":{},"joints":null,"max_step":5,"translation_weight":null}'
+        """
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+    @classmethod
+    def from_json(cls, text: str) -> "Metric":
+        """The metric whose :meth:`to_json` is ``text``.
+
+        >>> Metric.from_json(Metric(exclude=("LThumb",)).to_json()) == Metric(exclude=("LThumb",))
+        True
+        """
+        values = json.loads(text)
+        known = {f.name for f in fields(cls)}
+        unknown = set(values) - known
+        if unknown:
+            raise ArgumentError(f"unknown metric fields: {', '.join(sorted(unknown))}")
+        if values.get("joints") is not None:
+            values["joints"] = tuple(values["joints"])
+        values["exclude"] = tuple(values.get("exclude", ()))
+        return cls(**values)
+
+
+def _weight(value: Any, what: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ArgumentError(f"{what} must be a number, got {value!r}") from None
+    if not (math.isfinite(number) and number >= 0):
+        raise ArgumentError(f"{what} must be a finite number >= 0, got {value!r}")
+    return number
+
+
+def _names(names: Iterable[str] | str, what: str) -> tuple[str, ...]:
+    if isinstance(names, str):
+        raise ArgumentError(f"{what} must be a sequence of joint names, not the string {names!r}")
+    return tuple(str(name) for name in names)
+
+
+def read_joint_weights(path: str | Path) -> dict[str, float]:
+    """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
+    if not Path(path).is_file():
+        raise InputNotFoundError(f"{path}: no such joint-weights file")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise MotionDataError(
+            f"{path}: a joint-weights file must be UTF-8 text (JSON or lines 'joint,weight')"
+        ) from None
+    numbers: list[int | None]
+    if text.lstrip().startswith("{"):
+        try:
+            weights = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
+        if not isinstance(weights, dict):
+            raise MotionDataError(f'{path}: expected a JSON object {{"joint": weight}}')
+        items = list(weights.items())
+        numbers = [None] * len(items)
+    else:
+        items, numbers = [], []
+        for number, line in enumerate(text.splitlines(), 1):
+            if line.strip() and not line.lstrip().startswith("#"):
+                name, _, value = line.strip().rpartition("," if "," in line else " ")
+                items.append((name.strip(), value.strip()))
+                numbers.append(number)
+    result = {}
+    for (name, value), line_number in zip(items, numbers):
+        try:
+            weight = float(value)
+            if not (math.isfinite(weight) and weight >= 0):
+                raise ValueError
+        except (TypeError, ValueError):
+            where = f"{path}:{line_number}" if line_number else str(path)
+            raise MotionDataError(f"{where}: weight of {name!r} must be a non-negative number, got {value!r}") from None
+        result[name] = weight
+    return result
