@@ -30,8 +30,8 @@ import numpy as np
 
 from mocapshape import align
 from mocapshape.bvh import read_bvh
-from mocapshape.configuration import prepare
 from mocapshape.elastic import FULL_TABLE_CELLS, Warp, elastic_distance, warp_distance
+from mocapshape.prepared import prepare
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared/bvh"
 SIZES, SECOND_START, FDASRSF_BUDGET = (250, 500, 1000), 1000, 300.0

@@ -16,7 +16,7 @@ import numpy as np
 
 from mocapshape.batch import collect_inputs, distance_matrix, nearest_neighbour_summary
 from mocapshape.bvh import read_bvh
-from mocapshape.configuration import prepare
+from mocapshape.prepared import prepare
 
 LIBRARY = Path(__file__).resolve().parents[1].parent / "shared" / "bvh" / "bandai2_classes"
 PATTERN = "dataset-2_([^_]+)_"

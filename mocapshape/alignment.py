@@ -26,7 +26,8 @@ class Alignment:
     ----------
     motion : Motion
         The moving motion on the reference's frames and frame time, with the moving motion's own skeleton and
-        channel orders; poses between its frames are on the geodesic.
+        channel orders: its own raw channels resampled at the warp (rotations on the geodesic between frames),
+        whatever the geometry the warp was found in.
     frames_of_moving : ndarray, shape (reference frames,)
         For each reference frame, the fractional frame of the moving motion shown there.
     warp : Warp
@@ -79,14 +80,18 @@ def align(reference: Motion | str | Path, moving: Motion | str | Path, metric: M
     reference, moving = as_motion(reference), as_motion(moving)
     first, second = prepare_pair(reference, moving, metric)
     configuration = first.configuration
-    comparison = compare_srvs(first.q, second.q, configuration.diagonal, configuration.metric, both_directions=False)
+    comparison = compare_srvs(
+        first.q,
+        second.q,
+        configuration.diagonal,
+        configuration.metric,
+        heading=configuration.heading,
+        anchors=(first.anchors, second.anchors),
+        both_directions=False,
+    )
     warp = comparison.forward.warp
     frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
-    retimed = configuration.space.sample(second.curve, frames_of_moving)
-    positions, rotations = configuration.pose(retimed)
-    aligned = moving.with_pose(
-        positions, rotations, frame_time=reference.frame_time, reference_frames=np.rint(frames_of_moving)
-    )
+    aligned = moving.sample(frames_of_moving, frame_time=reference.frame_time)
     return Alignment(
         aligned,
         frames_of_moving,

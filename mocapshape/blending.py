@@ -1,21 +1,23 @@
 """Elastic blending: points on the SRV geodesic between two motions (METHOD.md section 4, the seed's eq. 5).
 
-``alpha(s) = R^-1((1 - s) R(c0) + s R(c1 o phi*))`` with phi* the optimal warp of c1 onto c0 (the identity when the
-metric does not align), started at the group geodesic between the start poses. The SRVs live on c0's frame grid
-subdivided r times (each frame interval split in r), with r just large enough that the grid is at least as fine as
-c1's frames where phi* runs fastest: so no frame of c1 is lost, and c0 is unchanged (a piecewise geodesic curve is
-the same curve on a finer grid).
+``alpha(s) = R^-1((1 - s) R(c0 o theta) + s R(c1 o phi))`` with (theta, phi) the optimal warp path (the identity
+when the metric does not align), started at the group geodesic between the start poses. Both motions are
+reparametrized by the path's own parameter lambda, so that where the warp pauses one motion (phi flat) or passes
+over part of the other (a vertical piece), both are still followed frame by frame: the lambda grid has a node at
+every frame of each, so each is exactly its piecewise-geodesic self between nodes, and the blend interpolates their
+right-trivialized SRVs on that (non-uniform) grid. The warp is found on the analysis curves; the blend acts on the
+raw motions, so it keeps the capture's detail.
 
 The fraction s is a float, or varies over the blend's time line (a transition from c0 into c1).
 
-Timing rule (a design choice, as in registration-curve blending): the timing is interpolated too. For a constant
-s, the pose the blend has at c0's parameter theta is shown at ``(1 - s) theta + s phi*(theta)`` of the blend's own
-time line, and the duration is ``(1 - s) T0 + s T1`` seconds. A varying s(theta) generalizes this by its rate:
-``dtau/dtheta = ((1 - s) T0 + s T1)((1 - s) + s phi*')`` seconds per unit of theta, which is the constant rule
-where s is constant. The frame time is c0's unless given; the frame count is ``round(duration / frame_time) + 1``
-unless given. So s = 0 gives c0 exactly, and s = 1 gives c1 with its own timing, resampled to the blend's frames.
+Timing rule (a design choice, as in registration-curve blending): the timing is interpolated too. The pose at path
+parameter lambda is shown at time ``tau = ((1 - s) T0 + s T1) ((1 - s) theta + s phi)`` seconds (T0, T1 the
+durations); a varying s generalizes this by its rate, ``dtau = ((1 - s) T0 + s T1)((1 - s) dtheta + s dphi)``,
+which is the constant rule where s is constant. The frame time is c0's unless given; the frame count is
+``round(duration / frame_time) + 1`` unless given. So s = 0 gives c0 (its channel values, unchanged), and s = 1 gives
+c1 with its own timing, resampled to the blend's frames.
 
-Public names: blend, blend_series, BlendPlan, plan_blend.
+Public names: blend, blend_series, BlendPlan, plan_blend, BLEND_METRIC.
 """
 
 from collections.abc import Callable, Iterable
@@ -26,54 +28,93 @@ import numpy as np
 
 from .bvh import as_motion
 from .comparison import compare_srvs, prepare_pair
-from .configuration import PreparedMotion
 from .elastic import Warp
 from .errors import ArgumentError, MotionDataError
-from .manifold import Curve
+from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
-from .srv import srv_inverse, srv_transform
+from .prepared import PreparedMotion
+from .srv import weighted_norm
 
-MAX_SUBDIVISION = 8
 Fraction = float | np.ndarray
+BLEND_METRIC = Metric(geometry="rotations")  # blends and loops interpolate joint rotations unless told otherwise
 
 
 @dataclass(frozen=True, eq=False)
 class BlendPlan:
-    """What every fraction of a blend shares: both curves and SRVs on the (subdivided) grid, and the warp used."""
+    """What every fraction of a blend shares: the warp path and both raw curves on its lambda grid.
+
+    Attributes
+    ----------
+    first, second : PreparedMotion
+    warp : Warp
+        The optimal warp path (theta, phi) of the second motion onto the first, on [0, 1].
+    theta, phi : ndarray, shape (nodes,)
+        Both motions' parameters at the nodes of the lambda grid (every frame of each is a node).
+    lengths : ndarray, shape (nodes - 1,)
+        The lambda length of each interval (positive).
+    first_on_path, second_on_path : Curve
+        The raw curves at the nodes.
+    q_first, q_second : ndarray, shape (nodes - 1, dimension)
+        Their SRVs on the lambda grid.
+    """
 
     first: PreparedMotion
     second: PreparedMotion
-    first_fine: Curve
-    q_first_fine: np.ndarray
-    second_on_first: Curve
-    q_second_on_first: np.ndarray
     warp: Warp
-    subdivision: int
+    theta: np.ndarray
+    phi: np.ndarray
+    lengths: np.ndarray
+    first_on_path: Curve
+    second_on_path: Curve
+    q_first: np.ndarray
+    q_second: np.ndarray
+
+
+def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.ndarray]:
+    """(theta, phi) at the nodes of the lambda grid along the warp path: its knots and the crossings of every frame
+    of both motions, in path order (``frames0``, ``frames1`` frames on [0, 1])."""
+    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
+    along = np.concatenate([[0.0], np.cumsum(np.diff(t) + np.diff(phi))])  # an L1 length along the path
+    grid0, grid1 = np.linspace(0, 1, frames0), np.linspace(0, 1, frames1)
+
+    def crossings(values, grid):  # path positions where the coordinate ``values`` passes each grid value
+        rising = np.flatnonzero(np.diff(values) > 0)
+        segment = np.clip(np.searchsorted(values[rising + 1], grid, side="left"), 0, len(rising) - 1)
+        k = rising[segment]
+        fraction = (grid - values[k]) / (values[k + 1] - values[k])
+        return along[k] + np.clip(fraction, 0.0, 1.0) * (along[k + 1] - along[k])
+
+    nodes = np.unique(np.concatenate([along, crossings(t, grid0), crossings(phi, grid1)]))
+    return np.interp(nodes, along, t), np.interp(nodes, along, phi)
+
+
+def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+    """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
+    with np.errstate(all="ignore"):
+        velocity = space.increments(curve) / lengths[:, None]
+        speed = weighted_norm(velocity, diagonal)
+        scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
+    return velocity * scale[:, None]
 
 
 def plan_blend(first: Motion, second: Motion, metric: Metric | None = None) -> BlendPlan:
-    """Prepare blends of ``first`` and ``second``: SRVs, and the optimal warp of the second onto the first."""
-    a, b = prepare_pair(first, second, metric)
+    """Prepare blends of ``first`` and ``second``: the optimal warp of the second onto the first (found on their
+    analysis curves), and both raw curves and their SRVs on the warp path's lambda grid."""
+    a, b = prepare_pair(first, second, metric or BLEND_METRIC)
     configuration = a.configuration
     space, diagonal = configuration.space, configuration.diagonal
-    warp = compare_srvs(a.q, b.q, diagonal, configuration.metric, both_directions=False).forward.warp
-    pieces = first.frame_count - 1
-    fastest = float(np.max(np.diff(warp.phi) / np.maximum(np.diff(warp.t), 1e-300)))
-    subdivision = int(np.clip(np.ceil(fastest * (second.frame_count - 1) / pieces), 1, MAX_SUBDIVISION))
-    fine = np.arange(pieces * subdivision + 1) / (pieces * subdivision)
-    first_fine = space.sample(a.curve, fine * pieces)
-    on_first = space.sample(b.curve, warp(fine) * (second.frame_count - 1))
-    return BlendPlan(
-        a,
-        b,
-        first_fine,
-        np.repeat(a.q, subdivision, axis=0),
-        on_first,
-        srv_transform(on_first, space, diagonal),
-        warp,
-        subdivision,
+    warp = compare_srvs(
+        a.q, b.q, diagonal, configuration.metric, heading=configuration.heading, anchors=(a.anchors, b.anchors)
+    ).forward.warp
+    theta, phi = path_nodes(warp, first.frame_count, second.frame_count)
+    lengths = np.diff(theta) + np.diff(phi)
+    on_path = (
+        space.sample(a.raw, theta * (first.frame_count - 1)),
+        space.sample(b.raw, phi * (second.frame_count - 1)),
     )
+    q_first, q_second = (_srv(space, curve, lengths, diagonal) for curve in on_path)
+    return BlendPlan(a, b, warp, theta, phi, lengths, *on_path, q_first, q_second)
 
 
 def blend(
@@ -96,7 +137,8 @@ def blend(
         blend's time line from its first frame to its last (interpolated linearly in between), for a blend that
         varies over time.
     metric : Metric, optional
-        How the warp is found (``Metric(align=False)``: the plain geodesic).
+        The geometry blended and how the warp is found; default ``BLEND_METRIC`` (joint rotations, the other
+        fields as ``Metric()``); ``align=False`` gives the plain geodesic.
     frames : int, optional
         Frame count of the result (default from the interpolated duration).
     frame_time : float, optional
@@ -140,44 +182,47 @@ def _checked_fraction(s: Fraction) -> Fraction:
 
 def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_time: float | None) -> Motion:
     first = plan.first.motion
+    if isinstance(fraction, float) and fraction == 0.0 and frames is None and frame_time in (None, first.frame_time):
+        return first  # the first motion itself, its channel values unchanged
     configuration = plan.first.configuration
-    theta = np.arange(plan.first_fine.frame_count) / (plan.first_fine.frame_count - 1)
+    durations = first.duration, plan.second.motion.duration
     if isinstance(fraction, float):
-        duration = (1 - fraction) * first.duration + fraction * plan.second.motion.duration
-        node_fractions = np.full(len(theta), fraction)
-        shown_at = (1 - fraction) * theta + fraction * plan.warp(theta)  # strictly increasing: warp slopes > 0
+        nodes = np.full(len(plan.theta), fraction)
+        times = ((1 - fraction) * durations[0] + fraction * durations[1]) * (
+            (1 - fraction) * plan.theta + fraction * plan.phi
+        )
     else:
         samples = np.linspace(0.0, 1.0, len(fraction))
-        node_fractions, times = _varying_timing(plan, theta, lambda tau: np.interp(tau / tau[-1], samples, fraction))
-        duration, shown_at = float(times[-1]), times / times[-1]
-    piece_fractions = 0.5 * (node_fractions[:-1] + node_fractions[1:])[:, None]
-    q = (1 - piece_fractions) * plan.q_first_fine + piece_fractions * plan.q_second_on_first
+        nodes, times = _varying_timing(plan, lambda tau: np.interp(tau / tau[-1], samples, fraction))
+    pieces = 0.5 * (nodes[:-1] + nodes[1:])[:, None]
+    q = (1 - pieces) * plan.q_first + pieces * plan.q_second
     space, diagonal = configuration.space, configuration.diagonal
     start = space.geodesic(
-        plan.first_fine.frames(slice(0, 1)), plan.second_on_first.frames(slice(0, 1)), float(node_fractions[0])
+        plan.first_on_path.frames(slice(0, 1)), plan.second_on_path.frames(slice(0, 1)), float(nodes[0])
     )
-    curve = srv_inverse(q, start, space, diagonal)
+    curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
     step = first.frame_time if frame_time is None else frame_time
-    count = frames if frames is not None else max(round(duration / step) + 1, 2)
-    parameters = np.interp(np.linspace(0, 1, count), shown_at, theta)
-    curve = space.sample(curve, parameters * (curve.frame_count - 1))
-    positions, rotations = configuration.pose(curve)
-    return first.with_pose(
-        positions, rotations, frame_time=step, reference_frames=np.rint(parameters * (first.frame_count - 1))
+    count = frames if frames is not None else max(round(float(times[-1]) / step) + 1, 2)
+    # where both motions' time stands still (one pauses at s = 0 or 1), keep the time line strictly increasing
+    lam = np.concatenate([[0.0], np.cumsum(plan.lengths)])
+    shown = np.maximum.accumulate(times) + 1e-12 * lam
+    position = np.interp(np.linspace(shown[0], shown[-1], count), shown, np.arange(len(shown), dtype=float))
+    curve = space.sample(curve, position)
+    theta = np.interp(position, np.arange(len(plan.theta), dtype=float), plan.theta)
+    return configuration.to_motion(
+        curve, first, frame_time=step, reference_frames=np.rint(theta * (first.frame_count - 1))
     )
 
 
-def _varying_timing(
-    plan: BlendPlan, theta: np.ndarray, fraction_at: Callable[[np.ndarray], np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Fractions and blend times (seconds) at the fine nodes ``theta`` for fractions given over the blend's time.
+def _varying_timing(plan: BlendPlan, fraction_at: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Fractions and blend times (seconds) at the lambda nodes for fractions given over the blend's time.
 
     The time line depends on the fractions (through the timing rate) and the fractions on the time line, so the
     pair is found by fixed-point iteration from the first motion's own timing.
     """
     durations = plan.first.motion.duration, plan.second.motion.duration
-    d_theta, d_phi = np.diff(theta), np.diff(plan.warp(theta))
-    times = durations[0] * theta
+    d_theta, d_phi = np.diff(plan.theta), np.diff(plan.phi)
+    times = durations[0] * plan.theta
     fractions = fraction_at(times)
     for _ in range(100):
         middle = 0.5 * (fractions[:-1] + fractions[1:])

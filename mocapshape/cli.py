@@ -5,6 +5,7 @@ Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 7
 """
 
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -23,7 +24,7 @@ from .closing import ROOT_MODES
 from .closing import close as close_motion
 from .errors import MocapshapeError, NotConvergedError
 from .export import EXPORT_SUFFIXES, describe, export_positions
-from .metric import Metric, read_joint_weights
+from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
 from .output import atomic_write, check_outputs
 from .version import __version__
 
@@ -65,6 +66,31 @@ class FrameRange(click.ParamType):
             return tuple(int(p) if p.strip() else None for p in parts)
         except ValueError:
             self.fail(f"{value!r} is not a frame range like 1:200, 1: or :-1", param, ctx)
+
+
+class Number(click.ParamType):
+    """A finite number (NaN and infinities are refused), optionally bounded: ``minimum <= x`` (``< x`` when
+    ``open_minimum``) and ``x <= maximum``."""
+
+    name = "NUMBER"
+
+    def __init__(self, minimum: float | None = None, maximum: float | None = None, open_minimum: bool = False):
+        self.minimum, self.maximum, self.open_minimum = minimum, maximum, open_minimum
+
+    def convert(self, value, param, ctx):
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        low_ok = self.minimum is None or (number > self.minimum if self.open_minimum else number >= self.minimum)
+        if not low_ok or (self.maximum is not None and number > self.maximum):
+            bounds = f"{'>' if self.open_minimum else '>='} {self.minimum:g}" if self.minimum is not None else ""
+            if self.maximum is not None:
+                bounds += (" and " if bounds else "") + f"<= {self.maximum:g}"
+            self.fail(f"{value!r} is out of range: it must be {bounds}", param, ctx)
+        return number
 
 
 FRAMES = FrameRange()
@@ -186,9 +212,40 @@ def analysis_options(function):
             help="JSON {joint: weight} or lines 'joint,weight' (default weight 1).",
         ),
         click.option(
+            "--geometry",
+            type=click.Choice(GEOMETRIES),
+            default="directions",
+            show_default=True,
+            help="Compare bone directions in the world (S^2 per bone, plus the root path) or joint rotations "
+            "(SO(3) per joint).",
+        ),
+        click.option(
+            "--heading",
+            type=click.Choice(HEADINGS),
+            default="free",
+            show_default=True,
+            help="free: minimize over a turn of the second motion about the up axis (facing directions differ).",
+        ),
+        click.option(
+            "--analysis-rate",
+            type=Number(minimum=0),
+            default=60.0,
+            show_default=True,
+            help="Hz: distances and warps use each motion resampled to this rate (0: each file's own frames).",
+        ),
+        click.option(
+            "--cutoff",
+            type=Number(minimum=0),
+            default=6.0,
+            show_default=True,
+            help="Hz: low-pass filter on the group before resampling (-3 dB point; 0: no filter).",
+        ),
+        click.option(
             "--translation-weight",
-            type=click.FloatRange(min=0),
-            help="Weight of translations (default 1/L^2, L the rest-pose span; 0 ignores the root path).",
+            type=Number(minimum=0),
+            default=1.0,
+            show_default=True,
+            help="Weight of the root path, in body heights (1 body height counts like 1 radian; 0 ignores it).",
         ),
         click.option(
             "--max-step",
@@ -212,6 +269,10 @@ def metric_from(options: dict, align: bool = True) -> Metric:
         return tuple(n.strip() for n in text.split(",") if n.strip()) if text else None
 
     return Metric(
+        geometry=options["geometry"],
+        heading=options["heading"],
+        analysis_rate=options["analysis_rate"],
+        cutoff=options["cutoff"],
         translation_weight=options["translation_weight"],
         joint_weights=read_joint_weights(options["joint_weights"]) if options["joint_weights"] else {},
         joints=split(options["joints"]),
@@ -462,7 +523,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     "--weight",
     "--fraction",
     "fractions",
-    type=click.FloatRange(0, 1),
+    type=Number(minimum=0, maximum=1),
     multiple=True,
     default=(0.5,),
     show_default=True,
@@ -476,12 +537,19 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 )
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
 @click.option(
+    "--geometry",
+    type=click.Choice(GEOMETRIES),
+    default="rotations",
+    show_default=True,
+    help="Interpolate joint rotations, or bone directions in the world (rotations rebuilt from them).",
+)
+@click.option(
     "--frames",
     "frame_count",
     type=click.IntRange(min=2),
     help="Frame count of the blend (default from the interpolated duration).",
 )
-@click.option("--fps", type=click.FloatRange(min=0, min_open=True), help="Frame rate of the blend (default FIRST's).")
+@click.option("--fps", type=Number(minimum=0, open_minimum=True), help="Frame rate of the blend (default FIRST's).")
 @click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
 @strict_option
 @force_option
@@ -492,7 +560,9 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
     "it must contain {w}).",
 )
-def blend(first, second, fractions, output, no_align, frame_count, fps, frame_range, strict, force, plot_path):
+def blend(
+    first, second, fractions, output, no_align, geometry, frame_count, fps, frame_range, strict, force, plot_path
+):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
@@ -505,7 +575,11 @@ def blend(first, second, fractions, output, no_align, frame_count, fps, frame_ra
     check_outputs(outputs + plots, [first, second], force=force)
     motions = [read_motion(path, strict, frame_range) for path in (first, second)]
     results = blend_series(
-        *motions, fractions, Metric(align=not no_align), frames=frame_count, frame_time=1 / fps if fps else None
+        *motions,
+        fractions,
+        Metric(geometry=geometry, align=not no_align),
+        frames=frame_count,
+        frame_time=1 / fps if fps else None,
     )
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
@@ -533,7 +607,14 @@ def blend(first, second, fractions, output, no_align, frame_count, fps, frame_ra
     type=click.Choice(["auto", "X", "Y", "Z"]),
     default="auto",
     show_default=True,
-    help="Up axis for --root travel (auto: from the rest pose, root to head).",
+    help="Up axis for --root travel (auto: from the motion, centroid to head).",
+)
+@click.option(
+    "--geometry",
+    type=click.Choice(GEOMETRIES),
+    default="rotations",
+    show_default=True,
+    help="Close joint rotations, or bone directions in the world (rotations rebuilt from them).",
 )
 @click.option(
     "--keep-last",
@@ -542,7 +623,7 @@ def blend(first, second, fractions, output, no_align, frame_count, fps, frame_ra
 )
 @click.option(
     "--tolerance",
-    type=click.FloatRange(min=0, min_open=True),
+    type=Number(minimum=0, open_minimum=True),
     default=1e-7,
     show_default=True,
     help="Stop when every joint's closure gap is at most this many radians.",
@@ -559,6 +640,7 @@ def close_command(
     output,
     root,
     up,
+    geometry,
     keep_last,
     tolerance,
     max_iterations,
@@ -577,6 +659,7 @@ def close_command(
     try:
         result = close_motion(
             motion,
+            Metric(geometry=geometry),
             root=root,
             up=None if up == "auto" else "XYZ".index(up),
             tolerance=tolerance,
@@ -640,7 +723,7 @@ class Size(click.ParamType):
 @click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
 @click.option(
     "--fps",
-    type=click.FloatRange(min=0, min_open=True),
+    type=Number(minimum=0, open_minimum=True),
     help="Playback rate (default the motion's; GIFs above 50 fps show every k-th frame).",
 )
 @click.option(

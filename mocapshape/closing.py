@@ -22,12 +22,13 @@ from typing import Any
 import numpy as np
 
 from .bvh import as_motion
-from .configuration import Configuration, configuration_for, prepare
+from .configuration import Configuration
 from .errors import ArgumentError, MotionDataError, NotConvergedError
 from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
-from .srv import srv_inverse, weighted_norm
+from .prepared import configuration_for
+from .srv import srv_inverse, srv_transform, weighted_norm
 
 ROOT_MODES = ("travel", "closed", "free")
 
@@ -125,7 +126,7 @@ class Closure:
             "closure_error_before": self.errors_before,
             "closure_error_after": self.errors_after,
             "phi_history": self.phi_history,
-            "units": "radians for joint rotations, file length unit for '<joint> position' (closed axes only)",
+            "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
         }
 
 
@@ -145,14 +146,15 @@ def close(
     ----------
     motion : Motion or path
     metric : Metric, optional
-        The inner product of the flow (joint weights, translation weight, excluded joints stay open).
+        The geometry closed and the inner product of the flow (joint weights, translation weight; excluded joints
+        stay open); default joint rotations (``Metric(geometry="rotations")``).
     root : {"travel", "closed", "free"}
         What is closed of joints with position channels (see the module docstring).
     up : int, optional
         Up axis (0 X, 1 Y, 2 Z) for "travel"; default ``motion.up_axis()``.
     tolerance : float
         Stop when every closed joint's rotation gap is at most this (radians) and every closed translation gap at
-        most ``tolerance * L`` (L the rest-pose span).
+        most ``tolerance`` body heights.
     max_iterations : int
     keep_last : bool
         Keep the last frame (equal to the first on closed factors); by default it is dropped, so that playing the
@@ -184,16 +186,18 @@ def close(
         raise ArgumentError(f"tolerance must be a positive number of radians, got {tolerance!r}")
     if motion.frame_count < 3:
         raise MotionDataError(f"{motion.source}: closing a loop needs at least 3 frames, has {motion.frame_count}")
-    configuration = configuration_for(motion.skeleton, metric)
-    prepared = prepare(motion, configuration=configuration)
-    space, diagonal, q0 = configuration.space, configuration.diagonal, prepared.q
-    start = prepared.curve.frames(slice(0, 1))
+    configuration = configuration_for(motion, metric or Metric(geometry="rotations"))
+    curve = configuration.curve(motion)
+    space, diagonal = configuration.space, configuration.diagonal
+    with np.errstate(all="ignore"):
+        q0 = srv_transform(curve, space, diagonal)
+    if not np.all(np.isfinite(q0)):
+        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
+    start = curve.frames(slice(0, 1))
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
-    # rotations in radians; translations relative to the rest-pose span L
-    scale = np.concatenate(
-        [np.full(f.count, motion.skeleton.characteristic_length() if f.kind == "R3" else 1.0) for f in space.families]
-    )
+    # rotations and directions in radians, translations in body heights
+    scale = np.ones(space.factor_count)
     metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
 
     def gaps(u):
@@ -227,8 +231,7 @@ def close(
     curve = srv_inverse(u, start, space, diagonal)
     if not keep_last:
         curve = curve.frames(slice(0, -1))
-    positions, rotations = configuration.pose(curve)
-    closed_motion = motion.with_pose(positions, rotations, reference_frames=np.arange(curve.frame_count))
+    closed_motion = configuration.to_motion(curve, motion, reference_frames=np.arange(curve.frame_count))
 
     def named(u):
         return {name: float(v) for name, v in zip(space.names, gaps(u))}

@@ -3,7 +3,7 @@
 :func:`compare_srvs` works on arrays and is what every caller uses: :func:`distance` (the library's pair
 distance), the batch workers, :mod:`~mocapshape.alignment` and :mod:`~mocapshape.blending`. Warps act on the second
 motion: the forward result finds phi with ``b o phi`` nearest ``a``; the backward result warps ``a`` onto ``b``, and
-the reported distance is the mean of both.
+the two agree (the DP's steps and costs are symmetric), so the distance is the forward one.
 
 Public names: Comparison, compare_srvs, PairResult, pair_result, distance, check_same_skeleton, prepare_pair.
 """
@@ -15,52 +15,74 @@ from typing import Any
 import numpy as np
 
 from .bvh import as_motion
-from .configuration import Configuration, PreparedMotion, configuration_for, prepare
-from .elastic import ElasticResult, Warp, elastic_distance, warp_cost
+from .configuration import Configuration
+from .elastic import ElasticResult, Warp, elastic_distance, warp_cost, warp_pieces
 from .errors import SkeletonMismatchError
+from .heading import Heading, anchor_angle, best_angle, rotate
 from .metric import Metric
 from .motion import Motion
+from .prepared import PreparedMotion, configuration_for, prepare
 
 
 @dataclass(frozen=True)
 class Comparison:
-    """Array-level result of one pair: ``forward`` warps b onto a, ``backward`` a onto b (when asked)."""
+    """Array-level result of one pair: ``forward`` warps b onto a; ``backward``, when asked, a onto b.
+
+    With a free heading, ``angle`` is the rotation (radians, about the up axis) applied to b in the forward
+    direction (the backward direction applies about ``-angle`` to a), and d_P is taken at its own best angle.
+    """
 
     forward: ElasticResult
     backward: ElasticResult | None
     unaligned: float
+    angle: float = 0.0
 
     @property
     def distance(self) -> float:
-        """The reported value: the mean of both directions when both exist."""
-        if self.backward is None:
-            return self.forward.distance
-        return 0.5 * (self.forward.distance + self.backward.distance)
+        """The elastic distance d_S, b warped onto a (the DP is symmetric, so one direction is the distance)."""
+        return self.forward.distance
 
 
 def compare_srvs(
-    q_a: np.ndarray, q_b: np.ndarray, diagonal: np.ndarray, metric: Metric, *, both_directions: bool = True
+    q_a: np.ndarray,
+    q_b: np.ndarray,
+    diagonal: np.ndarray,
+    metric: Metric,
+    *,
+    heading: Heading | None = None,
+    anchors: tuple[np.ndarray, np.ndarray] | None = None,
+    both_directions: bool = False,
 ) -> Comparison:
     """Elastic distances (both warp directions) and the parametrized distance d_P between two SRVs.
 
     Parameters
     ----------
-    q_a, q_b : ndarray, shapes (N_a, d) and (N_b, d)
-        Piecewise-constant SRVs on [0, 1] in one configuration space.
+    q_a, q_b : ndarray, shapes (N_a + 1, d) and (N_b + 1, d)
+        Node SRVs on [0, 1] (linear between nodes) in one configuration space.
     diagonal : ndarray, shape (d,)
         The inner product.
     metric : Metric
-        Whether to align, and how the warp is searched.
+        Whether to align, how the warp is searched, and whether the heading is free.
+    heading : Heading, optional
+        Which coordinates a heading rotation turns; needed when ``metric.heading == "free"``.
+    anchors : (ndarray, ndarray), optional
+        Each motion's anchors (k, 3) (:attr:`PreparedMotion.anchors`), for the free heading's starting angle;
+        without them the search starts from the angle that fits the unwarped SRVs.
     both_directions : bool
-        Also warp a onto b (for the symmetric distance); False computes the forward direction only.
+        Also warp a onto b (a check of symmetry; the full DP is symmetric exactly, the coarse-to-fine one to its
+        refinement's precision).
     """
-    identity = warp_cost(q_a, q_b, diagonal, Warp.identity())
+    heading = heading if heading is not None else Heading(np.zeros(q_a.shape[1] // 3, bool), 1)
+    free = metric.heading == "free" and bool(np.any(heading.factors))
+    identity_pieces = warp_pieces(len(q_a) - 1, len(q_b) - 1, Warp.identity())
+    angle = best_angle(q_a, q_b, diagonal, Warp.identity(), heading, pieces=identity_pieces) if free else 0.0
+    identity = warp_cost(q_a, rotate(q_b, heading, angle), diagonal, Warp.identity(), pieces=identity_pieces)
     unaligned = float(np.sqrt(max(identity.sum(), 0.0)))
     if not metric.align:
         result = ElasticResult(unaligned, Warp.identity(), identity)
-        return Comparison(result, result if both_directions else None, unaligned)
+        return Comparison(result, result if both_directions else None, unaligned, angle)
 
-    def solve(q0: np.ndarray, q1: np.ndarray) -> ElasticResult:
+    def solve(q0: np.ndarray, q1: np.ndarray, known: np.ndarray | None) -> ElasticResult:
         return elastic_distance(
             q0,
             q1,
@@ -68,12 +90,31 @@ def compare_srvs(
             max_step=metric.max_step,
             coarse_to_fine=metric.coarse_to_fine,
             band=metric.band,
-            identity_cost=identity,
+            identity_cost=known,
         )
 
-    forward = solve(q_a, q_b)
-    backward = solve(q_b, q_a) if both_directions else None
-    return Comparison(forward, backward, unaligned)
+    def fit(q0: np.ndarray, q1: np.ndarray, start: float) -> tuple[ElasticResult, float]:
+        """The DP at the starting angle, then the best angle for its warp (which can only lower the cost; more
+        alternations were measured not to change any 1-NN result); never worse than d_P at its own angle."""
+        result = solve(q0, rotate(q1, heading, start), identity_at_start)
+        pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
+        turn = best_angle(q0, q1, diagonal, result.warp, heading, pieces=pieces)
+        cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, result.warp, pieces=pieces)
+        if cost.sum() > result.per_coordinate.sum():
+            cost, turn = result.per_coordinate, start
+        if identity.sum() < cost.sum():
+            return ElasticResult(unaligned, Warp.identity(), identity, result.refinements), angle
+        return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements), turn
+
+    if not free:
+        forward = solve(q_a, q_b, identity)
+        backward = solve(q_b, q_a, identity) if both_directions else None
+        return Comparison(forward, backward, unaligned)
+    start = anchor_angle(*anchors, heading.up) if anchors is not None else angle
+    identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, in fit
+    forward, turn = fit(q_a, q_b, start)
+    backward = fit(q_b, q_a, -turn)[0] if both_directions else None
+    return Comparison(forward, backward, unaligned, turn)
 
 
 def check_same_skeleton(a: Motion, b: Motion) -> None:
@@ -86,7 +127,7 @@ def check_same_skeleton(a: Motion, b: Motion) -> None:
 def prepare_pair(a: Motion, b: Motion, metric: Metric | None) -> tuple[PreparedMotion, PreparedMotion]:
     """Both motions prepared in the first one's configuration."""
     check_same_skeleton(a, b)
-    configuration = configuration_for(a.skeleton, metric)
+    configuration = configuration_for(a, metric)
     return prepare(a, configuration=configuration), prepare(b, configuration=configuration)
 
 
@@ -97,9 +138,10 @@ class PairResult:
     Attributes
     ----------
     distance : float
-        The symmetric elastic distance: mean of ``forward`` and ``backward`` (d_P when the metric does not align).
+        The elastic distance d_S (d_P when the metric does not align): ``forward``.
     forward, backward : float
-        d_S with b warped onto a, and with a warped onto b.
+        d_S with b warped onto a, and with a warped onto b; they agree (exactly on the full table, within the
+        coarse-to-fine refinement's precision otherwise), and backward is computed only as that check.
     unaligned : float
         The parametrized distance d_P (no warp).
     warp : Warp
@@ -134,7 +176,7 @@ def pair_result(forward: ElasticResult, backward: float, unaligned: float, confi
     """The :class:`PairResult` of a forward elastic result, the backward distance and d_P."""
     squared = forward.per_coordinate.reshape(-1, 3).sum(axis=1)
     return PairResult(
-        0.5 * (forward.distance + backward),
+        forward.distance,
         forward.distance,
         backward,
         unaligned,
@@ -152,7 +194,7 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
     a, b : Motion or path
         Motions, or BVH files to read.
     metric : Metric, optional
-        How to compare (default ``Metric()``: every joint weight 1, translations 1 / L^2, elastic alignment).
+        How to compare (default ``Metric()``: bone directions, 6 Hz analysis curve at 30 Hz, elastic alignment).
 
     Returns
     -------
@@ -171,6 +213,14 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
     """
     first, second = prepare_pair(as_motion(a), as_motion(b), metric)
     configuration = first.configuration
-    comparison = compare_srvs(first.q, second.q, configuration.diagonal, configuration.metric)
+    comparison = compare_srvs(
+        first.q,
+        second.q,
+        configuration.diagonal,
+        configuration.metric,
+        heading=configuration.heading,
+        anchors=(first.anchors, second.anchors),
+        both_directions=True,
+    )
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
     return pair_result(comparison.forward, backward, comparison.unaligned, configuration)

@@ -1,15 +1,19 @@
 """A skeleton's configuration space under a metric: which factors a motion is a curve on, and their weights.
 
-The configuration space of a skeleton is (R^3)^P x SO(3)^J (:mod:`mocapshape.manifold`): the translation of every
-joint with position channels (file length unit, replacing its OFFSET), then the local rotation of every joint with
-rotation channels (joint frame to parent frame). Factor weights come from the :class:`~mocapshape.metric.Metric`:
-rotation factors weigh ``metric.weight_of(joint)`` (default 1), translation factors the metric's translation
-weight (default ``1 / L^2``, L the rest-pose span); joints not selected weigh 0.
+Two geometries implement :class:`Configuration` (:mod:`mocapshape.joint_rotations`,
+:mod:`mocapshape.bone_directions`); :func:`mocapshape.prepared.configuration_for` picks one from the metric. Every
+configuration is built from a reference motion (the first of a pair or a batch): it fixes the joint layout, the up
+axis and which joints carry the body (a static reference root at the origin, as in Bandai-Namco files, is skipped).
 
-A motion *prepared* under a configuration (:func:`prepare`) is its curve on the space and its SRV, computed once
-and reused for every pair it is in.
+Units and conventions
+- Translations are in body heights of each motion (:meth:`Motion.body_height`), so performers of different sizes
+  and files in different length units compare on one scale; a factor's weight multiplies its squared norm.
+- Factor weights: the metric's ``joint_weights`` by joint (others 1), ``translation_weight`` for translations, and
+  0 for joints outside ``joints`` or in ``exclude``.
+- ``heading_factors`` marks the factors whose algebra vectors turn when the whole motion is rotated about the up
+  axis (right trivialization puts a world rotation Q on them as ``xi -> Q xi``); :mod:`mocapshape.heading` uses it.
 
-Public names: Configuration, configuration_for, translation_weight, PreparedMotion, prepare.
+Public names: Configuration, body_root, factor_weights.
 """
 
 from dataclasses import dataclass
@@ -18,11 +22,11 @@ from typing import Any
 import numpy as np
 
 from .errors import MotionDataError
-from .manifold import Curve, Euclidean, ProductSpace, Rotations
+from .heading import Heading
+from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
 from .skeleton import Skeleton
-from .srv import srv_transform
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,18 +36,25 @@ class Configuration:
     Attributes
     ----------
     skeleton : Skeleton
-        The layout motions are read in (the first motion's, for a pair or a batch).
+        The layout motions are read in (the reference motion's).
     metric : Metric
     space : ProductSpace
-        Families: translations (Euclidean, one per position joint), then rotations (Rotations, one per rotation
-        joint).
     factor_weights : ndarray, shape (factors,)
+    factor_joints : tuple of str, (factors,)
+        The joint each factor belongs to (for a bone, the joint it starts at).
+    heading_factors : ndarray of bool, shape (factors,)
+        Factors that turn with a rotation of the whole motion about the up axis.
+    up : int
+        The up axis (0, 1, 2 for X, Y, Z) of the reference motion.
     """
 
     skeleton: Skeleton
     metric: Metric
     space: ProductSpace
     factor_weights: np.ndarray
+    factor_joints: tuple[str, ...]
+    heading_factors: np.ndarray
+    up: int
 
     @property
     def diagonal(self) -> np.ndarray:
@@ -51,97 +62,99 @@ class Configuration:
         return self.space.diagonal(self.factor_weights)
 
     @property
+    def heading(self) -> Heading:
+        """The factors a heading rotation turns, and the up axis."""
+        return Heading(self.heading_factors, self.up)
+
+    @property
     def position_count(self) -> int:
-        """Number of translation factors P."""
-        return len(self.skeleton.position_joints)
+        """Number of translation factors (the first family's, when it is R^3)."""
+        first = self.space.families[0]
+        return first.count if first.kind == "R3" else 0
+
+    @property
+    def geometry(self) -> str:
+        """ "rotations" or "directions"."""
+        return self.metric.geometry
 
     def curve(self, motion: Motion) -> Curve:
-        """The motion as a curve: translations (frames, P, 3) and rotations (frames, J, 3, 3)."""
-        return Curve((motion.positions(), motion.rotations()))
+        """The motion (of this layout) as a curve on the space, one frame per frame of the motion."""
+        raise NotImplementedError
 
-    def pose(self, curve: Curve) -> tuple[np.ndarray, np.ndarray]:
-        """Positions (frames, P, 3) and rotations (frames, J, 3, 3) of a curve, for :meth:`Motion.with_pose`."""
-        return curve.points[0], curve.points[1]
+    def anchors(self, curve: Curve) -> np.ndarray:
+        """Vectors (k, 3) that turn with the heading, averaged over the curve's frames (see :mod:`.heading`)."""
+        raise NotImplementedError
+
+    def to_motion(
+        self,
+        curve: Curve,
+        template: Motion,
+        *,
+        frame_time: float | None = None,
+        reference_frames: np.ndarray | None = None,
+    ) -> Motion:
+        """A motion of ``template``'s skeleton that has ``curve`` (Euler angles in each joint's order, continuous;
+        with ``reference_frames``, each frame's triple nearest the template's at that frame)."""
+        raise NotImplementedError
 
     def describe(self) -> dict[str, Any]:
         """The metric as resolved for this skeleton, for reports."""
         metric = self.metric
         return {
-            "translation_weight": translation_weight(self.skeleton, metric),
-            "translation_weight_rule": "given"
-            if metric.translation_weight is not None
-            else "1/L^2, L = rest-pose span",
+            "geometry": metric.geometry,
+            "heading": metric.heading,
+            "analysis_rate": metric.analysis_rate,
+            "cutoff": metric.cutoff,
+            "filter": "Gaussian on the group (Lie algebra around each frame), -3 dB at the cutoff"
+            if metric.cutoff > 0
+            else "none",
+            "translation_weight": metric.translation_weight,
+            "translation_unit": "body heights of each motion (head-to-toe chain length)",
             "joint_weights": dict(zip(self.space.names, self.factor_weights.tolist())),
             "align": metric.align,
-            "slopes": f"coprime steps (a, b), a, b <= {metric.max_step}",
+            "slopes": f"coprime steps (a, b), a, b <= {metric.max_step}, and the flat steps (1, 0), (0, 1)",
             "coarse_to_fine": metric.coarse_to_fine,
             "band": metric.band,
             "direction": "warp acts on the second motion; 'distance' is the mean of both directions",
         }
 
 
-def translation_weight(skeleton: Skeleton, metric: Metric) -> float:
-    """The weight of translation factors: the metric's, or ``1 / L^2`` with L the rest-pose span (file units)."""
-    if metric.translation_weight is not None:
-        return metric.translation_weight
-    return 1.0 / skeleton.characteristic_length() ** 2
-
-
-def configuration_for(skeleton: Skeleton, metric: Metric | None = None) -> Configuration:
-    """The configuration space of ``skeleton`` with the factor weights of ``metric`` (default ``Metric()``)."""
-    metric = metric or Metric()
-    names = skeleton.joint_names
-    known = set(names)
+def factor_weights(skeleton: Skeleton, metric: Metric, factor_joints: list[str], translation: list[bool]) -> np.ndarray:
+    """One weight per factor: ``translation_weight`` for translation factors, the metric's joint weight otherwise,
+    0 for factors of joints not selected. Raises on unknown joint names and when nothing is left to compare."""
+    known = set(skeleton.joint_names)
     for name in list(metric.weights_by_joint) + list(metric.joints or ()) + list(metric.exclude):
         if name not in known:
             raise MotionDataError(f"no joint named {name!r} in the skeleton")
     chosen = (set(metric.joints) if metric.joints else known) - set(metric.exclude)
-    translation = translation_weight(skeleton, metric)
-    positions, rotations = skeleton.position_joints, skeleton.rotation_joints
-    weights = [translation if names[j] in chosen else 0.0 for j in positions]
-    weights += [metric.weight_of(names[j]) if names[j] in chosen else 0.0 for j in rotations]
-    if not any(weights):
-        raise MotionDataError("every joint has weight 0; nothing left to compare")
-    space = ProductSpace(
-        (Euclidean(len(positions)), Rotations(len(rotations))),
-        tuple(f"{names[j]} position" for j in positions) + tuple(names[j] for j in rotations),
+    weights = np.array(
+        [
+            0.0 if joint not in chosen else metric.translation_weight if moving else metric.weight_of(joint)
+            for joint, moving in zip(factor_joints, translation)
+        ]
     )
-    return Configuration(skeleton, metric, space, np.array(weights, dtype=float))
+    if not np.any(weights):
+        raise MotionDataError("every factor has weight 0; nothing left to compare")
+    return weights
 
 
-@dataclass(frozen=True, eq=False)
-class PreparedMotion:
-    """A motion's curve and SRV under one configuration (skeleton layout and metric).
+def body_root(motion: Motion) -> list[int]:
+    """The chain of joints from the first root down to the one that carries the body, as joint indices.
 
-    Attributes
-    ----------
-    motion : Motion
-    configuration : Configuration
-    curve : Curve
-        The motion on the configuration space, frames 0..N at theta = i / N.
-    q : ndarray, shape (N, dimension)
-        Its SRV, piecewise constant on [0, 1].
+    A reference node hands the body on to its child: a joint that never turns over the motion and has exactly one
+    child, which either has position channels of its own or hangs below a node that never moves (Bandai-Namco
+    files have such a ``joint_Root`` on the floor, sometimes carrying the travel). The chain ends at the first
+    joint that is not one.
     """
-
-    motion: Motion
-    configuration: Configuration
-    curve: Curve
-    q: np.ndarray
-
-    @property
-    def diagonal(self) -> np.ndarray:
-        """The inner product's diagonal, shape (dimension,)."""
-        return self.configuration.diagonal
-
-
-def prepare(motion: Motion, metric: Metric | None = None, configuration: Configuration | None = None) -> PreparedMotion:
-    """The curve and SRV of ``motion``, in ``configuration`` (default: the motion's own skeleton under ``metric``)."""
-    if motion.frame_count < 2:
-        raise MotionDataError(f"{motion.source}: needs at least two frames, has {motion.frame_count}")
-    configuration = configuration or configuration_for(motion.skeleton, metric)
-    curve = configuration.curve(motion)
-    with np.errstate(all="ignore"):
-        q = srv_transform(curve, configuration.space, configuration.diagonal)
-    if not np.all(np.isfinite(q)):
-        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
-    return PreparedMotion(motion, configuration, curve, q)
+    skeleton = motion.skeleton
+    positions, rotations = motion.world_transforms()
+    carriers = set(skeleton.position_joints.tolist())
+    chain = [int(np.flatnonzero(skeleton.parents < 0)[0])]
+    while True:
+        joint = chain[-1]
+        children = skeleton.children(joint)
+        turns = np.abs(rotations[:, joint] - rotations[:1, joint]).max() > 1e-12
+        still = np.ptp(positions[:, joint], axis=0).max() <= 1e-9 * max(motion.body_height(), 1e-300)
+        if turns or len(children) != 1 or not (still or children[0] in carriers):
+            return chain
+        chain.append(children[0])

@@ -1,20 +1,35 @@
-"""Elastic (reparametrization-invariant) distances between piecewise-constant SRVs, by dynamic programming.
+"""Elastic (reparametrization-invariant) distances between SRVs, by dynamic programming.
 
-Setting (METHOD.md section 3): q0 has N0 pieces on [0, 1] (uniform), q1 has N1; the inner product has
-per-coordinate weights ``diagonal``. The elastic distance is
+Setting (METHOD.md sections 3 and 8): an SRV is given by its values at N + 1 nodes t_k = k / N of [0, 1] and is
+linear between them (node values, shape (N + 1, d); see :func:`mocapshape.srv.srv_nodes`). Sampled piecewise-linear
+SRVs keep the error of a reparametrization O(h^2) in the node spacing h, where piecewise-constant ones (one value per
+frame interval) leave an O(h) floor: two piecewise-constant functions whose breakpoints are shifted differ by their
+jumps, which at 30 Hz costs about as much as the retiming being measured. The inner product has per-coordinate
+weights ``diagonal``. The elastic distance is
 
-    d_S = min over warps phi of || q0 - (q1 o phi) sqrt(phi') ||_L2
+    d_S = inf over warps phi of || q0 - (q1 o phi) sqrt(phi') ||_L2,
 
-with phi piecewise linear through grid points (i / N0, j / N1), each step (a, b) coprime with a, b <= max_step
-(max_step 7 gives 35 slopes). Edge costs are exact: ``int |q0|^2 + int |q1|^2 - 2 sqrt(m) int <q0, q1 o phi>``, the
-first two from prefix sums, the cross term a fixed stencil of a + b - 1 weighted entries of the Gram matrix
-``G = q0 W q1^T``, so the cost of the table does not grow with the dimension. The warp acts on q1 (the second
-argument): the result is not symmetric in its arguments; :func:`elastic_distance` can average both directions.
+the infimum over the closure of Diff+(I): non-decreasing absolutely continuous warps, which may pause (Bruveris
+2016; Lahiri, Robinson and Klassen 2015). The dynamic program (DP) searches warps through grid points
+(i / N0, j / N1) made of steps (a, b) with gcd(a, b) = 1 and a, b <= max_step (max_step 7 gives 35 slopes), plus
+the flat steps (1, 0) (phi stays: that stretch of q0 is matched to nothing and costs ``int |q0|^2``) and (0, 1)
+(phi jumps: a stretch of q1 is passed over at the cost ``int |q1|^2``). So a hold in one motion costs only its own
+(near zero) energy, and frame counts of any ratio are aligned.
 
-Long curves use a coarse-to-fine scheme: solve on curves averaged to half the pieces, then the full problem in a
-band of ``band`` grid cells around the coarse path.
+Edge costs are exact: ``int |q0|^2 + int |q1|^2 - 2 sqrt(m) int <q0, q1 o phi>``. The first two are prefix sums;
+the cross term of a step is a fixed stencil of weighted entries of the node Gram matrix ``G = Q0 W Q1^T`` (the
+integrals of products of hat functions over the step, by Simpson's rule, which is exact for them), so the cost of
+the table does not grow with the dimension. Steps and costs are symmetric under (a, b) -> (b, a), so the full DP
+gives d_S(q0, q1) = d_S(q1, q0) and the warp acts on q1 (the second argument) without loss.
 
-Public names: Warp, slopes, elastic_distance, warp_distance, parametrized_distance, ElasticResult.
+Long curves use a coarse-to-fine scheme that ends at the optimum of its band: solve on curves with half the
+nodes, then the full problem in a band of ``band`` cells around the coarse path; wherever the optimal path touches
+the band's edge, the band is doubled around it and the problem solved again, until the path is inside it (or the
+band is the whole table). Landmarks (pairs of grid points the warp must pass through) split the problem into
+independent pieces.
+
+Public names: Warp, ElasticResult, slopes, elastic_distance, warp_cost, warp_distance, parametrized_distance,
+warp_pieces, turning_sums, interpolate, FULL_TABLE_CELLS.
 """
 
 from dataclasses import dataclass
@@ -26,34 +41,57 @@ from numba import njit
 from numpy.lib.stride_tricks import sliding_window_view
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
+COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
+GUIDE_MAX_STEP = 2  # slopes of the guide solved whole (3 slopes and the flat steps: about 20 stencil terms a cell)
+GUIDE_TABLE_CELLS = 1500 * 1500  # the largest table solved whole for a guide (its tables take 10 bytes a cell)
+MAX_REFINEMENTS = 8  # band doublings before the full table is solved
 
 
 @dataclass(frozen=True)
 class Warp:
-    """A piecewise-linear non-decreasing map phi of [0, 1] onto itself, through knots (t[k], phi[k])."""
+    """A non-decreasing piecewise-linear path from (0, 0) to (1, 1) through knots (t[k], phi[k]).
+
+    ``t`` and ``phi`` are both non-decreasing; a flat piece (phi constant) pauses the second curve, a vertical
+    piece (t constant) passes over part of it. As a map, ``warp(t)`` is phi at t (at a vertical piece, either end).
+    """
 
     t: np.ndarray
     phi: np.ndarray
 
     def __call__(self, t: np.ndarray) -> np.ndarray:
+        """phi at the parameters ``t`` (any shape), by linear interpolation between knots."""
         return np.interp(t, self.t, self.phi)
 
     @classmethod
     def identity(cls) -> "Warp":
+        """phi(t) = t."""
         return cls(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
 
     def inverse(self) -> "Warp":
-        """The inverse map phi^-1, through the knots (phi[k], t[k])."""
+        """The inverse path phi^-1, through the knots (phi[k], t[k])."""
         return Warp(self.phi, self.t)
 
 
 @dataclass(frozen=True)
 class ElasticResult:
-    """``distance`` with the optimal ``warp`` (acting on the second curve) and the squared cost per coordinate."""
+    """The elastic distance with its warp.
+
+    Attributes
+    ----------
+    distance : float
+        ``|| q0 - (q1 o phi) sqrt(phi') ||`` for ``warp``, evaluated exactly.
+    warp : Warp
+        The optimal warp found, acting on the second curve.
+    per_coordinate : ndarray, shape (d,)
+        The squared distance split by coordinate (it sums to ``distance ** 2``).
+    refinements : int
+        How many times the coarse-to-fine band was widened because the path touched its edge.
+    """
 
     distance: float
     warp: Warp
     per_coordinate: np.ndarray
+    refinements: int = 0
 
 
 @cache
@@ -62,42 +100,76 @@ def slopes(max_step: int) -> tuple[tuple[int, int], ...]:
     return tuple((a, b) for a in range(1, max_step + 1) for b in range(1, max_step + 1) if gcd(a, b) == 1)
 
 
+def _hats(position: np.ndarray, intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """The interval k (left node) holding each ``position`` (in node units, 0..intervals) and the fraction f in it:
+    a piecewise-linear function there is ``(1 - f) Q[k] + f Q[k + 1]``."""
+    node = np.clip(np.floor(position).astype(np.int64), 0, max(intervals - 1, 0))
+    return node, position - node
+
+
 @cache
 def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pieces of one step (a, b): (index into q0 block, index into q1 block, length as a fraction of the step)."""
-    points = np.union1d(np.arange(a + 1) * b, np.arange(b + 1) * a)  # breakpoints in units of 1 / (a b)
-    middles = points[:-1] + points[1:]  # twice the midpoints
-    return middles // (2 * b), middles // (2 * a), np.diff(points) / (a * b)
+    """Cross-term stencil of one step (a, b) on node SRVs: (node offset in q0, node offset in q1, weight).
+
+    The step spans a intervals of q0 and b of q1; over its normalized length tau in [0, 1] both are linear between
+    the breakpoints {p / a} and {r / b}, so ``int_0^1 <q0, q1> dtau = sum weight <Q0[dk], Q1[dl]>``, with each
+    sub-interval integrated by Simpson's rule (exact: the integrand is quadratic there).
+    """
+    points = np.union1d(np.arange(a + 1) / a, np.arange(b + 1) / b)
+    weights: dict[tuple[int, int], float] = {}
+    for start, stop in zip(points[:-1], points[1:]):
+        middle = 0.5 * (start + stop)
+        left, low = min(int(middle * a), a - 1), min(int(middle * b), b - 1)  # the intervals this piece lies in
+        for tau, simpson in ((start, 1.0), (middle, 4.0), (stop, 1.0)):
+            lam, mu = tau * a - left, tau * b - low
+            for dk, hat0 in ((left, 1.0 - lam), (left + 1, lam)):
+                for dl, hat1 in ((low, 1.0 - mu), (low + 1, mu)):
+                    weights[(dk, dl)] = weights.get((dk, dl), 0.0) + (stop - start) / 6 * simpson * hat0 * hat1
+    keys = sorted(key for key, weight in weights.items() if abs(weight) > 1e-15)
+    return np.array([k[0] for k in keys]), np.array([k[1] for k in keys]), np.array([weights[k] for k in keys])
 
 
 def _prefix_energy(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-    """``E[i] = int_0^{i/N} |q|^2``, shape (N + 1,)."""
-    return np.concatenate(([0.0], np.cumsum(np.einsum("nk,k,nk->n", q, diagonal, q)) / len(q)))
+    """``E[k] = int_0^{t_k} |q|^2`` of node values q (N + 1, d), shape (N + 1,): on an interval of length h,
+    ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly."""
+    squares = np.einsum("nk,k,nk->n", q, diagonal, q)
+    products = np.einsum("nk,k,nk->n", q[:-1], diagonal, q[1:])
+    intervals = (squares[:-1] + products + squares[1:]) / (3 * (len(q) - 1))
+    return np.concatenate(([0.0], np.cumsum(intervals)))
 
 
 @cache
 def _stencil_tables(max_step: int):
-    """Slopes and their stencils as flat arrays for the kernel: stencil s is entries start[s]:start[s + 1]."""
+    """Slopes and their stencils for the kernel, grouped by Gram row: slope s has groups start[s]:start[s + 1];
+    group g reads node row ``pi + row[g]`` at consecutive columns from ``column[g]``, with weights
+    ``weights[offset[g]:offset[g + 1]]`` (zero where the stencil skips a column)."""
     steps = slopes(max_step)
-    alpha, beta, length, start = [], [], [], [0]
+    start, row, column, offset, weights = [0], [], [], [0], []
     for a, b in steps:
-        pieces = _stencil(a, b)
-        alpha += list(pieces[0])
-        beta += list(pieces[1])
-        length += list(pieces[2])
-        start.append(len(alpha))
+        dk, dl, weight = _stencil(a, b)
+        for node in np.unique(dk):
+            chosen = dk == node
+            columns, values = dl[chosen], weight[chosen]
+            dense = np.zeros(columns.max() - columns.min() + 1)
+            dense[columns - columns.min()] = values
+            row.append(node)
+            column.append(columns.min())
+            weights += list(dense)
+            offset.append(len(weights))
+        start.append(len(row))
     return (
         np.array(steps, dtype=np.int64),
         np.array(start, dtype=np.int64),
-        np.array(alpha, dtype=np.int64),
-        np.array(beta, dtype=np.int64),
-        np.array(length, dtype=float),
+        np.array(row, dtype=np.int64),
+        np.array(column, dtype=np.int64),
+        np.array(offset, dtype=np.int64),
+        np.array(weights, dtype=float),
     )
 
 
 @njit(cache=True)
 def _gram_band(q0w, q1, first, last):
-    """Entries ``<q0_r, q1_c>`` for columns first[r]..last[r] of each row r; shape (N0, max width)."""
+    """Entries ``<Q0_r, Q1_c>`` for columns first[r]..last[r] of each node row r; shape (N0 + 1, max width)."""
     rows, dimension = q0w.shape
     width = 1
     for r in range(rows):
@@ -113,26 +185,33 @@ def _gram_band(q0w, q1, first, last):
 
 
 @njit(cache=True)
-def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, alpha, beta, length, lower, upper):
+def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, group_offset, weights, lower, upper):
     """The DP table inside the band lower[i] <= j <= upper[i], compiled.
 
-    cost[i, j - lower[i]] is the least cost of a warp from (0, 0) to (i, j); choice holds its last step's index.
-    Row by row (a row depends only on earlier rows); within a row, slope by slope, the stencil's cross terms are
-    accumulated over all the row's columns at once (contiguous, SIMD-friendly). O(cells * stencil terms).
+    cost[i, j - lower[i]] is the least cost of a path from (0, 0) to (i, j); choice holds its last step: s < S is
+    slope s, S the flat step (1, 0), S + 1 the step (0, 1). Row by row (a row depends on earlier rows and, through
+    (0, 1), on itself from left to right); within a row, slope by slope, the stencil's cross terms are accumulated
+    over all the row's columns at once on contiguous slices (which the compiler vectorizes).
+    O(cells * stencil terms).
     """
-    n0, n1 = gram.shape[0], energy1.shape[0] - 1
+    n0, n1 = energy0.shape[0] - 1, energy1.shape[0] - 1
+    slope_count = steps.shape[0]
     width = 1
     for i in range(n0 + 1):
         width = max(width, upper[i] - lower[i] + 1)
     cost = np.full((n0 + 1, width), np.inf)
     choice = np.full((n0 + 1, width), -1, dtype=np.int16)
     cost[0, 0] = 0.0
+    for k in range(1, upper[0] + 1):  # row 0 (lower[0] == 0): passing over the start of q1
+        cost[0, k] = cost[0, k - 1] + energy1[k] - energy1[k - 1]
+        choice[0, k] = slope_count + 1
     best = np.empty(width)
     cross = np.empty(width)
     for i in range(1, n0 + 1):
         low, high = lower[i], upper[i]
         best[:] = np.inf
-        for s in range(steps.shape[0]):
+        row_choice = choice[i]
+        for s in range(slope_count):
             a, b = steps[s, 0], steps[s, 1]
             pi = i - a
             if pi < 0:
@@ -142,77 +221,92 @@ def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, alpha, beta, le
             if j_low > j_high:
                 continue
             count = j_high - j_low + 1
-            cross[:count] = 0.0
-            for t in range(start[s], start[s + 1]):
-                r = pi + alpha[t]
-                shift = j_low - b + beta[t] - gram_first[r]
-                weight = length[t]
-                for k in range(count):
-                    cross[k] += weight * gram[r, shift + k]
+            accumulated = cross[:count]
+            accumulated[:] = 0.0
+            for g in range(start[s], start[s + 1]):
+                r = pi + row[g]
+                shift = j_low - b + column[g] - gram_first[r]
+                w_first, w_last = group_offset[g], group_offset[g + 1]
+                entries = gram[r, shift : shift + count + w_last - w_first - 1]
+                for m in range(w_last - w_first):
+                    weight = weights[w_first + m]
+                    for k in range(count):
+                        accumulated[k] += weight * entries[k + m]
             scale = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
             e0 = energy0[i] - energy0[pi]
+            offset = j_low - b - lower[pi]
+            previous = cost[pi, offset : offset + count]
+            ends, starts = energy1[j_low : j_low + count], energy1[j_low - b : j_low - b + count]
+            target = best[j_low - low : j_low - low + count]
+            picks = row_choice[j_low - low : j_low - low + count]
             for k in range(count):
-                j = j_low + k
-                total = cost[pi, j - b - lower[pi]] + e0 + energy1[j] - energy1[j - b] - scale * cross[k]
-                if total < best[j - low]:
-                    best[j - low] = total
-                    choice[i, j - low] = s
+                total = previous[k] + e0 + ends[k] - starts[k] - scale * accumulated[k]
+                if total < target[k]:
+                    target[k] = total
+                    picks[k] = s
+        pi = i - 1  # the flat step (1, 0): q1 pauses while q0 moves on
+        e0 = energy0[i] - energy0[pi]
+        for j in range(max(low, lower[pi]), min(high, upper[pi]) + 1):
+            total = cost[pi, j - lower[pi]] + e0
+            if total < best[j - low]:
+                best[j - low] = total
+                row_choice[j - low] = slope_count
+        for k in range(1, high - low + 1):  # the step (0, 1): a stretch of q1 passed over
+            total = best[k - 1] + energy1[low + k] - energy1[low + k - 1]
+            if total < best[k]:
+                best[k] = total
+                row_choice[k] = slope_count + 1
         for k in range(high - low + 1):
             cost[i, k] = best[k]
     return cost, choice
 
 
-def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
-    """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the slopes used.
+@cache
+def _all_steps(max_step: int) -> np.ndarray:
+    """The DP's steps in choice order: the slopes, then (1, 0) and (0, 1); shape (S + 2, 2)."""
+    return np.array(slopes(max_step) + ((1, 0), (0, 1)), dtype=np.int64)
 
-    Only the Gram entries the band's stencils touch are computed: rows r need columns from the band of rows
-    r + 1 .. r + max_step, shifted by up to max_step. A full band uses one matrix product instead.
+
+def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
+    """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the steps in choice order.
+
+    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d). Only the Gram entries the band's stencils touch are
+    computed: node row r is used by steps ending at rows r .. r + max_step, at columns down to max_step before
+    their band. A full band uses one matrix product instead.
     """
-    n0, n1 = len(q0), len(q1)
-    steps, start, alpha, beta, length = _stencil_tables(max_step)
-    reach = int(steps.max())
-    # window over rows r + 1 .. r + reach (padded past the last row with its own values)
-    padded_lower = np.concatenate([lower[1:], np.full(reach, lower[-1])])
-    padded_upper = np.concatenate([upper[1:], np.full(reach, upper[-1])])
-    ahead_lower = sliding_window_view(padded_lower, reach)[:n0].min(axis=1)
-    ahead_upper = sliding_window_view(padded_upper, reach)[:n0].max(axis=1)
-    first = np.clip(ahead_lower - reach, 0, n1 - 1).astype(np.int64)
-    last = np.clip(ahead_upper - 1, 0, n1 - 1).astype(np.int64)
+    n0, n1 = len(q0) - 1, len(q1) - 1
+    slope_steps, *stencils = _stencil_tables(max_step)
+    reach = int(slope_steps.max())
+    # window over rows r .. r + reach (padded past the last row with its own values)
+    padded_lower = np.concatenate([lower, np.full(reach, lower[-1])])
+    padded_upper = np.concatenate([upper, np.full(reach, upper[-1])])
+    ahead_lower = sliding_window_view(padded_lower, reach + 1)[: n0 + 1].min(axis=1)
+    ahead_upper = sliding_window_view(padded_upper, reach + 1)[: n0 + 1].max(axis=1)
+    first = np.clip(ahead_lower - reach, 0, n1).astype(np.int64)
+    last = np.clip(ahead_upper, 0, n1).astype(np.int64)
     q0w = np.ascontiguousarray(q0 * diagonal)
-    if np.all(first == 0) and np.all(last == n1 - 1):  # the whole matrix: one BLAS product
+    if np.all(first == 0) and np.all(last == n1):  # the whole matrix: one BLAS product
         gram = q0w @ np.ascontiguousarray(q1).T
     else:
         gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)
-    cost, choice = _dp_kernel(
-        gram,
-        first,
-        _prefix_energy(q0, diagonal),
-        _prefix_energy(q1, diagonal),
-        steps,
-        start,
-        alpha,
-        beta,
-        length,
-        lower.astype(np.int64),
-        upper.astype(np.int64),
-    )
-    return cost, choice, steps
-
-
-def _backtrack(choice, lower, steps):
-    """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (which must be reachable)."""
-    i = choice.shape[0] - 1
-    j = int(lower[i] + np.flatnonzero(choice[i] >= 0)[-1])
-    return _backtrack_kernel(choice, lower.astype(np.int64), steps, i, j)
+    energies = _prefix_energy(q0, diagonal), _prefix_energy(q1, diagonal)
+    bounds = lower.astype(np.int64), upper.astype(np.int64)
+    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds)
+    return cost, choice, _all_steps(max_step)
 
 
 @njit(cache=True)
-def _backtrack_kernel(choice, lower, steps, i, j):
-    path_i = np.empty(choice.shape[0], np.int64)
-    path_j = np.empty(choice.shape[0], np.int64)
+def _backtrack(choice, lower, steps):
+    """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (N0, N1)."""
+    i = choice.shape[0] - 1
+    j = lower[i] + choice.shape[1] - 1
+    while j - lower[i] >= choice.shape[1] or choice[i, j - lower[i]] < 0:  # N1 is the last cell of row N0
+        j -= 1
+    path_i = np.empty(choice.shape[0] + j + 1, np.int64)
+    path_j = np.empty(choice.shape[0] + j + 1, np.int64)
     count = 0
     path_i[0], path_j[0] = i, j
-    while i > 0:
+    while i > 0 or j > 0:
         s = choice[i, j - lower[i]]
         i, j = i - steps[s, 0], j - steps[s, 1]
         count += 1
@@ -221,18 +315,19 @@ def _backtrack_kernel(choice, lower, steps, i, j):
 
 
 def _coarsen(q: np.ndarray) -> np.ndarray:
-    """Average a piecewise-constant q onto ceil(N / 2) uniform pieces (its L2 projection)."""
-    n = len(q)
+    """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes."""
+    n = len(q) - 1
     coarse = (n + 1) // 2
-    integral = np.concatenate([np.zeros((1, q.shape[1])), np.cumsum(q, axis=0) / n])
-    knots = np.arange(coarse + 1) / coarse * n
-    low = np.minimum(np.floor(knots).astype(int), n - 1)
-    at_knots = integral[low] + (knots - low)[:, None] * (integral[low + 1] - integral[low])
-    return np.diff(at_knots, axis=0) * coarse
+    node, fraction = _hats(np.arange(coarse + 1) * (n / coarse), n)
+    return (1 - fraction)[:, None] * q[node] + fraction[:, None] * q[node + 1]
 
 
 def _band_around(path_t, path_phi, n0, n1, band):
-    """Rows 0..n0 and, for each, the column range within ``band`` cells of the path (t, phi) scaled to the grid."""
+    """For rows 0..n0, the column range within ``band`` cells of the path (t, phi) scaled to the grid.
+
+    The bounds are non-decreasing and consecutive rows overlap, so the band always holds a path of flat steps from
+    (0, 0) to (n0, n1).
+    """
     centre = np.interp(np.arange(n0 + 1) / n0, path_t, path_phi) * n1
     # the path between rows can move faster than one column per row: widen by the local slope too
     spread = np.abs(np.gradient(centre)) + band
@@ -240,31 +335,89 @@ def _band_around(path_t, path_phi, n0, n1, band):
     upper = np.clip(np.ceil(centre + spread), 0, n1).astype(np.int64)
     lower, upper = np.minimum.accumulate(lower[::-1])[::-1], np.maximum.accumulate(upper)
     lower[0], upper[-1] = 0, n1
+    lower[1:] = np.minimum(lower[1:], upper[:-1])
     return lower, upper
 
 
-COARSE_MAX_STEP = 4  # slopes used on the coarse levels, which only guide the band (11 slopes instead of 35)
+def _touches_edge(path_i, path_j, lower, upper, n1) -> bool:
+    """Whether the path meets a band edge that is not the table's own (so the band may have constrained it)."""
+    low, high = lower[path_i], upper[path_i]
+    return bool(np.any((path_j == low) & (low > 0)) or np.any((path_j == high) & (high < n1)))
+
+
+def _guides(q0, q1, diagonal, band):
+    """Paths (t, phi) to build the band on, from the curves with half the nodes, found in two ways that fail
+    differently: with the slopes of the coarse levels, coarse-to-fine again (recursively); and over the whole
+    half-size table with the guide's few steps (slopes with a, b <= ``GUIDE_MAX_STEP`` and the flat steps), which
+    cannot be misled by a coarser level. The band is the union of the bands around both, so it holds the optimum's
+    basin when either finds it (on 511 real pairs, the worst excess over the full table fell from 0.86 % with the
+    first guide alone to 0.53 %)."""
+    half0, half1 = _coarsen(q0), _coarsen(q1)
+    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True)
+    m0, m1 = len(half0) - 1, len(half1) - 1
+    guides = [(coarse_i / m0, coarse_j / m1)]
+    if (m0 + 1) * (m1 + 1) <= GUIDE_TABLE_CELLS:
+        full = np.zeros(m0 + 1, np.int64), np.full(m0 + 1, m1, np.int64)
+        _, choice, steps = _dp_cost_table(half0, half1, diagonal, GUIDE_MAX_STEP, *full)
+        guide_i, guide_j = _backtrack(choice, full[0], steps)
+        guides.append((guide_i / m0, guide_j / m1))
+    return guides
 
 
 def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
-    """Grid path (i, j) of the optimal warp: coarse-to-fine in a band when the table is large, else the full table.
+    """Grid path (i, j) of the optimal warp and the number of band refinements.
 
-    If the band admits no path to the end, the full table is solved; if even that has none (frame counts further
-    apart than the slopes allow), the straight path from (0, 0) to (N0, N1) is returned.
+    Small tables (or ``coarse_to_fine`` off) are solved whole. Large ones: guide paths (:func:`_guides`), then the
+    full problem in the band around them; where the optimum touches the band's edge, the band is widened around it (its
+    half-width doubled) and solved again.
     """
-    n0, n1 = len(q0), len(q1)
+    n0, n1 = len(q0) - 1, len(q1) - 1
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
-    bands = [full]
-    if coarse_to_fine and (n0 + 1) * (n1 + 1) > FULL_TABLE_CELLS and min(n0, n1) > 4 * max_step:
-        # fewer slopes on coarse levels, unless the frame counts differ so much that they need the steep ones
-        coarse_step = max_step if max(n0, n1) > 0.5 * COARSE_MAX_STEP * min(n0, n1) else min(max_step, COARSE_MAX_STEP)
-        coarse_i, coarse_j = _solve(_coarsen(q0), _coarsen(q1), diagonal, coarse_step, band, coarse_to_fine)
-        bands.insert(0, _band_around(coarse_i / coarse_i[-1], coarse_j / coarse_j[-1], n0, n1, band))
-    for lower, upper in bands:
+    if not coarse_to_fine or (n0 + 1) * (n1 + 1) <= FULL_TABLE_CELLS or min(n0, n1) <= 4 * max_step:
+        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+        return (*_backtrack(choice, full[0], steps), 0)
+    bands = [_band_around(t, phi, n0, n1, band) for t, phi in _guides(q0, q1, diagonal, band)]
+    lower, upper = np.min([b[0] for b in bands], axis=0), np.max([b[1] for b in bands], axis=0)
+    width = band
+    for refinements in range(MAX_REFINEMENTS + 1):
         _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, lower, upper)
-        if choice[n0, n1 - lower[n0]] >= 0:
-            return _backtrack(choice, lower, steps)
-    return np.array([0, n0]), np.array([0, n1])
+        path_i, path_j = _backtrack(choice, lower, steps)
+        whole = np.all(lower == 0) and np.all(upper == n1)
+        if whole or not _touches_edge(path_i, path_j, lower, upper, n1):
+            return path_i, path_j, refinements
+        width *= 2
+        wider = _band_around(path_i / n0, path_j / n1, n0, n1, width)
+        lower, upper = np.minimum(lower, wider[0]), np.maximum(upper, wider[1])
+    _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+    return (*_backtrack(choice, full[0], steps), MAX_REFINEMENTS + 1)
+
+
+def _pins(landmarks, n0: int, n1: int) -> list[tuple[int, int]]:
+    """(0, 0), the landmark grid points sorted, (n0, n1); they must rise in both coordinates (ties allowed)."""
+    points = sorted({(int(i), int(j)) for i, j in (landmarks or ())})
+    pins = [(0, 0)] + [p for p in points if p not in ((0, 0), (n0, n1))] + [(n0, n1)]
+    for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
+        if not (0 <= ia <= ib <= n0 and 0 <= ja <= jb <= n1):
+            raise ValueError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
+    return pins
+
+
+def _solve_piece(q0, q1, diagonal, n0, n1, max_step, band, coarse_to_fine):
+    """The optimal path through one piece between landmarks, in the piece's grid, and its refinements.
+
+    A piece spanning m0 of q0's n0 intervals and m1 of q1's n1 is the whole problem for its own curves with q1
+    scaled by ``sqrt((m1 / n1) / (m0 / n0))`` (the cost scales by m0 / n0), so it is solved like one; ``q0`` and
+    ``q1`` are the piece's node values (m0 + 1, d) and (m1 + 1, d).
+    """
+    m0, m1 = len(q0) - 1, len(q1) - 1
+    if m0 == 0 or m1 == 0:  # a pure pause or pass-over
+        return (
+            np.zeros(m1 + 1, np.int64) if m0 == 0 else np.arange(m0 + 1),
+            np.arange(m1 + 1) if m0 == 0 else np.zeros(m0 + 1, np.int64),
+            0,
+        )
+    ratio = (m1 / n1) / (m0 / n0)
+    return _solve(q0, q1 if ratio == 1.0 else q1 * np.sqrt(ratio), diagonal, max_step, band, coarse_to_fine)
 
 
 def elastic_distance(
@@ -276,46 +429,211 @@ def elastic_distance(
     coarse_to_fine: bool = True,
     band: int = 12,
     identity_cost: np.ndarray | None = None,
+    landmarks: list[tuple[int, int]] | None = None,
 ) -> ElasticResult:
     """The elastic distance from q0 (N0, d) to q1 (N1, d), the warp acting on q1.
 
     Parameters
     ----------
-    q0, q1 : ndarray, shapes (N0, d) and (N1, d); piecewise-constant SRVs on [0, 1]
-    diagonal : ndarray, shape (d,); the inner product
-    max_step : int; steps (a, b) with a, b <= max_step
-    coarse_to_fine : bool; use the banded coarse-to-fine DP on large tables (else always the full table)
-    band : int; half-width, in grid cells, of the band around the coarse path
-    identity_cost : ndarray, optional; ``warp_cost`` of the identity warp if already known (it is symmetric)
+    q0, q1 : ndarray, shapes (N0 + 1, d) and (N1 + 1, d)
+        SRV node values at t_k = k / N, linear between nodes.
+    diagonal : ndarray, shape (d,)
+        The inner product.
+    max_step : int
+        Slopes (a, b) with a, b <= max_step, besides the flat steps.
+    coarse_to_fine : bool
+        Solve large tables coarse-to-fine in a band (refined until the optimum is inside it); else the full table.
+    band : int
+        Initial half-width, in grid cells, of the band around the coarse path.
+    identity_cost : ndarray, shape (d,), optional
+        ``warp_cost`` of the identity warp, if already known.
+    landmarks : list of (i, j), optional
+        Grid points (nodes i of q0 and j of q1) the warp must pass through.
 
     Returns
     -------
-    ElasticResult; its distance is evaluated exactly for the warp found, and is never more than d_P (the
-    identity warp is the fallback when the grid's slopes cannot follow the diagonal).
+    ElasticResult
+        Its distance is evaluated exactly for the warp found. Without landmarks it is never more than d_P (the
+        identity warp, off the grid when N0 != N1, is taken where it is better).
     """
-    path_i, path_j = _solve(np.asarray(q0, float), np.asarray(q1, float), diagonal, max_step, band, coarse_to_fine)
-    found = Warp(path_i / len(q0), path_j / len(q1))
-    # The straight warp is not on the grid's slope set when N0 != N1; never return worse than it.
-    if identity_cost is None:
-        identity_cost = warp_cost(q0, q1, diagonal, Warp.identity())
-    candidates = [(warp_cost(q0, q1, diagonal, found), found), (identity_cost, Warp.identity())]
-    per_coordinate, warp = min(candidates, key=lambda pair: pair[0].sum())
-    return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), warp, per_coordinate)
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    n0, n1 = len(q0) - 1, len(q1) - 1
+    pins = _pins(landmarks, n0, n1)
+    path_i, path_j, refinements = [np.zeros(1, np.int64)], [np.zeros(1, np.int64)], 0
+    for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
+        piece = q0[ia : ib + 1], q1[ja : jb + 1]
+        piece_i, piece_j, refined = _solve_piece(*piece, diagonal, n0, n1, max_step, band, coarse_to_fine)
+        path_i.append(piece_i[1:] + ia)
+        path_j.append(piece_j[1:] + ja)
+        refinements += refined
+    found = Warp(np.concatenate(path_i) / n0, np.concatenate(path_j) / n1)
+    per_coordinate = warp_cost(q0, q1, diagonal, found)
+    if landmarks is None:
+        if identity_cost is None:
+            identity_cost = warp_cost(q0, q1, diagonal, Warp.identity())
+        if identity_cost.sum() < per_coordinate.sum():
+            found, per_coordinate = Warp.identity(), identity_cost
+    return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), found, per_coordinate, refinements)
 
 
-def warp_cost(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Warp) -> np.ndarray:
-    """Per coordinate k, ``weights_k int (q0_k - sqrt(phi') q1_k o phi)^2`` exactly, shape (d,)."""
-    n0, n1 = len(q0), len(q1)
-    grid1_pullback = np.interp(np.arange(n1 + 1) / n1, warp.phi, warp.t)  # phi^-1 of q1's breakpoints
-    points = np.unique(np.concatenate([np.arange(n0 + 1) / n0, warp.t, grid1_pullback]))
-    lengths = np.diff(points)
+def warp_pieces(n0: int, n1: int, warp: Warp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pieces of t in [0, 1] on which q0 (n0 intervals) and q1 o phi (n1 intervals) are linear and phi' constant.
+
+    Breakpoints are q0's nodes, the pullbacks of q1's nodes and the warp's knots. Returns (lengths (P,), q0's
+    position at each piece's ends (P, 2) and q1's at phi of them (P, 2), both in node units, and sqrt(phi') (P,)).
+    Vertical parts of the warp have no length in t and are not among them (see :func:`warp_cost`).
+    """
+    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
+    grid1_pullback = np.interp(np.arange(n1 + 1) / n1, phi, t)  # phi^-1 of q1's nodes
+    points = np.unique(np.concatenate([np.arange(n0 + 1) / n0, t, grid1_pullback]))
     middles = (points[:-1] + points[1:]) / 2
-    segment = np.clip(np.searchsorted(warp.t, middles) - 1, 0, len(warp.t) - 2)
-    slope = np.diff(warp.phi)[segment] / np.diff(warp.t)[segment]
-    index0 = np.minimum((middles * n0).astype(np.int64), n0 - 1)
-    index1 = np.minimum((warp(middles) * n1).astype(np.int64), n1 - 1)
-    difference = q0[index0] - np.sqrt(slope)[:, None] * q1[index1]
-    return diagonal * np.einsum("n,nk->k", lengths, difference * difference)
+    segment = np.clip(np.searchsorted(t, middles) - 1, 0, len(t) - 2)  # a proper or flat piece: dt > 0 there
+    slope = np.diff(phi)[segment] / np.diff(t)[segment]
+    ends = np.stack([points[:-1], points[1:]], axis=1)
+    mapped = phi[segment][:, None] + slope[:, None] * (ends - t[segment][:, None])
+    return np.diff(points), ends * n0, np.clip(mapped, 0.0, 1.0) * n1, np.sqrt(slope)
+
+
+def turning_sums(
+    q0: np.ndarray,
+    q1: np.ndarray,
+    diagonal: np.ndarray,
+    warp: Warp,
+    first: np.ndarray,
+    second: np.ndarray,
+    *,
+    pieces: tuple | None = None,
+) -> tuple[float, float]:
+    """For the heading fit: ``A = sum_k w_k int sqrt(phi') (a0 a1 + b0 b1)`` and ``B = ... (b0 a1 - a0 b1)`` along
+    ``warp``, with (a, b) the coordinate pairs (``first[m]``, ``second[m]``) of q0 and of q1 o phi."""
+    q0, q1 = np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float)
+    pieces = pieces or warp_pieces(len(q0) - 1, len(q1) - 1, warp)
+    return _turning_sums(  # type: ignore[call-arg]  # numba's dispatcher hides the signature
+        q0,
+        q1,
+        *pieces,
+        first.astype(np.int64),
+        second.astype(np.int64),
+        np.ascontiguousarray(diagonal[first], dtype=float),
+    )
+
+
+def interpolate(q: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The piecewise-linear node function q (N + 1, d) at ``position`` (node units, any shape), shape (..., d)."""
+    node, fraction = _hats(position, len(q) - 1)
+    return (1.0 - fraction)[..., None] * q[node] + fraction[..., None] * q[node + 1]
+
+
+@njit(cache=True)
+def _squared_integral(q, starts, stops):
+    """``sum_m int_{starts_m}^{stops_m} q^2`` per coordinate of the piecewise-linear node function q (N + 1, d),
+    exactly, compiled: over the part [u0, u1] (fractions) of node interval k, with f = q_k and D = q_k+1 - q_k,
+    ``int = h (F(u1) - F(u0))``, ``F(u) = f^2 u + f D u^2 + D^2 u^3 / 3``."""
+    n, dimension = q.shape[0] - 1, q.shape[1]
+    total = np.zeros(dimension)
+    for m in range(starts.shape[0]):
+        low, high = starts[m] * n, stops[m] * n
+        k = min(max(int(np.floor(low)), 0), n - 1)
+        while k < n and k < high:
+            u0, u1 = max(low - k, 0.0), min(high - k, 1.0)
+            if u1 > u0:
+                for c in range(dimension):
+                    f, step = q[k, c], q[k + 1, c] - q[k, c]
+                    upper = f * f * u1 + f * step * u1 * u1 + step * step * u1 * u1 * u1 / 3.0
+                    lower = f * f * u0 + f * step * u0 * u0 + step * step * u0 * u0 * u0 / 3.0
+                    total[c] += (upper - lower) / n
+            k += 1
+    return total
+
+
+@njit(cache=True)
+def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, weights):
+    """The heading fit's sums ``(sum w int (a0 a1 + b0 b1), sum w int (b0 a1 - a0 b1))`` over the warp's pieces,
+    with a, b the coordinates ``first`` and ``second`` of q0 and of ``root`` times q1 o phi, compiled; on each
+    piece ``int f g = l / 6 (2 f_a g_a + f_a g_b + f_b g_a + 2 f_b g_b)``."""
+    n0, n1 = q0.shape[0] - 1, q1.shape[0] - 1
+    along, across = 0.0, 0.0
+    a0 = np.empty(2)
+    b0 = np.empty(2)
+    a1 = np.empty(2)
+    b1 = np.empty(2)
+    for p in range(lengths.shape[0]):
+        for m in range(first.shape[0]):
+            c, d = first[m], second[m]
+            for end in range(2):
+                x, y = position0[p, end], position1[p, end]
+                i = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
+                j = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
+                f, g = x - i, y - j
+                a0[end] = (1.0 - f) * q0[i, c] + f * q0[i + 1, c]
+                b0[end] = (1.0 - f) * q0[i, d] + f * q0[i + 1, d]
+                a1[end] = root[p] * ((1.0 - g) * q1[j, c] + g * q1[j + 1, c])
+                b1[end] = root[p] * ((1.0 - g) * q1[j, d] + g * q1[j + 1, d])
+            scale = weights[m] * lengths[p] / 6.0
+            along += scale * (
+                2 * a0[0] * a1[0]
+                + a0[0] * a1[1]
+                + a0[1] * a1[0]
+                + 2 * a0[1] * a1[1]
+                + 2 * b0[0] * b1[0]
+                + b0[0] * b1[1]
+                + b0[1] * b1[0]
+                + 2 * b0[1] * b1[1]
+            )
+            across += scale * (
+                2 * b0[0] * a1[0]
+                + b0[0] * a1[1]
+                + b0[1] * a1[0]
+                + 2 * b0[1] * a1[1]
+                - 2 * a0[0] * b1[0]
+                - a0[0] * b1[1]
+                - a0[1] * b1[0]
+                - 2 * a0[1] * b1[1]
+            )
+    return along, across
+
+
+@njit(cache=True)
+def _piece_costs(q0, q1, lengths, position0, position1, root):
+    """``sum_pieces int (q0 - root q1 o phi)^2`` per coordinate, compiled: each piece's integrand is the square of a
+    linear function, ``l / 3 (d_a^2 + d_a d_b + d_b^2)`` from its values d at the piece's ends."""
+    dimension = q0.shape[1]
+    n0, n1 = q0.shape[0] - 1, q1.shape[0] - 1
+    cost = np.zeros(dimension)
+    start = np.empty(dimension)
+    for p in range(lengths.shape[0]):
+        for end in range(2):
+            x, y = position0[p, end], position1[p, end]
+            i = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
+            j = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
+            f, g = x - i, y - j
+            weight = lengths[p] / 3.0
+            for k in range(dimension):
+                value = (1.0 - f) * q0[i, k] + f * q0[i + 1, k] - root[p] * ((1.0 - g) * q1[j, k] + g * q1[j + 1, k])
+                if end == 0:
+                    start[k] = value
+                else:
+                    cost[k] += weight * (start[k] * start[k] + start[k] * value + value * value)
+    return cost
+
+
+def warp_cost(
+    q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Warp, *, pieces: tuple | None = None
+) -> np.ndarray:
+    """Per coordinate k, ``diagonal_k int (q0_k - sqrt(phi') q1_k o phi)^2``, exactly, shape (d,).
+
+    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d). On the warp's proper and flat pieces
+    (:func:`warp_pieces`) the integrand is the square of a linear function (a flat piece, phi' = 0, costs
+    ``int |q0|^2``); its vertical pieces cost ``int |q1|^2`` over the part of q1 passed over. Swapping q0 and q1 and
+    inverting the warp gives the same cost. ``pieces`` are the warp's :func:`warp_pieces`, if already known.
+    """
+    q0, q1 = np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float)
+    cost = _piece_costs(q0, q1, *(pieces or warp_pieces(len(q0) - 1, len(q1) - 1, warp)))
+    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
+    jumps = np.flatnonzero((np.diff(t) == 0) & (np.diff(phi) > 0))  # int |q1|^2 d phi over each
+    if len(jumps):
+        cost = cost + _squared_integral(q1, phi[jumps].copy(), phi[jumps + 1].copy())
+    return diagonal * cost
 
 
 def warp_distance(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Warp) -> float:
@@ -324,5 +642,5 @@ def warp_distance(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, warp: Wa
 
 
 def parametrized_distance(q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray) -> float:
-    """d_P: ``|| q0 - q1 ||_L2`` on [0, 1], exact on the merged grid of the two frame counts."""
+    """d_P: ``|| q0 - q1 ||_L2`` on [0, 1] of node values (N0 + 1, d) and (N1 + 1, d), exactly."""
     return warp_distance(q0, q1, diagonal, Warp.identity())

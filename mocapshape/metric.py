@@ -1,11 +1,12 @@
 """The :class:`Metric`: everything that decides how two motions are compared, in one frozen object.
 
-A metric is the inner product on the configuration space's algebra (which joints count, with which weights, and
-how translations weigh against rotations) plus how the optimal time warp is searched. It is serialized canonically
-(:meth:`Metric.to_json`: sorted keys, no spaces); caches and resumable logs are keyed by that text and the package
-version, so any change of the metric invalidates them.
+A metric is the geometry a motion is a curve in (joint rotations, or bone directions), the analysis curve it is
+read through (filter and rate), the inner product on the algebra (which joints count, with which weights, how the
+root path weighs against rotations), whether the heading is compared, and how the optimal time warp is searched.
+It is serialized canonically (:meth:`Metric.to_json`: sorted keys, no spaces); caches and resumable logs are keyed
+by that text and the package version, so any change of the metric invalidates them.
 
-Public names: Metric, read_joint_weights.
+Public names: Metric, read_joint_weights, GEOMETRIES, HEADINGS.
 """
 
 import json
@@ -17,6 +18,9 @@ from typing import Any
 
 from .errors import ArgumentError, InputNotFoundError, MotionDataError
 
+GEOMETRIES = ("directions", "rotations")
+HEADINGS = ("fixed", "free")
+
 
 @dataclass(frozen=True)
 class Metric:
@@ -24,18 +28,35 @@ class Metric:
 
     Attributes
     ----------
+    geometry : {"directions", "rotations"}, default "directions"
+        The configuration space. "directions": the world direction of every bone, a curve in (S^2)^B, plus the
+        root path in R^3 (the seed's homogeneous-manifold case); "rotations": every joint's local rotation in
+        SO(3)^J plus the translation of joints with position channels (the Lie-group case).
+    heading : {"free", "fixed"}, default "free"
+        "free" minimizes the distance over a rotation of the second motion about the up axis (and, which the SRV
+        ignores anyway, a horizontal shift), so motions captured facing different ways compare as equal; "fixed"
+        compares them as captured.
+    analysis_rate : float, default 60
+        Distances and warps are computed on each motion resampled to this many frames per second (Hz); 0 keeps
+        each file's own frames. 60 Hz is ten times the cutoff, so the SRV, linear between frames, follows the
+        filtered motion closely (a retimed copy of a walk comes out at 4 % of its unaligned distance, against 5-6 %
+        at 30 Hz).
+    cutoff : float, default 6
+        Low-pass cutoff (Hz, the -3 dB point of a Gaussian on the group), the usual cutoff for filtering gait
+        kinematics in biomechanics: human motion content is mostly below 6-10 Hz, capture jitter above. 0 turns
+        the filter off.
     joint_weights : tuple of (str, float), default ()
-        Inner-product weight of named joints' rotation factors; a dict is accepted and stored sorted by name.
-        Joints not named weigh 1, so a rotation of one radian per unit parameter has unit norm. Translation
-        factors weigh ``translation_weight``.
+        Inner-product weight of named joints' factors (a joint's rotation, or the bones it moves: those from it
+        to its children); a dict is accepted and stored sorted by name. Others weigh 1, so a rotation or a bone
+        turning at one radian per unit parameter has unit norm.
     joints : tuple of str or None, default None
         Compare only these joints; None compares all.
     exclude : tuple of str, default ()
         Leave these joints out (weight 0).
-    translation_weight : float or None, default None
-        Weight of the translation factors (joints with position channels, e.g. the root path). None: ``1 / L^2``
-        with L the rest-pose span of the skeleton (its largest distance between two points, file units), so moving
-        one body span counts like turning one radian. 0 ignores root paths.
+    translation_weight : float, default 1
+        Weight of the translation factors (the root path, and joints with position channels), which are measured
+        in body heights of each motion (:meth:`Motion.body_height`): moving one body height counts like turning one
+        radian. 0 ignores root paths.
     align : bool, default True
         Minimize over time warps (the elastic distance d_S); False gives the parametrized distance d_P.
     max_step : int, default 7
@@ -46,10 +67,14 @@ class Metric:
         Half-width, in grid cells, of the band around the coarse path.
     """
 
+    geometry: str = "directions"
+    heading: str = "free"
+    analysis_rate: float = 60.0
+    cutoff: float = 6.0
     joint_weights: tuple[tuple[str, float], ...] | Mapping[str, float] = ()
     joints: tuple[str, ...] | None = None
     exclude: tuple[str, ...] = ()
-    translation_weight: float | None = None
+    translation_weight: float = 1.0
     align: bool = True
     max_step: int = 7
     coarse_to_fine: bool = True
@@ -63,8 +88,18 @@ class Metric:
         if self.joints is not None:
             object.__setattr__(self, "joints", _names(self.joints, "joints"))
         object.__setattr__(self, "exclude", _names(self.exclude, "exclude"))
-        if self.translation_weight is not None:
-            object.__setattr__(self, "translation_weight", _weight(self.translation_weight, "translation_weight"))
+        object.__setattr__(self, "translation_weight", _weight(self.translation_weight, "translation_weight"))
+        object.__setattr__(self, "analysis_rate", _weight(self.analysis_rate, "analysis_rate"))
+        object.__setattr__(self, "cutoff", _weight(self.cutoff, "cutoff"))
+        if self.geometry not in GEOMETRIES:
+            raise ArgumentError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {self.geometry!r}")
+        if self.heading not in HEADINGS:
+            raise ArgumentError(f"heading must be one of {', '.join(HEADINGS)}, got {self.heading!r}")
+        if 0 < self.analysis_rate < 2 * self.cutoff:
+            raise ArgumentError(
+                f"analysis_rate {self.analysis_rate:g} Hz cannot hold the cutoff {self.cutoff:g} Hz; "
+                "use at least twice the cutoff (or 0 to keep each file's frames)"
+            )
         if isinstance(self.max_step, bool) or not isinstance(self.max_step, int) or not 1 <= self.max_step <= 20:
             raise ArgumentError(f"max_step must be a whole number from 1 to 20, got {self.max_step!r}")
         if isinstance(self.band, bool) or not isinstance(self.band, int) or self.band < 1:
@@ -90,8 +125,8 @@ class Metric:
     def to_json(self) -> str:
         """Canonical JSON: sorted keys, no spaces; equal metrics give equal text.
 
-        >>> Metric(max_step=5).to_json()
-        '{"align":true,"band":12,"coarse_to_fine":true,"exclude":[],"joint_weights":{},"joints":null,"max_step":5,"translation_weight":null}'
+        >>> Metric(max_step=5).to_json()[:60]
+        '{"align":true,"analysis_rate":60.0,"band":12,"coarse_to_fine'
         """
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
 

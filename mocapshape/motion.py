@@ -12,6 +12,7 @@ Public names: Motion.
 """
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -159,6 +160,20 @@ class Motion:
             values[:, columns] = np.degrees(angles)
         return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)
 
+    def sample(self, fractional_frames: np.ndarray, *, frame_time: float | None = None) -> "Motion":
+        """The motion at fractional frame numbers (0..frames-1, clipped): rotations on the geodesics between
+        frames (slerp), translations linear. Each new frame's Euler triples follow the nearest source frame's
+        branch, so whole frames come back as the source's own angles (up to multiples of 360 degrees)."""
+        where = np.clip(np.asarray(fractional_frames, dtype=float), 0, self.frame_count - 1)
+        lower = np.minimum(np.floor(where).astype(np.int64), max(self.frame_count - 2, 0))
+        upper = np.minimum(lower + 1, self.frame_count - 1)
+        fraction = where - lower
+        positions = self.positions()
+        positions = positions[lower] + fraction[:, None, None] * (positions[upper] - positions[lower])
+        rotations = self.rotations()
+        rotations = so3.geodesic(rotations[lower], rotations[upper], fraction[:, None])
+        return self.with_pose(positions, rotations, frame_time=frame_time, reference_frames=np.rint(where))
+
     def up_axis(self) -> int:
         """The file's up axis (0, 1, 2 for X, Y, Z), found from the motion itself.
 
@@ -166,6 +181,10 @@ class Motion:
         joint named like "head", else "neck"; without one, the root's direction to the points, since legs hang below
         it and the trunk rises above it).
         """
+        return self._up_axis
+
+    @cached_property
+    def _up_axis(self) -> int:
         positions = self.world_positions()
         relative = positions - positions.mean(axis=1, keepdims=True)
         names = [name.lower() for name in self.skeleton.joint_names]
@@ -178,11 +197,29 @@ class Motion:
             direction = (positions - positions[:, :1]).mean(axis=(0, 1))
         return int(np.argmax(np.abs(direction)))
 
-    def world_positions(self) -> np.ndarray:
-        """Forward kinematics: world positions (frames, joints + end sites, 3), file units.
+    def body_height(self) -> float:
+        """The performer's body height (file units): the length of the skeleton's head-to-toe chain.
 
-        ``world_j = world_parent @ Translate(offset_j or position channels) @ R_j``; End Sites follow joints.
+        It is the sum of the bone lengths on the tree path between the leaf that is highest on average over the
+        frames (the top of the head) and the lowest (a toe tip), so it is the same for every clip of a skeleton,
+        whatever the pose; it is that of the performer standing straight, about 1.1 to 1.2 times the height a
+        capture usually shows. Without two leaves, the rest-pose span.
         """
+        return self._body_height
+
+    @cached_property
+    def _body_height(self) -> float:
+        skeleton = self.skeleton
+        leaves = skeleton.leaves()
+        if len(leaves) < 2:
+            return skeleton.characteristic_length()
+        heights = self.world_positions()[:, leaves, self.up_axis()].mean(axis=0)
+        length = skeleton.path_length(leaves[int(np.argmax(heights))], leaves[int(np.argmin(heights))])
+        return length if length > 0 else skeleton.characteristic_length()
+
+    def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics of the joints: world positions (frames, joints, 3) in file units and world rotations
+        (frames, joints, 3, 3) (joint frame to world)."""
         skeleton = self.skeleton
         frames = self.frame_count
         local_rotations = np.broadcast_to(np.eye(3), (frames, skeleton.joint_count, 3, 3)).copy()
@@ -190,7 +227,7 @@ class Motion:
         translations = np.broadcast_to(skeleton.offsets, (frames, skeleton.joint_count, 3)).copy()
         translations[:, skeleton.position_joints] = self.positions()
         world_rotations = np.empty_like(local_rotations)
-        world_positions = np.empty((frames, skeleton.joint_count + len(skeleton.end_sites), 3))
+        world_positions = np.empty((frames, skeleton.joint_count, 3))
         for joint, parent in enumerate(skeleton.parents):
             if parent < 0:
                 world_positions[:, joint] = translations[:, joint]
@@ -200,11 +237,21 @@ class Motion:
                     "fij,fj->fi", world_rotations[:, parent], translations[:, joint]
                 )
                 world_rotations[:, joint] = world_rotations[:, parent] @ local_rotations[:, joint]
-        for k, end in enumerate(skeleton.end_sites):
-            world_positions[:, skeleton.joint_count + k] = world_positions[:, end.parent] + np.einsum(
-                "fij,j->fi", world_rotations[:, end.parent], np.asarray(end.offset)
-            )
-        return world_positions
+        return world_positions, world_rotations
+
+    def world_positions(self) -> np.ndarray:
+        """Forward kinematics: world positions (frames, joints + end sites, 3), file units.
+
+        ``world_j = world_parent @ Translate(offset_j or position channels) @ R_j``; End Sites follow joints.
+        """
+        skeleton = self.skeleton
+        joints, rotations = self.world_transforms()
+        if not skeleton.end_sites:
+            return joints
+        parents = np.array([end.parent for end in skeleton.end_sites])
+        offsets = np.array([end.offset for end in skeleton.end_sites], dtype=float)
+        ends = joints[:, parents] + np.einsum("fkij,kj->fki", rotations[:, parents], offsets)
+        return np.concatenate([joints, ends], axis=1)
 
 
 def _single_axis_angles(order: str, rotations: np.ndarray, reference: np.ndarray) -> np.ndarray:

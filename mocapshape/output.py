@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .errors import OutputError
 
-REPORT_VERSION = 1  # of every JSON report mocapshape writes
+REPORT_VERSION = 2  # of every JSON report mocapshape writes (2: one elastic distance per pair, analysis settings)
 
 
 def atomic_write(path: str | Path, data: str | bytes) -> None:

@@ -18,7 +18,6 @@ from matplotlib.figure import Figure
 
 from . import so3
 from .comparison import check_same_skeleton
-from .configuration import configuration_for
 from .motion import Motion
 from .output import atomic_write
 
@@ -197,9 +196,7 @@ def pose_distance_curve(motion: Motion, reference: Motion) -> np.ndarray:
     """
     check_same_skeleton(reference, motion)
     u = np.arange(motion.frame_count) / max(motion.frame_count - 1, 1)
-    configuration = configuration_for(reference.skeleton)
-    sampled = configuration.space.sample(configuration.curve(reference), u * (reference.frame_count - 1))
-    _, rotations = configuration.pose(sampled)
+    rotations = reference.sample(u * (reference.frame_count - 1)).rotations()
     angles = so3.log(motion.rotations() @ np.swapaxes(rotations, -1, -2))
     return np.sqrt(np.einsum("fjk,fjk->f", angles, angles))
 

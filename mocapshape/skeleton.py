@@ -133,6 +133,38 @@ class Skeleton:
         return np.vstack([joint_positions] + ends) if ends else joint_positions
 
     @cached_property
+    def point_parents(self) -> np.ndarray:
+        """Parent joint of every point (joints, then End Sites), shape (points,); -1 for a root."""
+        return np.concatenate([self.parents, np.array([e.parent for e in self.end_sites], dtype=np.int64)])
+
+    @cached_property
+    def point_offsets(self) -> np.ndarray:
+        """Rest offset of every point from its parent (joints, then End Sites), shape (points, 3), file units."""
+        ends = np.array([e.offset for e in self.end_sites], dtype=float).reshape(-1, 3)
+        return np.vstack([self.offsets, ends])
+
+    def leaves(self) -> np.ndarray:
+        """Points (joints or End Sites) that are no point's parent, as point indices."""
+        has_child = np.zeros(len(self.point_parents), bool)
+        has_child[self.point_parents[self.point_parents >= 0]] = True
+        return np.flatnonzero(~has_child)
+
+    def path_length(self, a: int, b: int) -> float:
+        """Sum of rest offset lengths on the tree path between points a and b (file units)."""
+
+        def chain(point):
+            out = []
+            while point >= 0:
+                out.append(int(point))
+                point = self.point_parents[point]
+            return out
+
+        first, second = chain(a), chain(b)
+        shared = set(first) & set(second)
+        lengths = np.linalg.norm(self.point_offsets, axis=1)
+        return float(sum(lengths[p] for p in first + second if p not in shared))
+
+    @cached_property
     def point_names(self) -> tuple[str, ...]:
         """Names of the joints, then of the End Sites (``"<parent> End Site"``)."""
         ends = tuple(f"{self.joint_names[e.parent]} End Site" for e in self.end_sites)

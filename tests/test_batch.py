@@ -126,7 +126,7 @@ def test_reference_against_many_and_cache_reuse(library, tmp_path):
     entries = [Entry(str(p)) for p in sorted(library.glob("*.bvh"))]
     first = distance_matrix(entries[1:], reference=entries[0], cache_dir=cache).to_dict()
     assert first["reference"] == entries[0].path and len(first["distance"]) == 7
-    assert len(list(cache.glob("*.npy"))) == 8
+    assert len(list(cache.glob("*.npz"))) == 8
     again = distance_matrix(entries[1:], reference=entries[0], cache_dir=cache).to_dict()
     assert again == first
     full = distance_matrix(entries)

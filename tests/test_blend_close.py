@@ -9,7 +9,8 @@ from mocapshape import Metric, so3
 from mocapshape.blending import blend_series
 from mocapshape.bvh import read_bvh
 from mocapshape.closing import close, closure_error_and_gradient
-from mocapshape.configuration import prepare
+from mocapshape.prepared import configuration_for
+from mocapshape.srv import srv_transform
 
 from conftest import FIXTURES, corpus_files, run_cli, shared
 
@@ -18,18 +19,19 @@ def wrapped_degrees(a, b):
     return (a - b + 180.0) % 360.0 - 180.0
 
 
+ROTATIONS = Metric(geometry="rotations")
+
+
 def joint_steps(motion) -> np.ndarray:
     """Per-frame rotation change of every rotation joint, radians, shape (frames - 1, joints)."""
-    prepared = prepare(motion)
-    steps = prepared.configuration.space.increments(prepared.curve)[:, 3 * len(motion.skeleton.position_joints) :]
+    configuration = configuration_for(motion, ROTATIONS)
+    steps = configuration.space.increments(configuration.curve(motion))[:, 3 * configuration.position_count :]
     return np.linalg.norm(steps.reshape(len(steps), -1, 3), axis=-1)
 
 
 def resampled_rotations(motion, frames: int) -> np.ndarray:
     """The motion's rotations at ``frames`` evenly spaced fractional frames, on the geodesics between frames."""
-    prepared = prepare(motion)
-    curve = prepared.configuration.space.sample(prepared.curve, np.linspace(0, motion.frame_count - 1, frames))
-    return curve.points[1]
+    return motion.sample(np.linspace(0, motion.frame_count - 1, frames)).rotations()
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +82,7 @@ def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and
 def test_blend_without_alignment_differs_and_frame_options_apply(walk_and_run):
     walk, run_ = walk_and_run
     aligned = blend_series(walk, run_, [0.5], frames=200, frame_time=1 / 60)[0]
-    plain = blend_series(walk, run_, [0.5], Metric(align=False), frames=200, frame_time=1 / 60)[0]
+    plain = blend_series(walk, run_, [0.5], Metric(geometry="rotations", align=False), frames=200, frame_time=1 / 60)[0]
     assert aligned.frame_count == plain.frame_count == 200 and aligned.frame_time == 1 / 60
     assert not np.allclose(aligned.channel_values, plain.channel_values)
 
@@ -99,11 +101,12 @@ def test_blend_cli_writes_a_series_and_refuses_a_bad_template(tmp_path):
 
 def test_closure_gradient_matches_finite_differences():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 300)
-    prepared = prepare(motion)
-    weights, u = prepared.diagonal, prepared.q
+    configuration = configuration_for(motion, ROTATIONS)
+    curve, space, weights = configuration.curve(motion), configuration.space, configuration.diagonal
+    u = srv_transform(curve, space, weights)
     closed = np.ones(len(weights), bool)
     closed[[0, 2]] = False  # travel mode: horizontal root axes open
-    space, start = prepared.configuration.space, prepared.curve.frames(slice(0, 1))
+    start = curve.frames(slice(0, 1))
     _, gradient = closure_error_and_gradient(u, start, space, weights, closed)
     direction = np.random.default_rng(5).normal(size=u.shape)
     eps = 1e-6

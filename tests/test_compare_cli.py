@@ -24,13 +24,12 @@ def test_distance_json_report_is_symmetric_with_zero_diagonal_and_names_its_sett
     assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)
     matrix = np.array(report["distance"])
-    assert report["version"] == 1 and report["files"] == [str(p) for p in short]
+    assert report["version"] == 2 and report["files"] == [str(p) for p in short]
     np.testing.assert_allclose(matrix, matrix.T)
     assert np.all(np.diag(matrix) == 0) and np.all(matrix[~np.eye(3, dtype=bool)] > 0)
     assert np.all(matrix <= np.array(report["unaligned"]) + 1e-12)
     assert "direction" in report["settings"] and report["settings"]["align"] is True
-    forward = np.array(report["forward"])
-    np.testing.assert_allclose(matrix, (forward + forward.T) / 2)
+    assert report["settings"]["geometry"] == "directions" and report["settings"]["analysis_rate"] == 60
 
 
 def test_distance_pair_has_per_joint_shares_summing_to_one_and_csv_matrix(tmp_path):
@@ -38,7 +37,7 @@ def test_distance_pair_has_per_joint_shares_summing_to_one_and_csv_matrix(tmp_pa
     report = json.loads(result.stdout)
     shares = [row["share"] for row in report["pair"]["per_joint"]]
     assert sum(shares) == pytest.approx(1.0)
-    assert report["pair"]["forward"] == pytest.approx(report["forward"][0][1])
+    assert report["pair"]["distance"] == pytest.approx(report["distance"][0][1])
     csv = run_cli("distance", WALK, HOP, "--frames", "1:400", "--csv").stdout.splitlines()
     assert csv[0] == f"file,{WALK},{HOP}"
     assert float(csv[1].split(",")[2]) == pytest.approx(report["distance"][0][1])
@@ -50,18 +49,22 @@ def test_distance_options_change_what_is_compared(tmp_path):
     no_align = json.loads(run_cli(*base, "--no-align").stdout)
     assert no_align["distance"][0][1] == pytest.approx(full["unaligned"][0][1])
     legs = json.loads(run_cli(*base, "--joints", "LeftHip,LeftKnee,RightHip,RightKnee").stdout)
-    assert {row["joint"] for row in legs["pair"]["per_joint"] if row["squared"] > 0} <= {
+    # bones are named "start>end" and belong to the joint they start at
+    assert {row["joint"].split(">")[0] for row in legs["pair"]["per_joint"] if row["squared"] > 0} == {
         "LeftHip",
         "LeftKnee",
         "RightHip",
         "RightKnee",
     }
+    rotations = json.loads(run_cli(*base, "--geometry", "rotations", "--joints", "LeftHip,RightHip").stdout)
+    assert {row["joint"] for row in rotations["pair"]["per_joint"] if row["squared"] > 0} == {"LeftHip", "RightHip"}
     weights = tmp_path / "weights.csv"
     weights.write_text("# joint,weight\nRThumb,0\nLThumb,0\n")
-    no_thumbs = json.loads(run_cli(*base, "--joint-weights", weights).stdout)
-    excluded = json.loads(run_cli(*base, "--exclude", "RThumb,LThumb").stdout)
+    rotations = (*base, "--geometry", "rotations")  # the thumbs are joint rotations (their bones end at End Sites)
+    no_thumbs = json.loads(run_cli(*rotations, "--joint-weights", weights).stdout)
+    excluded = json.loads(run_cli(*rotations, "--exclude", "RThumb,LThumb").stdout)
     assert no_thumbs["distance"][0][1] == pytest.approx(excluded["distance"][0][1])
-    assert no_thumbs["distance"][0][1] < full["distance"][0][1]
+    assert no_thumbs["distance"][0][1] < json.loads(run_cli(*rotations).stdout)["distance"][0][1]
     no_root = json.loads(run_cli(*base, "--translation-weight", "0").stdout)
     assert no_root["settings"]["translation_weight"] == 0
     assert run_cli(*base, "--joints", "Nobody").exit_code == 65
@@ -87,8 +90,9 @@ def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_
     np.testing.assert_array_equal(aligned.skeleton.offsets, moving.skeleton.offsets)
     report = json.loads(warp.read_text())
     frames = np.array(report["frames_of_moving"])
-    assert len(frames) == reference.frame_count and frames[0] == 0 and frames[-1] == moving.frame_count - 1
-    assert np.all(np.diff(frames) >= 0)
+    # the warp may pass over the first or last few frames of the moving motion (a vertical piece at either end)
+    assert len(frames) == reference.frame_count and 0 <= frames[0] <= 5 and frames[-1] == moving.frame_count - 1
+    assert np.all(np.diff(frames) >= 0) and frames[-1] - frames[0] > 0.9 * (moving.frame_count - 1)
     assert report["distance_after"] <= report["distance_before"]
     # Euler angles of the output are continuous: no 360-degree jumps.
     assert np.max(np.abs(np.diff(aligned.channel_values[:, 3:], axis=0))) < 180

@@ -12,8 +12,22 @@ PACKAGE = Path(__file__).resolve().parent.parent / "mocapshape"
 
 LAYERS = [
     ("base", {"errors", "version"}),
-    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing"}),
-    ("model", {"skeleton", "motion", "bvh", "output", "metric", "configuration", "correspondence", "presets"}),
+    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing", "heading"}),
+    (
+        "model",
+        {
+            "skeleton",
+            "motion",
+            "bvh",
+            "output",
+            "metric",
+            "configuration",
+            "joint_rotations",
+            "bone_directions",
+            "correspondence",
+            "presets",
+        },
+    ),
     (
         "operations",
         {
@@ -24,7 +38,6 @@ LAYERS = [
             "closing",
             "contacts",
             "footplant",
-            "heading",
             "editing",
             "batch",
             "batch.inputs",

@@ -3,20 +3,23 @@
 import numpy as np
 import pytest
 
-from mocapshape import so3
+from mocapshape import Metric, so3
 from mocapshape.bvh import read_bvh
-from mocapshape.configuration import prepare
 from mocapshape.elastic import elastic_distance, parametrized_distance
 from mocapshape.manifold import Curve, Euclidean, ProductSpace, Rotations, cumulative_product
+from mocapshape.prepared import configuration_for
 from mocapshape.srv import srv_inverse, srv_transform
 
 from conftest import FIXTURES, shared
 
+ROTATIONS = Metric(geometry="rotations")
+
 
 def real_curve(path=FIXTURES / "cmu_12_01_walk.bvh"):
+    """The rotations geometry's raw curve of a real walk: (space, curve, diagonal)."""
     motion = read_bvh(path).frames(1, None)
-    prepared = prepare(motion)
-    return prepared.configuration.space, prepared.curve, prepared.diagonal
+    configuration = configuration_for(motion, ROTATIONS)
+    return configuration.space, configuration.curve(motion), configuration.diagonal
 
 
 def rotations_space(joints: int) -> ProductSpace:
@@ -128,9 +131,8 @@ def test_parametrized_distance_is_invariant_to_a_common_warp_with_shrinking_erro
 
 def test_srv_of_real_file_with_position_channels_on_every_joint_round_trips():
     motion = read_bvh(shared("bandai1/dataset-1_walk_normal_001.bvh"))
-    prepared = prepare(motion)
-    rebuilt = srv_inverse(
-        prepared.q, prepared.curve.frames(slice(0, 1)), prepared.configuration.space, prepared.diagonal
-    )
-    np.testing.assert_allclose(rebuilt.points[1], prepared.curve.points[1], atol=1e-10)
-    np.testing.assert_allclose(rebuilt.points[0], prepared.curve.points[0], atol=1e-9)
+    configuration = configuration_for(motion, ROTATIONS)
+    curve, space, weights = configuration.curve(motion), configuration.space, configuration.diagonal
+    rebuilt = srv_inverse(srv_transform(curve, space, weights), curve.frames(slice(0, 1)), space, weights)
+    np.testing.assert_allclose(rebuilt.points[1], curve.points[1], atol=1e-10)
+    np.testing.assert_allclose(rebuilt.points[0], curve.points[0], atol=1e-9)

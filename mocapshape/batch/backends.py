@@ -4,11 +4,12 @@ Every backend runs the same deterministic code on the same arrays (:func:`~mocap
 so results do not depend on the backend or the worker count. Workers are the parallelism: each one limits BLAS to
 one thread (threadpoolctl), so that worker processes do not oversubscribe the cores.
 
-Public names: Row, run_pairs, CONNECT_SECONDS.
+Public names: Workload, Row, run_pairs, single_threaded, CONNECT_SECONDS.
 """
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,39 +17,74 @@ from threadpoolctl import threadpool_limits
 
 from ..comparison import compare_srvs
 from ..errors import MocapshapeError
+from ..heading import Heading
 from ..metric import Metric
 
 CONNECT_SECONDS = 10  # how long to try to reach a Dask scheduler
-Row = tuple  # (i, j, forward, backward, unaligned[, the forward ElasticResult])
+Row = tuple  # (i, j, distance, unaligned, angle[, the ElasticResult])
 
 
-def _chunk_rows(
-    qs: Sequence[np.ndarray], diagonal: np.ndarray, metric: Metric, pairs: list[tuple[int, int]], detail: bool
-) -> list[Row]:
-    rows = []
-    for i, j in pairs:
-        result = compare_srvs(qs[i], qs[j], diagonal, metric)
-        backward = result.backward.distance if result.backward is not None else result.forward.distance
-        row: Row = (i, j, result.forward.distance, backward, result.unaligned)
-        rows.append(row + (result.forward,) if detail else row)
-    return rows
+@dataclass(frozen=True, eq=False)
+class Workload:
+    """What every pair of a batch needs, sent once to each worker.
+
+    Attributes
+    ----------
+    qs : list of ndarray, (motions,)
+        The SRVs, shapes (pieces_k, dimension).
+    anchors : list of ndarray, (motions,)
+        Each motion's heading anchors (k, 3).
+    diagonal : ndarray, shape (dimension,)
+    heading : Heading
+    metric : Metric
+    detail : bool
+        Rows also carry the ElasticResult (warp and per-coordinate cost).
+    """
+
+    qs: list[np.ndarray]
+    anchors: list[np.ndarray]
+    diagonal: np.ndarray
+    heading: Heading
+    metric: Metric
+    detail: bool = False
+
+    def rows(self, pairs: list[tuple[int, int]]) -> list[Row]:
+        """The rows ``(i, j, distance, unaligned, angle[, elastic result])`` of ``pairs``: motion j warped onto i."""
+        rows = []
+        for i, j in pairs:
+            result = compare_srvs(
+                self.qs[i],
+                self.qs[j],
+                self.diagonal,
+                self.metric,
+                heading=self.heading,
+                anchors=(self.anchors[i], self.anchors[j]),
+            )
+            row: Row = (i, j, result.distance, result.unaligned, result.angle)
+            rows.append(row + (result.forward,) if self.detail else row)
+        return rows
 
 
-def _single_threaded_chunk(*arguments: Any) -> list[Row]:
+def _single_threaded_rows(work: Workload, pairs: list[tuple[int, int]]) -> list[Row]:
     with threadpool_limits(limits=1):
-        return _chunk_rows(*arguments)
+        return work.rows(pairs)
 
 
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(qs: Sequence[np.ndarray], diagonal: np.ndarray, metric: Metric, detail: bool) -> None:
-    threadpool_limits(limits=1)  # for the life of this worker process
-    _WORKER.update(qs=qs, diagonal=diagonal, metric=metric, detail=detail)
+def single_threaded() -> None:
+    """Limit BLAS to one thread for the life of this (worker) process: the processes are the parallelism."""
+    threadpool_limits(limits=1)
+
+
+def _worker_init(work: Workload) -> None:
+    single_threaded()
+    _WORKER["work"] = work
 
 
 def _worker_chunk(pairs: list[tuple[int, int]]) -> list[Row]:
-    return _chunk_rows(_WORKER["qs"], _WORKER["diagonal"], _WORKER["metric"], pairs, _WORKER["detail"])
+    return _WORKER["work"].rows(pairs)
 
 
 def _chunks(pairs: list[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:
@@ -58,36 +94,34 @@ def _chunks(pairs: list[tuple[int, int]], workers: int) -> list[list[tuple[int, 
 
 
 def run_pairs(
-    qs: Sequence[np.ndarray],
-    diagonal: np.ndarray,
-    metric: Metric,
+    work: Workload,
     pairs: list[tuple[int, int]],
     *,
     on_result: Callable[[list[Row]], None],
     jobs: int = 1,
     scheduler: str | None = None,
-    detail: bool = False,
 ) -> None:
-    """Compute ``pairs`` [(i, j)] of the SRVs ``qs`` and call ``on_result(rows)`` with each finished chunk.
+    """Compute ``pairs`` [(i, j)] of ``work`` and call ``on_result(rows)`` with each finished chunk.
 
-    Rows are ``(i, j, forward, backward, unaligned)``, plus the forward ElasticResult (warp, per-coordinate
-    cost) when ``detail``. ``scheduler``: None (local: in this process when ``jobs`` is 1, else ``jobs`` worker
-    processes), ``"local"`` (an embedded Dask cluster of ``jobs`` workers) or the address of a Dask scheduler.
+    ``scheduler``: None (local: in this process when ``jobs`` is 1, else ``jobs`` worker processes), ``"local"``
+    (an embedded Dask cluster of ``jobs`` workers) or the address of a Dask scheduler.
     """
     if not pairs:
         return
     if scheduler is not None:
-        _run_dask(qs, diagonal, metric, pairs, jobs, scheduler, on_result, detail)
+        _run_dask(work, pairs, jobs, scheduler, on_result)
     elif jobs <= 1 or len(pairs) <= 4:
         for chunk in _chunks(pairs, 1):
-            on_result(_chunk_rows(qs, diagonal, metric, chunk, detail))
+            on_result(work.rows(chunk))
     else:
-        with ProcessPoolExecutor(jobs, initializer=_worker_init, initargs=(qs, diagonal, metric, detail)) as pool:
+        with ProcessPoolExecutor(jobs, initializer=_worker_init, initargs=(work,)) as pool:
             for future in as_completed([pool.submit(_worker_chunk, c) for c in _chunks(pairs, jobs)]):
                 on_result(future.result())
 
 
-def _run_dask(qs, diagonal, metric, pairs, jobs, scheduler, on_result, detail) -> None:
+def _run_dask(
+    work: Workload, pairs: list[tuple[int, int]], jobs: int, scheduler: str, on_result: Callable[[list[Row]], None]
+) -> None:
     try:
         from distributed import Client, LocalCluster
         from distributed import as_completed as dask_completed
@@ -100,11 +134,10 @@ def _run_dask(qs, diagonal, metric, pairs, jobs, scheduler, on_result, detail) -
     )
     try:
         with Client(cluster if cluster is not None else scheduler, timeout=CONNECT_SECONDS) as client:
-            shared = client.scatter([qs, diagonal, metric], broadcast=True)
+            shared = client.scatter(work, broadcast=True)
             workers = len(client.scheduler_info()["workers"]) or jobs
             futures = [
-                client.submit(_single_threaded_chunk, *shared, chunk, detail, pure=False)
-                for chunk in _chunks(pairs, workers)
+                client.submit(_single_threaded_rows, shared, chunk, pure=False) for chunk in _chunks(pairs, workers)
             ]
             for future in dask_completed(futures):
                 on_result(future.result())

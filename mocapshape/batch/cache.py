@@ -14,7 +14,7 @@ from ..errors import OutputError
 
 
 class SrvCache:
-    """SRVs stored as ``<key>.npy`` in ``folder``; the key hashes everything the SRV depends on."""
+    """SRVs and heading anchors stored as ``<key>.npz`` in ``folder``; the key hashes all they depend on."""
 
     def __init__(
         self, folder: str | Path, metric_json: str, version: str, frame_range: tuple | None, diagonal: np.ndarray
@@ -28,20 +28,24 @@ class SrvCache:
         """The cache file of a BVH file with content ``data``."""
         digest = hashlib.sha256(data)
         digest.update(self.salt)
-        return self.folder / f"{digest.hexdigest()[:32]}.npy"
+        return self.folder / f"{digest.hexdigest()[:32]}.npz"
 
-    def load(self, data: bytes) -> np.ndarray | None:
-        """The cached SRV of a file with content ``data``, or None."""
+    def load(self, data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+        """The cached (SRV, anchors) of a file with content ``data``, or None."""
         cached = self.path_for(data)
-        return np.load(cached) if cached.is_file() else None
+        if not cached.is_file():
+            return None
+        with np.load(cached) as stored:
+            return stored["q"], stored["anchors"]
 
-    def store(self, data: bytes, q: np.ndarray) -> None:
-        """Cache ``q`` for a file with content ``data`` (atomically: temporary file, then rename)."""
+    def store(self, data: bytes, q: np.ndarray, anchors: np.ndarray) -> None:
+        """Cache ``q`` and ``anchors`` for a file with content ``data`` (atomically: temporary file, rename)."""
         cached = self.path_for(data)
-        temporary = cached.with_suffix(f".{os.getpid()}.tmp.npy")
+        temporary = cached.with_suffix(f".{os.getpid()}.tmp.npz")
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            np.save(temporary, q)
+            with open(temporary, "wb") as stream:
+                np.savez(stream, q=q, anchors=anchors)
             os.replace(temporary, cached)
         except OSError as error:
             raise OutputError(f"{self.folder}: cannot write the cache ({error.strerror})") from None

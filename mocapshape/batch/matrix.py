@@ -12,6 +12,7 @@ Public names: DistanceMatrix, distance_matrix, prepare_all.
 
 import json
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,13 +21,14 @@ import numpy as np
 
 from ..bvh import read_bvh
 from ..comparison import PairResult, compare_srvs, pair_result
-from ..configuration import Configuration, PreparedMotion, configuration_for, prepare
-from ..errors import MocapshapeError, MotionDataError, OutputError, SkeletonMismatchError
+from ..configuration import Configuration
+from ..errors import MocapshapeError, MotionDataError, SkeletonMismatchError
 from ..metric import Metric
 from ..motion import Motion
 from ..output import REPORT_VERSION
+from ..prepared import configuration_for, prepare
 from ..version import __version__
-from .backends import Row, run_pairs
+from .backends import Row, Workload, run_pairs, single_threaded
 from .cache import SrvCache
 from .classification import nearest_lists, nearest_neighbour_summary
 from .inputs import BatchInputError, Entry
@@ -46,21 +48,20 @@ class DistanceMatrix:
     labels : list of str or None, (files,)
     frames : list of int, (files,)
     distance : ndarray, shape (files, files), or (files,) from the reference
-        The symmetric elastic distance (mean of both warp directions). ``np.asarray(matrix)`` gives it, so a
-        DistanceMatrix can be passed where scikit-learn expects a precomputed metric.
-    forward : ndarray, same shape
-        ``forward[i, j]`` warps motion j onto motion i (from the reference: each motion warped onto it).
-    backward : ndarray, same shape
-        The other direction (``forward.T`` for all pairs).
+        The elastic distance d_S: each pair (i, j), i < j, is computed once with motion j warped onto motion i (the
+        DP is symmetric) and the matrix is symmetric. ``np.asarray(matrix)`` gives it, so a DistanceMatrix can be
+        passed where scikit-learn expects a precomputed metric.
     unaligned : ndarray, same shape
         The parametrized distance d_P.
     configuration : Configuration
         The metric and the skeleton layout (the first input's).
     reference : str or None
-    skipped : list of dict
+    skipped : tuple of dict
         Inputs left out by ``skip_bad``: ``{"file", "error"}``.
     pair : PairResult or None
         For exactly two motions: the pair with its per-joint shares.
+    angle : ndarray or None, same shape as ``distance``
+        With a free heading, the rotation (radians, about the up axis) that turns motion j onto motion i.
 
     Examples
     --------
@@ -76,13 +77,12 @@ class DistanceMatrix:
     labels: list[str | None]
     frames: list[int]
     distance: np.ndarray
-    forward: np.ndarray
-    backward: np.ndarray
     unaligned: np.ndarray
     configuration: Configuration
     reference: str | None = None
     skipped: tuple[dict[str, str], ...] = ()
     pair: PairResult | None = None
+    angle: np.ndarray | None = None
 
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.distance, dtype=dtype)
@@ -107,16 +107,17 @@ class DistanceMatrix:
         }
         if self.reference is not None:
             report["reference"] = self.reference
-        report.update(distance=self.distance.tolist(), forward=self.forward.tolist(), unaligned=self.unaligned.tolist())
+        report.update(distance=self.distance.tolist(), unaligned=self.unaligned.tolist())
+        if self.configuration.metric.heading == "free" and self.angle is not None:
+            report["heading_angle_degrees"] = np.degrees(self.angle).tolist()
         if self.reference is not None:
-            report["backward"] = self.backward.tolist()
             return report
         classification = self.classification()
         if classification is not None:
             report["labels"] = self.labels
             report["classification"] = classification
         if self.pair is not None:
-            report["pair"] = {"forward": self.pair.forward, "per_joint": self.pair.per_joint}
+            report["pair"] = {"distance": self.pair.distance, "per_joint": self.pair.per_joint}
         if nearest:
             report["nearest"] = nearest_lists(self.names, self.distance, nearest)
         return report
@@ -126,8 +127,8 @@ class DistanceMatrix:
         return json.dumps(self.to_dict(nearest), indent=2) + "\n"
 
     def to_csv(self, key: str = "distance") -> str:
-        """The ``key`` matrix ("distance", "forward", "backward" or "unaligned") as CSV, file names as header and
-        first column (for a reference run, one row: the reference)."""
+        """The ``key`` matrix ("distance" or "unaligned") as CSV, file names as header and first column (for a
+        reference run, one row: the reference)."""
         matrix = np.atleast_2d(getattr(self, key))
         rows = [self.reference] if self.reference is not None else self.names
         lines = [",".join(["file"] + [_csv_quote(n) for n in self.names])]
@@ -137,6 +138,15 @@ class DistanceMatrix:
 
 def _csv_quote(text: str) -> str:
     return '"' + text.replace('"', '""') + '"' if any(c in text for c in ',"\n') else text
+
+
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    """What the pairs need of an input: its SRV (pieces, dimension), heading anchors (k, 3), frame count."""
+
+    q: np.ndarray
+    anchors: np.ndarray
+    frames: int
 
 
 @dataclass(frozen=True)
@@ -170,12 +180,13 @@ def prepare_all(
     skip_bad: bool = False,
     strict: bool = False,
     warnings: list | None = None,
-) -> tuple[list[PreparedMotion], list[_Source], list[dict[str, str]]]:
-    """Read and transform every input once: (prepared, the sources kept, skipped).
+    jobs: int = 1,
+) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
+    """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
 
     The configuration comes from the first readable input's skeleton; an input whose skeleton differs, or that
     cannot be read, is a problem: all problems are collected first, then raised together (before any pair work)
-    or, with ``skip_bad``, reported as skipped.
+    or, with ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
     motions, problems, codes = [], [], []
     for source in sources:
@@ -190,45 +201,64 @@ def prepare_all(
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
     reference = motions[0][1]
-    configuration = configuration_for(reference.skeleton, metric)
+    configuration = configuration_for(reference, metric)
     cache = (
         SrvCache(cache_dir, metric.to_json(), __version__, frame_range, configuration.diagonal)
         if cache_dir is not None
         else None
     )
-    prepared, kept = [], []
-    for source, motion in motions:
-        try:
-            difference = reference.skeleton.first_difference(motion.skeleton)
-            if difference:
-                raise SkeletonMismatchError(
+    usable, prepared = [], {}
+    for k, (source, motion) in enumerate(motions):
+        difference = reference.skeleton.first_difference(motion.skeleton)
+        if difference:
+            problems.append(
+                (
+                    source.name,
                     f"{source.name}: its skeleton differs from that of {reference.source} "
-                    f"(the first input): {difference}"
+                    f"(the first input): {difference}",
                 )
-            prepared.append(_prepare_cached(source, motion, configuration, cache))
-            kept.append(source)
-        except OutputError:
-            raise  # the cache folder, not this input, is at fault
-        except MocapshapeError as error:
-            problems.append((source.name, str(error)))
-            codes.append(error.exit_code)
+            )
+            codes.append(SkeletonMismatchError.exit_code)
+            continue
+        cached = cache.load(Path(source.name).read_bytes()) if cache is not None and source.motion is None else None
+        if cached is not None:
+            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count)
+        usable.append(k)
+    todo = [k for k in usable if k not in prepared]
+    transformed = _transform_all(configuration, [motions[k][1] for k in todo], jobs)
+    for k, outcome in zip(todo, transformed):
+        source, motion = motions[k]
+        if isinstance(outcome, MocapshapeError):
+            problems.append((source.name, str(outcome)))
+            codes.append(outcome.exit_code)
+            continue
+        q, anchors = outcome
+        prepared[k] = _Prepared(q, anchors, motion.frame_count)
+        if cache is not None and source.motion is None:
+            cache.store(Path(source.name).read_bytes(), q, anchors)
     if problems and not skip_bad:
         raise BatchInputError(problems, codes)
-    return prepared, kept, [{"file": path, "error": message} for path, message in problems]
+    order = [k for k in usable if k in prepared]
+    skipped = [{"file": path, "error": message} for path, message in problems]
+    return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
 
 
-def _prepare_cached(
-    source: _Source, motion: Motion, configuration: Configuration, cache: SrvCache | None
-) -> PreparedMotion:
-    if cache is None or source.motion is not None:
-        return prepare(motion, configuration=configuration)
-    data = Path(source.name).read_bytes()
-    q = cache.load(data)
-    if q is not None:
-        return PreparedMotion(motion, configuration, configuration.curve(motion), q)
-    prepared = prepare(motion, configuration=configuration)
-    cache.store(data, prepared.q)
-    return prepared
+def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:
+    """One motion's node SRV and heading anchors, or the error that stops it (returned, so a pool can carry it)."""
+    try:
+        prepared = prepare(motion, configuration=configuration)
+    except MocapshapeError as error:
+        return error
+    return prepared.q, prepared.anchors
+
+
+def _transform_all(configuration: Configuration, motions: list[Motion], jobs: int) -> list:
+    """:func:`_transform` of every motion, in ``jobs`` worker processes when there are several."""
+    if jobs <= 1 or len(motions) < 4:
+        return [_transform(configuration, motion) for motion in motions]
+    with ProcessPoolExecutor(jobs, initializer=single_threaded) as pool:
+        chunk = max(1, len(motions) // (4 * jobs))
+        return list(pool.map(_transform, [configuration] * len(motions), motions, chunksize=chunk))
 
 
 def distance_matrix(
@@ -283,7 +313,7 @@ def distance_matrix(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
     )
-    prepared, kept, skipped = prepare_all(
+    prepared, kept, skipped, configuration = prepare_all(
         everything,
         metric,
         frame_range=frame_range,
@@ -291,6 +321,7 @@ def distance_matrix(
         skip_bad=skip_bad,
         strict=strict,
         warnings=warnings,
+        jobs=jobs if scheduler is None else 1,
     )
     if reference is not None and (not kept or kept[0] is not everything[0]):
         raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
@@ -298,7 +329,6 @@ def distance_matrix(
     n = len(names)
     if n < 2:
         raise MotionDataError("distance needs at least two usable motions")
-    configuration = prepared[0].configuration
     pairs = (
         [(0, k) for k in range(1, n)] if reference is not None else [(i, j) for i in range(n) for j in range(i + 1, n)]
     )
@@ -333,16 +363,15 @@ def distance_matrix(
         on_progress(finished, total)
     two = n == 2 and reference is None
     try:
-        run_pairs(
+        work = Workload(
             [p.q for p in prepared],
+            [p.anchors for p in prepared],
             configuration.diagonal,
+            configuration.heading,
             metric,
-            todo,
-            jobs=jobs,
-            scheduler=scheduler,
-            on_result=collect,
             detail=two,
         )
+        run_pairs(work, todo, jobs=jobs, scheduler=scheduler, on_result=collect)
     finally:
         if log:
             log.close()
@@ -353,12 +382,12 @@ def distance_matrix(
 
 def _assemble(names, kept, prepared, results, detail, configuration, has_reference, skipped) -> DistanceMatrix:
     n = len(names)
-    forward, unaligned = np.zeros((n, n)), np.zeros((n, n))
-    for (i, j), (f, b, u) in results.items():
-        forward[i, j], forward[j, i] = f, b
+    distance, unaligned, angle = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    for (i, j), (d, u, turn) in results.items():
+        distance[i, j] = distance[j, i] = d
         unaligned[i, j] = unaligned[j, i] = u
-    distance = 0.5 * (forward + forward.T)
-    frames = [p.motion.frame_count for p in prepared]
+        angle[i, j], angle[j, i] = turn, -turn
+    frames = [p.frames for p in prepared]
     labels = [source.label for source in kept]
     if has_reference:
         return DistanceMatrix(
@@ -366,20 +395,22 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             labels[1:],
             frames[1:],
             distance[0, 1:],
-            forward[0, 1:],
-            forward[1:, 0],
             unaligned[0, 1:],
             configuration,
             names[0],
             tuple(skipped),
+            angle=angle[0, 1:],
         )
     pair = None
     if detail is not None:
         if (0, 1) not in detail:  # resumed from a log, which keeps distances only
             detail[(0, 1)] = compare_srvs(
-                prepared[0].q, prepared[1].q, configuration.diagonal, configuration.metric, both_directions=False
+                prepared[0].q,
+                prepared[1].q,
+                configuration.diagonal,
+                configuration.metric,
+                heading=configuration.heading,
+                anchors=(prepared[0].anchors, prepared[1].anchors),
             ).forward
-        pair = pair_result(detail[(0, 1)], forward[1, 0], unaligned[0, 1], configuration)
-    return DistanceMatrix(
-        names, labels, frames, distance, forward, forward.T.copy(), unaligned, configuration, None, tuple(skipped), pair
-    )
+        pair = pair_result(detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration)
+    return DistanceMatrix(names, labels, frames, distance, unaligned, configuration, None, tuple(skipped), pair, angle)

@@ -12,7 +12,7 @@ from typing import Any
 from ..errors import InputNotFoundError, MotionDataError, OutputError
 from .backends import Row
 
-Values = tuple[float, float, float]  # forward, backward, unaligned
+Values = tuple[float, float, float]  # distance, unaligned, heading angle
 
 
 class PairLog:
@@ -43,7 +43,7 @@ class PairLog:
         for line in lines[1:]:
             try:
                 row = json.loads(line)
-                done[(row["i"], row["j"])] = (row["forward"], row["backward"], row["unaligned"])
+                done[(row["i"], row["j"])] = (float(row["distance"]), float(row["unaligned"]), float(row["angle"]))
             except (json.JSONDecodeError, KeyError, TypeError):
                 continue  # a partial last line of an interrupted run
         if lines[-1].strip():
@@ -56,17 +56,17 @@ class PairLog:
         self.stream.flush()
 
     def add(self, rows: list[Row], files: list[str]) -> None:
-        """Log finished rows ``(i, j, forward, backward, unaligned, ...)`` of the batch over ``files``."""
-        for i, j, forward, backward, unaligned, *_ in rows:
+        """Log finished rows ``(i, j, distance, unaligned, angle, ...)`` of the batch over ``files``."""
+        for i, j, distance, unaligned, angle, *_ in rows:
             self._write(
                 {
                     "i": i,
                     "j": j,
                     "a": files[i],
                     "b": files[j],
-                    "forward": forward,
-                    "backward": backward,
+                    "distance": distance,
                     "unaligned": unaligned,
+                    "angle": angle,
                 }
             )
 
