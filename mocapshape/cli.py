@@ -370,6 +370,11 @@ def distance(
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
+    if matrix.fallbacks:
+        stderr.print(
+            f"warning: {len(matrix.fallbacks)} pairs kept the identity warp (no grid path was cheaper); "
+            "see 'fallbacks' in the JSON report"
+        )
     if plot_path:
         from .plots import plot_distances
 

@@ -103,7 +103,7 @@ def compare_srvs(
         if cost.sum() > result.per_coordinate.sum():
             cost, turn = result.per_coordinate, start
         if identity.sum() < cost.sum():
-            return ElasticResult(unaligned, Warp.identity(), identity, result.refinements), angle
+            return ElasticResult(unaligned, Warp.identity(), identity, result.refinements, True), angle
         return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements), turn
 
     if not free:
@@ -151,6 +151,10 @@ class PairResult:
         translations); the values sum to ``forward ** 2``.
     configuration : Configuration
         The configuration space and metric used.
+    angle : float
+        With a free heading, the rotation (radians, about the up axis) that turns b onto a; 0 otherwise.
+    fallback : bool
+        The identity warp was cheaper than every grid path (see :class:`~mocapshape.elastic.ElasticResult`).
     """
 
     distance: float
@@ -160,6 +164,8 @@ class PairResult:
     warp: Warp
     joint_squared: dict[str, float]
     configuration: Configuration
+    angle: float = 0.0
+    fallback: bool = False
 
     @property
     def per_joint(self) -> list[dict[str, Any]]:
@@ -172,8 +178,10 @@ class PairResult:
         return sorted(rows, key=lambda row: -row["squared"])
 
 
-def pair_result(forward: ElasticResult, backward: float, unaligned: float, configuration: Configuration) -> PairResult:
-    """The :class:`PairResult` of a forward elastic result, the backward distance and d_P."""
+def pair_result(
+    forward: ElasticResult, backward: float, unaligned: float, configuration: Configuration, angle: float = 0.0
+) -> PairResult:
+    """The :class:`PairResult` of a forward elastic result, the backward distance, d_P and the heading angle."""
     squared = forward.per_coordinate.reshape(-1, 3).sum(axis=1)
     return PairResult(
         forward.distance,
@@ -183,6 +191,8 @@ def pair_result(forward: ElasticResult, backward: float, unaligned: float, confi
         forward.warp,
         dict(zip(configuration.space.names, squared.tolist())),
         configuration,
+        angle,
+        forward.fallback,
     )
 
 
@@ -223,4 +233,4 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
         both_directions=True,
     )
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
-    return pair_result(comparison.forward, backward, comparison.unaligned, configuration)
+    return pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)

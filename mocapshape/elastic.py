@@ -86,12 +86,16 @@ class ElasticResult:
         The squared distance split by coordinate (it sums to ``distance ** 2``).
     refinements : int
         How many times the coarse-to-fine band was widened because the path touched its edge.
+    fallback : bool
+        The identity warp (off the grid when the frame counts differ) was cheaper than every grid path, so it is
+        the warp returned; reports say so.
     """
 
     distance: float
     warp: Warp
     per_coordinate: np.ndarray
     refinements: int = 0
+    fallback: bool = False
 
 
 @cache
@@ -468,12 +472,13 @@ def elastic_distance(
         refinements += refined
     found = Warp(np.concatenate(path_i) / n0, np.concatenate(path_j) / n1)
     per_coordinate = warp_cost(q0, q1, diagonal, found)
+    fallback = False
     if landmarks is None:
         if identity_cost is None:
             identity_cost = warp_cost(q0, q1, diagonal, Warp.identity())
         if identity_cost.sum() < per_coordinate.sum():
-            found, per_coordinate = Warp.identity(), identity_cost
-    return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), found, per_coordinate, refinements)
+            found, per_coordinate, fallback = Warp.identity(), identity_cost, True
+    return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), found, per_coordinate, refinements, fallback)
 
 
 def warp_pieces(n0: int, n1: int, warp: Warp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ from ..heading import Heading
 from ..metric import Metric
 
 CONNECT_SECONDS = 10  # how long to try to reach a Dask scheduler
-Row = tuple  # (i, j, distance, unaligned, angle[, the ElasticResult])
+Row = tuple  # (i, j, distance, unaligned, angle, fallback[, the ElasticResult])
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +49,8 @@ class Workload:
     detail: bool = False
 
     def rows(self, pairs: list[tuple[int, int]]) -> list[Row]:
-        """The rows ``(i, j, distance, unaligned, angle[, elastic result])`` of ``pairs``: motion j warped onto i."""
+        """The rows ``(i, j, distance, unaligned, angle, fallback[, elastic result])`` of ``pairs``: motion j
+        warped onto i."""
         rows = []
         for i, j in pairs:
             result = compare_srvs(
@@ -60,7 +61,7 @@ class Workload:
                 heading=self.heading,
                 anchors=(self.anchors[i], self.anchors[j]),
             )
-            row: Row = (i, j, result.distance, result.unaligned, result.angle)
+            row: Row = (i, j, result.distance, result.unaligned, result.angle, result.forward.fallback)
             rows.append(row + (result.forward,) if self.detail else row)
         return rows
 

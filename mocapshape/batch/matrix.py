@@ -62,6 +62,8 @@ class DistanceMatrix:
         For exactly two motions: the pair with its per-joint shares.
     angle : ndarray or None, same shape as ``distance``
         With a free heading, the rotation (radians, about the up axis) that turns motion j onto motion i.
+    fallbacks : tuple of (int, int)
+        Pairs (i, j) for which the identity warp was cheaper than every grid path (reported, never silent).
 
     Examples
     --------
@@ -83,6 +85,7 @@ class DistanceMatrix:
     skipped: tuple[dict[str, str], ...] = ()
     pair: PairResult | None = None
     angle: np.ndarray | None = None
+    fallbacks: tuple[tuple[int, int], ...] = ()
 
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.distance, dtype=dtype)
@@ -110,6 +113,9 @@ class DistanceMatrix:
         report.update(distance=self.distance.tolist(), unaligned=self.unaligned.tolist())
         if self.configuration.metric.heading == "free" and self.angle is not None:
             report["heading_angle_degrees"] = np.degrees(self.angle).tolist()
+        report["fallbacks"] = [
+            {"i": i, "j": j, "warp": "identity (no grid path was cheaper)"} for i, j in self.fallbacks
+        ]
         if self.reference is not None:
             return report
         classification = self.classification()
@@ -117,7 +123,12 @@ class DistanceMatrix:
             report["labels"] = self.labels
             report["classification"] = classification
         if self.pair is not None:
-            report["pair"] = {"distance": self.pair.distance, "per_joint": self.pair.per_joint}
+            report["pair"] = {
+                "distance": self.pair.distance,
+                "fallback": self.pair.fallback,
+                "heading_angle_degrees": float(np.degrees(self.pair.angle)),
+                "per_joint": self.pair.per_joint,
+            }
         if nearest:
             report["nearest"] = nearest_lists(self.names, self.distance, nearest)
         return report
@@ -350,9 +361,9 @@ def distance_matrix(
     def collect(rows: list[Row]) -> None:
         nonlocal finished
         for i, j, *values in rows:
-            results[(i, j)] = tuple(values[:3])
-            if len(values) > 3:
-                detail[(i, j)] = values[3]
+            results[(i, j)] = tuple(values[:4])
+            if len(values) > 4:
+                detail[(i, j)] = values[4]
         if log:
             log.add(rows, names)
         finished += len(rows)
@@ -383,10 +394,13 @@ def distance_matrix(
 def _assemble(names, kept, prepared, results, detail, configuration, has_reference, skipped) -> DistanceMatrix:
     n = len(names)
     distance, unaligned, angle = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
-    for (i, j), (d, u, turn) in results.items():
+    fallbacks = []
+    for (i, j), (d, u, turn, fallback) in sorted(results.items()):
         distance[i, j] = distance[j, i] = d
         unaligned[i, j] = unaligned[j, i] = u
         angle[i, j], angle[j, i] = turn, -turn
+        if fallback:
+            fallbacks.append((i - 1, j - 1) if has_reference else (i, j))
     frames = [p.frames for p in prepared]
     labels = [source.label for source in kept]
     if has_reference:
@@ -400,6 +414,7 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             names[0],
             tuple(skipped),
             angle=angle[0, 1:],
+            fallbacks=tuple(fallbacks),
         )
     pair = None
     if detail is not None:
@@ -412,5 +427,7 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
                 heading=configuration.heading,
                 anchors=(prepared[0].anchors, prepared[1].anchors),
             ).forward
-        pair = pair_result(detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration)
-    return DistanceMatrix(names, labels, frames, distance, unaligned, configuration, None, tuple(skipped), pair, angle)
+        pair = pair_result(detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1])
+    return DistanceMatrix(
+        names, labels, frames, distance, unaligned, configuration, None, tuple(skipped), pair, angle, tuple(fallbacks)
+    )

@@ -12,7 +12,7 @@ from typing import Any
 from ..errors import InputNotFoundError, MotionDataError, OutputError
 from .backends import Row
 
-Values = tuple[float, float, float]  # distance, unaligned, heading angle
+Values = tuple[float, float, float, bool]  # distance, unaligned, heading angle, identity fallback
 
 
 class PairLog:
@@ -43,7 +43,12 @@ class PairLog:
         for line in lines[1:]:
             try:
                 row = json.loads(line)
-                done[(row["i"], row["j"])] = (float(row["distance"]), float(row["unaligned"]), float(row["angle"]))
+                done[(row["i"], row["j"])] = (
+                    float(row["distance"]),
+                    float(row["unaligned"]),
+                    float(row["angle"]),
+                    bool(row["fallback"]),
+                )
             except (json.JSONDecodeError, KeyError, TypeError):
                 continue  # a partial last line of an interrupted run
         if lines[-1].strip():
@@ -56,8 +61,8 @@ class PairLog:
         self.stream.flush()
 
     def add(self, rows: list[Row], files: list[str]) -> None:
-        """Log finished rows ``(i, j, distance, unaligned, angle, ...)`` of the batch over ``files``."""
-        for i, j, distance, unaligned, angle, *_ in rows:
+        """Log finished rows ``(i, j, distance, unaligned, angle, fallback, ...)`` of the batch over ``files``."""
+        for i, j, distance, unaligned, angle, fallback, *_ in rows:
             self._write(
                 {
                     "i": i,
@@ -67,6 +72,7 @@ class PairLog:
                     "distance": distance,
                     "unaligned": unaligned,
                     "angle": angle,
+                    "fallback": fallback,
                 }
             )
 
