@@ -8,6 +8,10 @@ every frame of each, so each is exactly its piecewise-geodesic self between node
 right-trivialized SRVs on that (non-uniform) grid. The warp is found on the analysis curves; the blend acts on the
 raw motions, so it keeps the capture's detail.
 
+With a free heading (the default metric's), the second motion is first turned about the up axis by the angle
+the comparison found and shifted along the floor so that both bodies start at one place (registration): a blend of
+a walk north with a walk east then walks north, rather than averaging where each was captured going.
+
 The fraction s is a float, or varies over the blend's time line (a transition from c0 into c1).
 
 Timing rule (a design choice, as in registration-curve blending): the timing is interpolated too. The pose at path
@@ -21,13 +25,15 @@ Public names: blend, blend_series, BlendPlan, plan_blend, BLEND_METRIC.
 """
 
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from . import so3
 from .bvh import as_motion
 from .comparison import compare_srvs, prepare_pair
+from .configuration import body_root
 from .elastic import Warp
 from .errors import ArgumentError, MotionDataError
 from .manifold import Curve, ProductSpace
@@ -98,15 +104,35 @@ def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.nd
     return velocity * scale[:, None]
 
 
+def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedMotion:
+    """b turned about the up axis by ``angle`` (radians, the free heading's) and shifted along the floor so that
+    the joints carrying both bodies start at one place (as registration curves align coordinate frames); b's
+    analysis curve and SRV are kept (they are what found the angle). Unchanged when b's root cannot be moved."""
+    motion, up = b.motion, a.configuration.up
+    skeleton = motion.skeleton
+    root = int(np.flatnonzero(skeleton.parents < 0)[0])
+    if root not in skeleton.position_joints or root not in skeleton.rotation_joints:
+        return b
+    turn = so3.axis_rotation("XYZ"[up], np.array(angle))
+    carrier = body_root(a.motion)[-1]
+    gap = a.motion.world_transforms()[0][0, carrier] - turn @ motion.world_transforms()[0][0, carrier]
+    gap[up] = 0.0
+    moved = motion.moved(turn, gap)
+    return replace(b, motion=moved, raw=b.configuration.curve(moved))
+
+
 def plan_blend(first: Motion, second: Motion, metric: Metric | None = None) -> BlendPlan:
     """Prepare blends of ``first`` and ``second``: the optimal warp of the second onto the first (found on their
     analysis curves), and both raw curves and their SRVs on the warp path's lambda grid."""
     a, b = prepare_pair(first, second, metric or BLEND_METRIC)
     configuration = a.configuration
     space, diagonal = configuration.space, configuration.diagonal
-    warp = compare_srvs(
+    comparison = compare_srvs(
         a.q, b.q, diagonal, configuration.metric, heading=configuration.heading, anchors=(a.anchors, b.anchors)
-    ).forward.warp
+    )
+    warp = comparison.forward.warp
+    if configuration.metric.heading == "free":
+        b = _registered(a, b, comparison.angle)
     theta, phi = path_nodes(warp, first.frame_count, second.frame_count)
     lengths = np.diff(theta) + np.diff(phi)
     on_path = (
@@ -208,9 +234,17 @@ def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_ti
     shown = np.maximum.accumulate(times) + 1e-12 * lam
     position = np.interp(np.linspace(shown[0], shown[-1], count), shown, np.arange(len(shown), dtype=float))
     curve = space.sample(curve, position)
-    theta = np.interp(position, np.arange(len(plan.theta), dtype=float), plan.theta)
+    node_index = np.arange(len(plan.theta), dtype=float)
+    theta = np.interp(position, node_index, plan.theta) * (first.frame_count - 1)
+    phi = np.interp(position, node_index, plan.phi) * (plan.second.motion.frame_count - 1)
+    # what the curve may not fix (a bone's twist, for directions): the geodesic between both motions' rotations
+    twists = so3.geodesic(
+        first.sample(theta).rotations(),
+        plan.second.motion.sample(phi).rotations(),
+        np.interp(position, node_index, nodes)[:, None],
+    )
     return configuration.to_motion(
-        curve, first, frame_time=step, reference_frames=np.rint(theta * (first.frame_count - 1))
+        curve, first, frame_time=step, reference_frames=np.rint(theta), reference_rotations=twists
     )
 
 

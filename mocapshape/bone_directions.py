@@ -18,13 +18,17 @@ body heights) is an R^3 factor weighing ``metric.translation_weight``.
 Heading: a rotation of the whole motion about the up axis turns every bone direction and the root path, so all
 factors turn with it (distances are unchanged when both motions turn; the free heading removes it between two).
 
-Public names: DirectionConfiguration, direction_configuration, bones.
+Back to BVH (blending and closing on directions): :func:`rotations_from` turns direction curves into joint
+rotations, keeping the template's offsets and taking each joint's twist about its bone from reference rotations.
+
+Public names: DirectionConfiguration, direction_configuration, bones, rotations_from.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import so3
 from .configuration import Configuration, body_root, factor_weights
 from .manifold import Curve, Directions, Euclidean, ProductSpace
 from .metric import Metric
@@ -68,6 +72,122 @@ class DirectionConfiguration(Configuration):
     def anchors(self, curve: Curve) -> np.ndarray:
         """Each bone's mean direction over the frames, shape (bones, 3)."""
         return curve.points[1].mean(axis=0)
+
+    def to_motion(
+        self,
+        curve: Curve,
+        template: Motion,
+        *,
+        frame_time: float | None = None,
+        reference_frames: np.ndarray | None = None,
+        reference_rotations: np.ndarray | None = None,
+    ) -> Motion:
+        """A motion of ``template``'s skeleton whose bones point along ``curve`` (see :func:`rotations_from`).
+
+        ``reference_rotations`` (frames, rotation joints, 3, 3) give each joint's twist about its bone (default:
+        the template's rotations at ``reference_frames``, else at evenly spaced fractional frames).
+        """
+        frames = curve.frame_count
+        if reference_frames is None:
+            reference_frames = np.rint(np.linspace(0, template.frame_count - 1, frames))
+        if reference_rotations is None:
+            reference_rotations = template.rotations()[np.asarray(reference_frames, dtype=np.int64)]
+        positions, rotations = rotations_from(
+            self, curve, template, reference_rotations, np.asarray(reference_frames, dtype=np.int64)
+        )
+        return template.with_pose(positions, rotations, frame_time=frame_time, reference_frames=reference_frames)
+
+
+def _kabsch(targets: np.ndarray, rests: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Rotations (frames, 3, 3) W minimizing ``sum_c weights_c |W rests_c - targets_c|^2`` (Wahba's problem), with
+    targets (frames, c, 3) and rests (frames, c, 3) unit vectors: W = U diag(1, 1, det) V^T from the SVD of
+    ``sum_c w_c targets_c rests_c^T``."""
+    correlation = np.einsum("c,fci,fcj->fij", weights, targets, rests)
+    u, _, vt = np.linalg.svd(correlation)
+    sign = np.sign(np.linalg.det(u @ vt))
+    u[:, :, 2] *= np.where(sign == 0, 1.0, sign)[:, None]
+    return u @ vt
+
+
+def _spans_a_plane(directions: np.ndarray, tolerance: float = 1e-2) -> bool:
+    """Whether unit vectors (c, 3) are not all along one line (some pair's cross product exceeds ``tolerance``,
+    about 0.6 degrees), so that they fix a rotation."""
+    cross = np.cross(directions[:, None], directions[None, :])
+    return bool(np.linalg.norm(cross, axis=-1).max(initial=0.0) > tolerance)
+
+
+def rotations_from(
+    configuration: "DirectionConfiguration",
+    curve: Curve,
+    template: Motion,
+    reference_rotations: np.ndarray,
+    reference_frames: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (frames, P, 3) and local rotations (frames, J, 3, 3) of ``template``'s skeleton for a curve of
+    root path and bone directions.
+
+    Joints are visited from the root down (depth-first order), each knowing its parent's new world rotation W_p and
+    taking its reference local rotation R (``reference_rotations``, for the twist):
+
+    - a joint with bones (children with a bone to them) in more than one direction takes the world rotation that
+      best maps its bones' rest directions onto the new ones (Wahba's problem, by Kabsch's SVD, weighted by bone
+      length);
+    - a joint with one bone (or bones along one line, as when several children start at one point) takes
+      ``S W_p R``, S the minimal swing turning ``W_p R`` 's bone (the longest) onto the new direction, so the
+      twist about the bone is the reference's (swing-twist);
+    - a joint with no bone, or a reference node (a root that never turns), keeps ``W_p R``.
+
+    Offsets are the template's: the bone lengths are kept exactly. The joint carrying the body is placed at the
+    root path (in the template's body heights); other position channels are the template's at
+    ``reference_frames``.
+    """
+    skeleton = template.skeleton
+    frames = curve.frame_count
+    rotation_slot = {int(j): k for k, j in enumerate(skeleton.rotation_joints)}
+    local_offsets = _local_offsets(template)[reference_frames]  # (frames, points, 3)
+    directions = curve.points[1]
+    by_start: dict[int, list[int]] = {}
+    for k, (start, _) in enumerate(configuration.bones):
+        by_start.setdefault(int(start), []).append(k)
+    chain = set(body_root(template)[:-1])
+    template_world = template.world_transforms()[1][reference_frames]
+    world = np.empty((frames, skeleton.joint_count, 3, 3))
+    local = np.array(reference_rotations, dtype=float, copy=True)
+    for joint in range(skeleton.joint_count):
+        parent = skeleton.parents[joint]
+        parent_world = world[:, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (frames, 3, 3))
+        if joint in chain:
+            world[:, joint] = template_world[:, joint]
+            continue
+        slot = rotation_slot.get(joint)
+        candidate = parent_world @ local[:, slot] if slot is not None else parent_world
+        bones_here = by_start.get(joint, []) if slot is not None else []
+        ends = configuration.bones[bones_here, 1]
+        rests = local_offsets[:, ends]
+        lengths = np.linalg.norm(rests, axis=-1)
+        rests = rests / np.where(lengths > 0, lengths, 1.0)[..., None]
+        if len(bones_here) and _spans_a_plane(rests.mean(axis=0)):
+            world[:, joint] = _kabsch(directions[:, bones_here], rests, lengths.mean(axis=0))
+        elif len(bones_here):  # one bone, or bones along one line (children at one point): swing the longest
+            longest = int(np.argmax(lengths.mean(axis=0)))
+            current = np.einsum("fij,fj->fi", candidate, rests[:, longest])
+            target = directions[:, bones_here[longest]]
+            swing = so3.exp(Directions(1).log(current[:, None], target[:, None])[:, 0])
+            world[:, joint] = swing @ candidate
+        else:
+            world[:, joint] = candidate
+        if slot is not None:
+            local[:, slot] = np.swapaxes(parent_world, -1, -2) @ world[:, joint]
+    positions = template.positions()[reference_frames]
+    carrier = configuration.carrier
+    if carrier in set(skeleton.position_joints.tolist()):
+        parent = skeleton.parents[carrier]
+        target = curve.points[0][:, 0] * template.body_height()
+        if parent >= 0:  # a reference node above: express the path in its (fixed) frame
+            parent_position = template.world_transforms()[0][reference_frames, parent]
+            target = np.einsum("fji,fj->fi", world[:, parent], target - parent_position)
+        positions[:, list(skeleton.position_joints).index(carrier)] = target
+    return positions, local
 
 
 def _local_offsets(motion: Motion) -> np.ndarray:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import so3
 from .bvh import as_motion
 from .configuration import Configuration
 from .errors import ArgumentError, MotionDataError, NotConvergedError
@@ -88,6 +89,14 @@ def closure_error_and_gradient(
     along = np.einsum("nk,nk->n", u, step_gradient)
     gradient = (norms[:, None] * step_gradient + (diagonal * u) * (along / safe)[:, None]) / n
     return 0.5 * twice_phi, gradient
+
+
+def _closed_rotations(rotations: np.ndarray) -> np.ndarray:
+    """Rotations (frames, joints, 3, 3) ramped to end where they start: ``R_f exp(t_f log(R_last^T R_0))``,
+    t_f = f / (frames - 1); the twist references of a loop on bone directions."""
+    correction = so3.log(np.swapaxes(rotations[-1], -1, -2) @ rotations[0])
+    ramp = np.linspace(0.0, 1.0, len(rotations))[:, None, None]
+    return rotations @ so3.exp(ramp * correction)
 
 
 @dataclass(frozen=True)
@@ -229,9 +238,12 @@ def close(
         history.append(float(phi))
         iterations += 1
     curve = srv_inverse(u, start, space, diagonal)
+    twists = _closed_rotations(motion.rotations())
     if not keep_last:
-        curve = curve.frames(slice(0, -1))
-    closed_motion = configuration.to_motion(curve, motion, reference_frames=np.arange(curve.frame_count))
+        curve, twists = curve.frames(slice(0, -1)), twists[:-1]
+    closed_motion = configuration.to_motion(
+        curve, motion, reference_frames=np.arange(curve.frame_count), reference_rotations=twists
+    )
 
     def named(u):
         return {name: float(v) for name, v in zip(space.names, gaps(u))}

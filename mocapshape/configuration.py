@@ -92,9 +92,13 @@ class Configuration:
         *,
         frame_time: float | None = None,
         reference_frames: np.ndarray | None = None,
+        reference_rotations: np.ndarray | None = None,
     ) -> Motion:
         """A motion of ``template``'s skeleton that has ``curve`` (Euler angles in each joint's order, continuous;
-        with ``reference_frames``, each frame's triple nearest the template's at that frame)."""
+        with ``reference_frames``, each frame's triple nearest the template's at that frame).
+
+        ``reference_rotations`` (frames, rotation joints, 3, 3) give what the curve does not determine (a joint's
+        twist about its bone, for bone directions); default: the template's rotations at ``reference_frames``."""
         raise NotImplementedError
 
     def describe(self) -> dict[str, Any]:

@@ -44,9 +44,10 @@ class RotationConfiguration(Configuration):
         *,
         frame_time: float | None = None,
         reference_frames: np.ndarray | None = None,
+        reference_rotations: np.ndarray | None = None,
     ) -> Motion:
         """The template's skeleton with the curve's translations (scaled by the template's body height) and
-        rotations."""
+        rotations (``reference_rotations`` are not needed: the curve has every rotation)."""
         positions, rotations = curve.points
         return template.with_pose(
             positions * template.body_height(), rotations, frame_time=frame_time, reference_frames=reference_frames

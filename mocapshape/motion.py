@@ -160,6 +160,24 @@ class Motion:
             values[:, columns] = np.degrees(angles)
         return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)
 
+    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Motion":
+        """The whole motion moved rigidly in the world: ``x -> rotation @ x + translation`` (file units), applied
+        to the root joint's transform (its position and rotation channels). Raises :class:`MotionDataError` when
+        the root lacks position or rotation channels."""
+        skeleton = self.skeleton
+        root = int(np.flatnonzero(skeleton.parents < 0)[0])
+        if root not in skeleton.position_joints or root not in skeleton.rotation_joints:
+            raise MotionDataError(
+                f"{self.source or 'motion'}: the root {skeleton.joint_names[root]!r} needs position and rotation "
+                "channels to be moved"
+            )
+        positions, rotations = self.positions(), self.rotations()
+        p_slot = list(skeleton.position_joints).index(root)
+        r_slot = list(skeleton.rotation_joints).index(root)
+        positions[:, p_slot] = positions[:, p_slot] @ np.asarray(rotation).T + translation
+        rotations[:, r_slot] = np.asarray(rotation) @ rotations[:, r_slot]
+        return self.with_pose(positions, rotations, reference_frames=np.arange(self.frame_count))
+
     def sample(self, fractional_frames: np.ndarray, *, frame_time: float | None = None) -> "Motion":
         """The motion at fractional frame numbers (0..frames-1, clipped): rotations on the geodesics between
         frames (slerp), translations linear. Each new frame's Euler triples follow the nearest source frame's

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape import Metric, so3
+from mocapshape import Metric, distance, so3
 from mocapshape.blending import blend_series
 from mocapshape.bvh import read_bvh
 from mocapshape.closing import close, closure_error_and_gradient
@@ -47,10 +47,15 @@ def test_blend_weight_zero_reproduces_the_first_motion(walk_and_run):
 
 
 def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_and_run):
+    """s = 1 is the run, registered onto the walk: turned about the up axis by the free heading's angle (these two
+    clips go opposite ways) and moved to start where the walk starts."""
     walk, run_ = walk_and_run
     blended = blend_series(walk, run_, [1.0])[0]
     assert blended.frame_count == run_.frame_count  # its duration at the first motion's (equal) frame rate
-    reference = resampled_rotations(run_, blended.frame_count)
+    angle = distance(walk, run_, ROTATIONS).angle
+    assert abs(abs(np.degrees(angle)) - 180) < 10
+    turned = run_.moved(so3.axis_rotation("XYZ"[walk.up_axis()], np.array(angle)), np.zeros(3))
+    reference = resampled_rotations(turned, blended.frame_count)
     gaps = np.degrees(np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference, -1, -2)), axis=-1))
     assert np.mean(gaps) < 0.05 and np.max(gaps) < 0.5
 
@@ -59,7 +64,7 @@ def test_blend_weight_one_keeps_every_frame_of_a_faster_second_motion():
     """Walk onto hop: the warp runs up to several hop frames per walk frame; the subdivided grid loses none."""
     walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh").frames(1, None)
     hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh").frames(1, None)
-    blended = blend_series(walk, hop, [1.0])[0]
+    blended = blend_series(walk, hop, [1.0], Metric(geometry="rotations", heading="fixed"))[0]
     reference = resampled_rotations(hop, blended.frame_count)
     gaps = np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference, -1, -2)), axis=-1)
     assert np.percentile(gaps, 99) < 0.005 and np.median(gaps) < 1e-9

@@ -97,3 +97,13 @@ def test_blender_reads_close_output(tmp_path):
     out = tmp_path / "cartwheel_loop.bvh"
     run("close", shared("sfu_beeveeh/0007_Cartwheel001.bvh"), "-o", out, "--root", "closed")
     assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_blend_and_loop_on_bone_directions(tmp_path):
+    out = tmp_path / "dir_blend_{w}.bvh"
+    jog, cartwheel = shared("sfu_beeveeh/0005_Jogging001.bvh"), shared("sfu_beeveeh/0007_Cartwheel001.bvh")
+    run("blend", jog, cartwheel, "--geometry", "directions", "-w", "0.5", "-o", out)
+    assert_blender_agrees(tmp_path / "dir_blend_0.5.bvh", tmp_path)
+    out = tmp_path / "dir_loop.bvh"
+    run("close", shared("bandai1/dataset-1_walk_normal_001.bvh"), "--geometry", "directions", "-o", out)
+    assert_blender_agrees(out, tmp_path)
