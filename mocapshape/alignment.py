@@ -12,7 +12,11 @@ import numpy as np
 from .bvh import as_motion
 from .comparison import compare_srvs, prepare_pair
 from .configuration import Configuration
+from .contacts import detect_contacts
 from .elastic import Warp
+from .errors import MotionDataError
+from .footplant import Footplants, enforce_footplants
+from .landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from .metric import Metric
 from .motion import Motion
 from .output import REPORT_VERSION
@@ -37,6 +41,12 @@ class Alignment:
     reference, moving : Motion
         The inputs.
     configuration : Configuration
+    landmarks : tuple of Landmark
+        The frame pairs (reference, moving) the warp passes through.
+    residuals : tuple of float
+        Per landmark, the moving frame the warp shows at its reference frame minus its moving frame.
+    footplants : Footplants or None
+        What footplant enforcement did, when asked.
     """
 
     motion: Motion
@@ -47,6 +57,9 @@ class Alignment:
     reference: Motion
     moving: Motion
     configuration: Configuration
+    landmarks: tuple[Landmark, ...] = ()
+    residuals: tuple[float, ...] = ()
+    footplants: Footplants | None = None
 
     def report(self) -> dict[str, Any]:
         """JSON-ready description: the warp per reference frame and the distances before and after."""
@@ -60,14 +73,27 @@ class Alignment:
             "distance_before": self.before,
             "distance_after": self.after,
             "settings": self.configuration.describe(),
+            "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
+            "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
+            "footplants": self.footplants.report() if self.footplants is not None else None,
         }
 
 
-def align(reference: Motion | str | Path, moving: Motion | str | Path, metric: Metric | None = None) -> Alignment:
+def align(
+    reference: Motion | str | Path,
+    moving: Motion | str | Path,
+    metric: Metric | None = None,
+    *,
+    landmarks: LandmarkSpec = None,
+    footplants: bool = False,
+) -> Alignment:
     """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal elastic warp.
 
     ``reference`` and ``moving`` are Motions or BVH paths; ``metric`` (default ``Metric()``) says how the warp
-    is found. Returns an :class:`Alignment`: the retimed motion, the warp and the distance before and after.
+    is found. ``landmarks`` ("contacts", or (reference frame, moving frame) pairs) pin the warp
+    (:mod:`mocapshape.landmarks`). ``footplants`` holds the moving motion's planted feet still in the retimed
+    motion (:mod:`mocapshape.footplant`), its plants carried through the warp. Returns an :class:`Alignment`: the
+    retimed motion, the warp and the distance before and after.
 
     Examples
     --------
@@ -80,6 +106,8 @@ def align(reference: Motion | str | Path, moving: Motion | str | Path, metric: M
     reference, moving = as_motion(reference), as_motion(moving)
     first, second = prepare_pair(reference, moving, metric)
     configuration = first.configuration
+    frames = reference.frame_count, moving.frame_count
+    marks = resolve_landmarks(landmarks, reference, moving)
     comparison = compare_srvs(
         first.q,
         second.q,
@@ -88,12 +116,14 @@ def align(reference: Motion | str | Path, moving: Motion | str | Path, metric: M
         heading=configuration.heading,
         anchors=(first.anchors, second.anchors),
         both_directions=False,
+        landmarks=landmark_parameters(marks, *frames),
     )
     warp = comparison.forward.warp
     frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
     aligned = moving.sample(frames_of_moving, frame_time=reference.frame_time)
+    enforced = _retimed_footplants(aligned, moving, frames_of_moving) if footplants else None
     return Alignment(
-        aligned,
+        enforced.motion if enforced is not None else aligned,
         frames_of_moving,
         warp,
         comparison.unaligned,
@@ -101,4 +131,32 @@ def align(reference: Motion | str | Path, moving: Motion | str | Path, metric: M
         reference,
         moving,
         configuration,
+        tuple(marks),
+        tuple(residuals(warp, marks, *frames)),
+        enforced,
+    )
+
+
+def _retimed_footplants(aligned: Motion, moving: Motion, frames_of_moving: np.ndarray) -> Footplants | None:
+    """Footplants on ``aligned`` from ``moving``'s own plants and lifts, shown at ``frames_of_moving`` (None when
+    the skeleton has no feet)."""
+    try:
+        found = detect_contacts(moving)
+    except MotionDataError:
+        return None
+    nearest = np.clip(np.rint(frames_of_moving).astype(np.int64), 0, moving.frame_count - 1)
+    source = np.arange(moving.frame_count)
+    plants = []
+    for foot in found.feet:
+        shown = foot.planted[nearest]
+        plant = np.cumsum(np.diff(np.concatenate([[0], foot.planted.astype(np.int8)])) > 0)[nearest]
+        shown[1:] &= plant[1:] == plant[:-1]  # a warp that jumps from one plant to the next leaves a gap
+        plants.append(shown)
+    return enforce_footplants(
+        aligned,
+        plants,
+        floor=found.floor,
+        clearances=[foot.clearance for foot in found.feet],
+        lift=[np.interp(frames_of_moving, source, foot.lift) for foot in found.feet],
+        legs=found.legs,
     )

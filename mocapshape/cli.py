@@ -18,7 +18,6 @@ from rich.table import Table
 
 from .alignment import align as align_motions
 from .batch import Entry, collect_inputs, distance_matrix
-from .blending import blend_series
 from .bvh import read_bvh, write_bvh
 from .closing import ROOT_MODES
 from .closing import close as close_motion
@@ -113,6 +112,223 @@ def read_motion(path, strict: bool = False, frames=None):
     for note in notes:
         stderr.print(f"warning: {note}")
     return motion.frames(*frames) if frames else motion
+
+
+# --- contacts, landmarks, footplants, transitions in blend, align, close, distance (issue 11) ------------------------
+
+
+class TransitionWindow(click.ParamType):
+    """``START:LENGTH`` of a transition: seconds, or frames of the blend with an ``f`` suffix (``90f:30f``)."""
+
+    name = "START:LENGTH"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        parts = str(value).split(":")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            parsed = []
+            for part in parts:
+                part = part.strip().lower()
+                frames = part.endswith("f")
+                number = float(part[:-1] if frames else part)
+                if not math.isfinite(number):
+                    raise ValueError
+                parsed.append((number, frames))
+        except ValueError:
+            self.fail(f"{value!r} is not a transition like 1.5:0.5 (seconds) or 90f:30f (frames)", param, ctx)
+        if parsed[0][0] < 0 or parsed[1][0] <= 0:
+            self.fail(f"{value!r}: the start must be >= 0 and the length > 0", param, ctx)
+        return tuple(parsed)
+
+
+def landmarks_option(function):
+    return click.option(
+        "--landmarks",
+        "landmarks",
+        metavar="contacts|FILE",
+        help="Pin the warp through frame pairs: 'contacts' (both motions' footstrikes and toe-offs of each foot, "
+        "paired in order) or a JSON/CSV file of [first, second] file frames.",
+    )(function)
+
+
+def blend_footplant_options(function):
+    """Options of blend for landmarks, footplants, transitions and the report."""
+    options = [
+        landmarks_option,
+        click.option("--no-landmarks", is_flag=True, help="Do not pin the warp through the contacts."),
+        click.option("--no-footplants", is_flag=True, help="Plain SRV blend: do not hold planted feet."),
+        click.option(
+            "--transition",
+            type=TransitionWindow(),
+            help="Play FIRST, move into SECOND over this window of the blend (START:LENGTH in seconds, or frames "
+            "with an f suffix; smoothstep ease), then play SECOND; replaces --weight.",
+        ),
+        click.option(
+            "--weights-curve",
+            type=click.Path(dir_okay=False),
+            help="Blend fraction over the blend's time: JSON [[seconds, weight], ...] or CSV lines seconds,weight.",
+        ),
+        click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write the blend report (JSON)."),
+        click.option("--json", "as_json", is_flag=True, help="Print the blend report as JSON on stdout."),
+    ]
+    for option in reversed(options):
+        function = option(function)
+    return function
+
+
+def _transition_fractions(fractions, feet) -> tuple:
+    """The fractions to blend: the --weight values, or one transition (window or weight curve)."""
+    from .blending import read_weight_curve
+
+    chosen = [name for name in ("transition", "weights_curve") if feet[name]]
+    if len(chosen) > 1:
+        raise click.UsageError("choose one of --transition and --weights-curve")
+    if not chosen:
+        return tuple(fractions)
+    source = click.get_current_context().get_parameter_source("fractions")
+    if source is not None and source.name != "DEFAULT":
+        raise click.UsageError("--transition and --weights-curve replace --weight; give only one of them")
+    if feet["weights_curve"]:
+        return (read_weight_curve(feet["weights_curve"]),)
+    return (feet["transition"],)
+
+
+def _weight_name(weight) -> str:
+    return f"{weight:g}" if isinstance(weight, float) else "transition"
+
+
+def _read_with_offset(path, strict, frame_range):
+    """The motion of ``path`` (its frame range kept) and the file frame of its frame 0."""
+    motion = read_motion(path, strict)
+    if not frame_range:
+        return motion, 0
+    kept = motion.frames(*frame_range)
+    return kept, range(motion.frame_count)[slice(*frame_range)].start
+
+
+def _landmark_spec(value, offsets, default):
+    """The library's landmarks for a --landmarks value: 'contacts', a file of file frames (moved by ``offsets``,
+    the file frames of both motions' frame 0), or ``default`` when not given."""
+    from .landmarks import Landmark, read_landmarks
+
+    if value is None:
+        return default
+    if value.strip().lower() == "contacts":
+        return "contacts"
+    return [Landmark(mark.first - offsets[0], mark.second - offsets[1], mark.label) for mark in read_landmarks(value)]
+
+
+def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outputs, feet):
+    """The blends and their report (landmarks, foot quality of inputs and outputs, footplants)."""
+    from .blending import Transition, blend_report, blend_with_plan, plan_blend
+
+    spec = None if feet["no_landmarks"] else _landmark_spec(feet["landmarks"], offsets, "auto")
+    if feet["no_landmarks"] and feet["landmarks"]:
+        raise click.UsageError("choose one of --landmarks and --no-landmarks")
+    frame_time = 1 / fps if fps else motions[0].frame_time
+    plan = plan_blend(motions[0], motions[1], metric, landmarks=spec)
+    chosen = []
+    for fraction in fractions:
+        if isinstance(fraction, tuple):  # a transition window, frames converted with the blend's frame time
+            start, length = ((value * frame_time if frames else value) for value, frames in fraction)
+            fraction = Transition(start, length)
+        chosen.append(fraction)
+    results = [
+        blend_with_plan(
+            plan,
+            fraction,
+            frames=frame_count,
+            frame_time=1 / fps if fps else None,
+            footplants=not feet["no_footplants"],
+        )
+        for fraction in chosen
+    ]
+    report = blend_report(plan, results, outputs)
+    for mark in report["landmarks"]:  # file frames in the report
+        mark["first"] += offsets[0]
+        mark["second"] += offsets[1]
+    return [result.motion for result in results], report
+
+
+def _feet_summary(inputs, output) -> str:
+    """'; feet: sliding ...' for the stderr summary line ('' without feet)."""
+    if not output or not inputs.get("first") or not inputs.get("second"):
+        return ""
+    a, b = inputs["first"], inputs["second"]
+    return (
+        f"; feet sliding {output['sliding_percent_of_contact']:.0f} % of contact frames (inputs "
+        f"{a['sliding_percent_of_contact']:.0f} %, {b['sliding_percent_of_contact']:.0f} %), contact "
+        f"{output['contact_time_percent']:.0f} % (inputs {a['contact_time_percent']:.0f} %, "
+        f"{b['contact_time_percent']:.0f} %), penetration {output['penetration_max_percent_body_height']:.2f} % "
+        "of body height"
+    )
+
+
+def _blend_report_out(report, feet, outputs) -> None:
+    if feet["as_json"] and "-" in outputs:
+        raise click.UsageError("--json and -o - would both use stdout")
+    if feet["report_path"]:
+        atomic_write(feet["report_path"], json.dumps(report, indent=2) + "\n")
+    if feet["as_json"]:
+        click.echo(json.dumps(report, indent=2))
+
+
+def _loop_feet_summary(feet) -> str:
+    if not feet:
+        return ""
+    before, after = feet["input"], feet["output"]
+    return (
+        f"; feet sliding {before['sliding_percent_of_contact']:.0f} % -> {after['sliding_percent_of_contact']:.0f} % "
+        f"of contact frames, penetration {after['penetration_max_percent_body_height']:.2f} % of body height"
+    )
+
+
+def _distance_with_landmarks(
+    inputs, list_file, reference, no_align, as_json, as_csv, output, force, landmarks, options
+):
+    """``distance A B --landmarks ...``: the pair's distance with the warp pinned, and each landmark's residual."""
+    from .comparison import distance as pair_distance
+
+    if list_file or reference or len(inputs) != 2:
+        raise click.UsageError("--landmarks compares one pair: give exactly two BVH files")
+    if no_align:
+        raise click.UsageError("--landmarks pins the time warp; it cannot be used with --no-align")
+    if as_csv:
+        raise click.UsageError("--landmarks reports a pair: use --json or the table")
+    check_outputs([output], list(inputs), force=force)
+    (a, offset_a), (b, offset_b) = (_read_with_offset(path, options["strict"], options["frames"]) for path in inputs)
+    result = pair_distance(a, b, metric_from(options), landmarks=_landmark_spec(landmarks, (offset_a, offset_b), None))
+    report = {
+        "files": list(inputs),
+        "distance": result.distance,
+        "backward": result.backward,
+        "unaligned": result.unaligned,
+        "heading_angle_degrees": math.degrees(result.angle),
+        "settings": result.configuration.describe(),
+        "landmarks": [
+            {**mark.to_dict(residual), "first": mark.first + offset_a, "second": mark.second + offset_b}
+            for mark, residual in zip(result.landmarks, result.residuals)
+        ],
+        "landmark_units": "file frames of the first and second file; residual in frames of the second",
+        "per_joint": result.per_joint,
+    }
+    if as_json or output:
+        atomic_write(output or "-", json.dumps(report, indent=2) + "\n")
+        return
+    click.echo(
+        f"elastic distance {result.distance:.4f} through {len(result.landmarks)} landmarks "
+        f"(unaligned {result.unaligned:.4f}); largest residual "
+        f"{max((abs(r) for r in result.residuals), default=0.0):.3g} frames"
+    )
+    table = Table(title="landmarks (file frames)", title_justify="left")
+    for column in ("label", "first", "second", "residual"):
+        table.add_column(column, justify="left" if column == "label" else "right")
+    for mark in report["landmarks"]:
+        table.add_row(mark["label"], f"{mark['first']:g}", f"{mark['second']:g}", f"{mark['residual_frames']:.3g}")
+    Console(highlight=False).print(table)
 
 
 @click.group(cls=_Group, epilog=EXIT_CODES_HELP)
@@ -308,7 +524,9 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @plot_option
 @force_option
 @analysis_options
+@landmarks_option
 def distance(
+    landmarks,
     inputs,
     list_file,
     reference,
@@ -342,6 +560,11 @@ def distance(
         raise click.UsageError("--resume needs --jsonl FILE")
     if scheduler and dask:
         raise click.UsageError("choose one of --scheduler and --dask")
+    if landmarks:
+        _distance_with_landmarks(
+            inputs, list_file, reference, no_align, as_json, as_csv, output, force, landmarks, options
+        )
+        return
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
@@ -486,14 +709,22 @@ def _short(path) -> str:
 @force_option
 @plot_option
 @analysis_options
-def align(reference, moving, output, warp_path, as_json, force, plot_path, **options):
+@landmarks_option
+@click.option("--footplants", is_flag=True, help="Hold MOVING's planted feet still in the retimed motion.")
+def align(reference, moving, output, warp_path, as_json, force, plot_path, landmarks, footplants, **options):
     """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
     check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
-    first = read_motion(reference, options["strict"], options["frames"])
-    second = read_motion(moving, options["strict"], options["frames"])
-    alignment = align_motions(first, second, metric_from(options))
+    first, first_offset = _read_with_offset(reference, options["strict"], options["frames"])
+    second, second_offset = _read_with_offset(moving, options["strict"], options["frames"])
+    alignment = align_motions(
+        first,
+        second,
+        metric_from(options),
+        landmarks=_landmark_spec(landmarks, (first_offset, second_offset), None),
+        footplants=footplants,
+    )
     write_bvh(alignment.motion, output)
     _finish(
         alignment.report(),
@@ -565,35 +796,53 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
     "it must contain {w}).",
 )
+@blend_footplant_options
 def blend(
-    first, second, fractions, output, no_align, geometry, frame_count, fps, frame_range, strict, force, plot_path
+    first,
+    second,
+    fractions,
+    output,
+    no_align,
+    geometry,
+    frame_count,
+    fps,
+    frame_range,
+    strict,
+    force,
+    plot_path,
+    **feet,
 ):
-    """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
+    """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first).
+
+    By default the warp passes through both motions' contact events (footstrikes and toe-offs of each foot,
+    paired in order) when both show some, and planted feet are held still and on the floor afterwards.
+    """
+    fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
     if len(fractions) > 1 and "{w}" not in output:
         raise click.UsageError("with several --weight values, -o must contain {w}, e.g. blend_{w}.bvh")
     if plot_path and len(fractions) > 1 and "{w}" not in plot_path:
         raise click.UsageError("with several --weight values, --plot must contain {w}")
-    outputs = [output.replace("{w}", f"{w:g}") for w in fractions]
-    plots = [plot_path.replace("{w}", f"{w:g}") for w in fractions] if plot_path else []
-    check_outputs(outputs + plots, [first, second], force=force)
-    motions = [read_motion(path, strict, frame_range) for path in (first, second)]
-    results = blend_series(
-        *motions,
-        fractions,
-        Metric(geometry=geometry, align=not no_align),
-        frames=frame_count,
-        frame_time=1 / fps if fps else None,
+    outputs = [output.replace("{w}", _weight_name(w)) for w in fractions]
+    plots = [plot_path.replace("{w}", _weight_name(w)) for w in fractions] if plot_path else []
+    check_outputs(outputs + plots + [feet["report_path"]], [first, second], force=force)
+    motions, offsets = zip(*(_read_with_offset(path, strict, frame_range) for path in (first, second)))
+    results, report = _blend_with_feet(
+        motions, offsets, fractions, Metric(geometry=geometry, align=not no_align), frame_count, fps, outputs, feet
     )
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
             from .plots import plot_blend
 
-            plot_blend(motion, *motions, plots[k], fraction=w)
+            plot_blend(motion, *motions, plots[k], fraction=w if isinstance(w, float) else None)
         if path != "-":
-            stderr.print(f"wrote {path}: weight {w:g}, {motion.frame_count} frames at {motion.fps:.6g} fps")
+            stderr.print(
+                f"wrote {path}: weight {_weight_name(w)}, {motion.frame_count} frames at {motion.fps:.6g} fps"
+                + _feet_summary(report["inputs"], report["blends"][k]["feet"])
+            )
+    _blend_report_out(report, feet, outputs)
 
 
 @cli.command(name="close", epilog=EXIT_CODES_HELP)
@@ -640,6 +889,7 @@ def blend(
 @strict_option
 @force_option
 @plot_option
+@click.option("--no-footplants", is_flag=True, help="Leave the loop as the flow made it: do not hold planted feet.")
 def close_command(
     source,
     output,
@@ -655,6 +905,7 @@ def close_command(
     strict,
     force,
     plot_path,
+    no_footplants,
 ):
     """Close SOURCE into a seamless loop: gradient flow of its SRV onto the closed curves."""
     if as_json and output == "-":
@@ -670,6 +921,7 @@ def close_command(
             tolerance=tolerance,
             max_iterations=max_iterations,
             keep_last=keep_last,
+            footplants=not no_footplants,
         )
     except NotConvergedError as error:
         result = error.result
@@ -683,7 +935,8 @@ def close_command(
         as_json,
         f"closed {source} in {result.iterations} iterations: largest joint gap "
         f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
-        f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames",
+        f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames"
+        + _loop_feet_summary(report.get("feet")),
     )
     if not result.converged:
         raise _Failure(
@@ -736,17 +989,86 @@ class Size(click.ParamType):
 )
 @strict_option
 @force_option
-def render(source, output, others, frame_range, fps, size, strict, force):
-    """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics."""
+@click.option(
+    "--camera",
+    type=click.Choice(["auto", "follow", "fixed"]),
+    default="auto",
+    show_default=True,
+    help="follow: move the view along the floor with the body; fixed: one view of the whole motion; auto: follow "
+    "when the body travels more than 3 body heights.",
+)
+@click.option("--no-contacts", is_flag=True, help="Do not mark planted feet.")
+def render(source, output, others, frame_range, fps, size, strict, force, camera, no_contacts):
+    """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics; planted feet are drawn in
+    orange with a mark on the floor."""
     from .render import render_motions
 
     paths = [source, *others]
     check_outputs([output], paths, force=force)
     motions = [read_motion(path, strict) for path in paths]
     result = render_motions(
-        motions, output, labels=[_short(p) for p in paths], frame_range=frame_range, fps=fps, size=size
+        motions,
+        output,
+        labels=[_short(p) for p in paths],
+        frame_range=frame_range,
+        fps=fps,
+        size=size,
+        camera=camera,
+        contacts=not no_contacts,
     )
     stderr.print(f"wrote {output}: {result.frames} frames at {result.fps:.4g} fps")
+
+
+# --- contacts (issue 11) -------------------------------------------------------------------------------------------
+
+
+@cli.command(name="contacts", epilog=EXIT_CODES_HELP)
+@click.argument("source", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print the contacts as JSON.")
+@click.option("--csv", "as_csv", is_flag=True, help="Print one row per frame: 1/0 contact of each foot, airborne.")
+@click.option("-o", "--output", help="Write the JSON or CSV here instead of stdout.")
+@click.option("--frames", "--range", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
+@strict_option
+@force_option
+@plot_option
+def contacts_command(source, as_json, as_csv, output, frame_range, strict, force, plot_path):
+    """Foot contacts of SOURCE: intervals, footstrikes, toe-offs and the floor, per foot.
+
+    Frames are 0-based file frames; intervals are START:STOP with STOP exclusive. The rule (heights and speeds in
+    body heights, hysteresis, minimum duration) is described in the README.
+    """
+    from .contacts import detect_contacts
+
+    if as_json and as_csv:
+        raise click.UsageError("choose one of --json and --csv")
+    check_outputs([output, plot_path], [source], force=force)
+    motion = read_motion(source, strict, frame_range)
+    found = detect_contacts(motion)
+    first = (frame_range[0] or 0) if frame_range else 0
+    first = first if first >= 0 else first + read_bvh(source).frame_count
+    if plot_path:
+        from .plots import plot_contacts
+
+        plot_contacts(found, plot_path, first_frame=first)
+    if output and not (as_json or as_csv):
+        as_csv = output.lower().endswith(".csv")
+        as_json = not as_csv
+    if as_json or as_csv:
+        text = found.to_csv(first) if as_csv else json.dumps(found.to_dict(first), indent=2) + "\n"
+        atomic_write(output or "-", text)
+        return
+    report = found.to_dict(first)
+    click.echo(
+        f"{source}: floor at {report['floor']:.6g} ({'XYZ'[found.up]} up), body height {report['body_height']:.6g}, "
+        f"{report['frames']} frames from file frame {first}"
+    )
+    for foot in report["feet"]:
+        spans = ", ".join(f"{a}:{b}" for a, b in foot["intervals"]) or "none"
+        click.echo(
+            f"  {foot['side']} ({foot['joints']['ankle']}): in contact {100 * foot['contact_fraction']:.0f} % of the "
+            f"frames; contacts {spans}; footstrikes {foot['footstrikes']}; toe-offs {foot['toe_offs']}"
+        )
+    click.echo("  airborne: " + (", ".join(f"{a}:{b}" for a, b in report["airborne"]) or "never"))
 
 
 def main():

@@ -7,6 +7,12 @@ error is ``phi(u) = 1/2 |log r(u)|^2`` over the closed factors, with the inner p
 product of the later factors, which is exact for the discrete curve. Steps: ``2 phi / <grad phi, grad>`` (exact
 for a linear isotropic residual; the minimum is 0), halved until Armijo's condition holds.
 
+Footplants (``footplants=True``, the default): after closing, the input's planted feet are held still in the loop
+and its feet put back at the input's heights and pitches (:mod:`mocapshape.footplant`; the flow that closes the
+rotations and the root's height lets feet float, sink and tilt). Near the seam (``SEAM_SECONDS`` at each end) the
+closed motion is no longer the input, whose two ends need not be in one gait phase, so there every correction fades
+to nothing: the seam is the closed curve's own, and the loop has no foot pop when it repeats.
+
 What is closed (``root``): every joint rotation always, and for joints with position channels:
 ``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
 ``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
@@ -24,7 +30,10 @@ import numpy as np
 from . import so3
 from .bvh import as_motion
 from .configuration import Configuration
+from .contacts import detect_contacts
 from .errors import ArgumentError, MotionDataError, NotConvergedError
+from .footplant import Footplants, enforce_footplants
+from .footskate import measure_feet
 from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
@@ -99,6 +108,32 @@ def _closed_rotations(rotations: np.ndarray) -> np.ndarray:
     return rotations @ so3.exp(ramp * correction)
 
 
+SEAM_SECONDS = 0.35  # near the seam, a loop's feet pass from the input's targets to none
+
+
+def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
+    """Footplants on ``loop`` from ``source``'s plants, foot heights and pitches, applied fully inside the clip and
+    not at all at its two ends (see the module docstring); None when the skeleton has no feet."""
+    try:
+        found = detect_contacts(source)
+    except MotionDataError:
+        return None
+    frames = loop.frame_count
+    index = np.arange(frames)
+    x = np.clip(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS, 0.0, 1.0)
+    return enforce_footplants(
+        loop,
+        [foot.planted[:frames] for foot in found.feet],
+        floor=found.floor,
+        clearances=[foot.clearance for foot in found.feet],
+        lift=[foot.lift[:frames] for foot in found.feet],
+        pitch=[foot.pitch[:frames] for foot in found.feet],
+        target_weight=x * x * (3 - 2 * x),
+        legs=found.legs,
+        free_ends=True,
+    )
+
+
 @dataclass(frozen=True)
 class Closure:
     """The closed motion and how the flow went (:func:`close`).
@@ -114,6 +149,10 @@ class Closure:
         ``||u - q0|| / ||q0||``: how far the SRV moved.
     phi_history : list of float
         The closure error phi after each iteration (the first is the input's).
+    footplants : Footplants or None
+        What footplant enforcement did (None when off, or when the skeleton has no feet).
+    source : Motion or None
+        The input motion (for the report's foot measurements).
     """
 
     motion: Motion
@@ -123,6 +162,8 @@ class Closure:
     errors_after: dict[str, float]
     relative_change: float
     phi_history: list[float]
+    footplants: Footplants | None = None
+    source: Motion | None = None
 
     def report(self) -> dict[str, Any]:
         """JSON-ready summary of the closing."""
@@ -136,7 +177,20 @@ class Closure:
             "closure_error_after": self.errors_after,
             "phi_history": self.phi_history,
             "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
+            "footplants": self.footplants.report() if self.footplants is not None else None,
+            "feet": self.feet(),
         }
+
+    def feet(self) -> dict[str, Any] | None:
+        """Foot-skate, penetration and contact time of the input and of the loop (against the input's floor);
+        None without an input or without feet."""
+        if self.source is None:
+            return None
+        try:
+            before = measure_feet(self.source)
+            return {"input": before.to_dict(), "output": measure_feet(self.motion, before.floor).to_dict()}
+        except MotionDataError:
+            return None
 
 
 def close(
@@ -148,6 +202,7 @@ def close(
     tolerance: float = 1e-7,
     max_iterations: int = 2000,
     keep_last: bool = False,
+    footplants: bool = True,
 ) -> Closure:
     """Close ``motion`` into a loop by gradient flow on its SRV.
 
@@ -168,6 +223,9 @@ def close(
     keep_last : bool
         Keep the last frame (equal to the first on closed factors); by default it is dropped, so that playing the
         frames in a loop repeats no pose.
+    footplants : bool
+        Hold the input's planted feet still in the loop (see the module docstring); False leaves the closed curve
+        as the flow made it.
 
     Returns
     -------
@@ -244,13 +302,16 @@ def close(
     closed_motion = configuration.to_motion(
         curve, motion, reference_frames=np.arange(curve.frame_count), reference_rotations=twists
     )
+    enforced = _loop_footplants(closed_motion, motion) if footplants else None
+    if enforced is not None:
+        closed_motion = enforced.motion
 
     def named(u):
         return {name: float(v) for name, v in zip(space.names, gaps(u))}
 
     moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
     change = float(moved / max(float(size), 1e-300))
-    result = Closure(closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history)
+    result = Closure(closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion)
     if not result.converged:
         raise NotConvergedError(
             f"{motion.source}: closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations", result

@@ -8,7 +8,8 @@ the two agree (the DP's steps and costs are symmetric), so the distance is the f
 Public names: Comparison, compare_srvs, PairResult, pair_result, distance, check_same_skeleton, prepare_pair.
 """
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,9 +17,10 @@ import numpy as np
 
 from .bvh import as_motion
 from .configuration import Configuration
-from .elastic import ElasticResult, Warp, elastic_distance, warp_cost, warp_pieces
-from .errors import SkeletonMismatchError
+from .elastic import ElasticResult, Warp, elastic_distance, pinned, warp_cost, warp_pieces
+from .errors import ArgumentError, SkeletonMismatchError
 from .heading import Heading, anchor_angle, best_angle, rotate
+from .landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from .metric import Metric
 from .motion import Motion
 from .prepared import PreparedMotion, configuration_for, prepare
@@ -52,6 +54,7 @@ def compare_srvs(
     heading: Heading | None = None,
     anchors: tuple[np.ndarray, np.ndarray] | None = None,
     both_directions: bool = False,
+    landmarks: Sequence[tuple[float, float]] | None = None,
 ) -> Comparison:
     """Elastic distances (both warp directions) and the parametrized distance d_P between two SRVs.
 
@@ -71,6 +74,11 @@ def compare_srvs(
     both_directions : bool
         Also warp a onto b (a check of symmetry; the full DP is symmetric exactly, the coarse-to-fine one to its
         refinement's precision).
+    landmarks : sequence of (float, float), optional
+        Parameters (t_a, t_b) in [0, 1] the forward warp must pass through, ``phi(t_a) = t_b`` (the backward warp
+        through the swapped pairs): the DP is pinned at the nearest grid points, then each piece between pins is
+        mapped affinely onto the exact landmarks (:func:`~mocapshape.elastic.pinned`), so the warp passes through
+        them exactly; the distance is that warp's, evaluated exactly. Needs ``metric.align``.
     """
     heading = heading if heading is not None else Heading(np.zeros(q_a.shape[1] // 3, bool), 1)
     free = metric.heading == "free" and bool(np.any(heading.factors))
@@ -78,12 +86,18 @@ def compare_srvs(
     angle = best_angle(q_a, q_b, diagonal, Warp.identity(), heading, pieces=identity_pieces) if free else 0.0
     identity = warp_cost(q_a, rotate(q_b, heading, angle), diagonal, Warp.identity(), pieces=identity_pieces)
     unaligned = float(np.sqrt(max(identity.sum(), 0.0)))
+    marks = sorted((float(a), float(b)) for a, b in landmarks) if landmarks else None
     if not metric.align:
+        if marks:
+            raise ArgumentError("landmarks pin the time warp: they need elastic alignment (align=True)")
         result = ElasticResult(unaligned, Warp.identity(), identity)
         return Comparison(result, result if both_directions else None, unaligned, angle)
 
-    def solve(q0: np.ndarray, q1: np.ndarray, known: np.ndarray | None) -> ElasticResult:
-        return elastic_distance(
+    def solve(q0: np.ndarray, q1: np.ndarray, known: np.ndarray | None, swapped: bool = False) -> ElasticResult:
+        exact = [(b, a) for a, b in marks] if marks and swapped else marks
+        n0, n1 = len(q0) - 1, len(q1) - 1
+        grid = [(round(a * n0), round(b * n1)) for a, b in exact] if exact else None
+        result = elastic_distance(
             q0,
             q1,
             diagonal,
@@ -91,29 +105,36 @@ def compare_srvs(
             coarse_to_fine=metric.coarse_to_fine,
             band=metric.band,
             identity_cost=known,
+            landmarks=grid,
         )
+        if not exact or not grid:
+            return result
+        warp = pinned(result.warp, [(i / n0, j / n1) for i, j in grid], exact)
+        cost = warp_cost(q0, q1, diagonal, warp)
+        return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), warp, cost, result.refinements)
 
-    def fit(q0: np.ndarray, q1: np.ndarray, start: float) -> tuple[ElasticResult, float]:
+    def fit(q0: np.ndarray, q1: np.ndarray, start: float, swapped: bool = False) -> tuple[ElasticResult, float]:
         """The DP at the starting angle, then the best angle for its warp (which can only lower the cost; more
-        alternations were measured not to change any 1-NN result); never worse than d_P at its own angle."""
-        result = solve(q0, rotate(q1, heading, start), identity_at_start)
+        alternations were measured not to change any 1-NN result); never worse than d_P at its own angle (unless
+        landmarks pin the warp)."""
+        result = solve(q0, rotate(q1, heading, start), identity_at_start, swapped)
         pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
         turn = best_angle(q0, q1, diagonal, result.warp, heading, pieces=pieces)
         cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, result.warp, pieces=pieces)
         if cost.sum() > result.per_coordinate.sum():
             cost, turn = result.per_coordinate, start
-        if identity.sum() < cost.sum():
+        if identity.sum() < cost.sum() and not marks:
             return ElasticResult(unaligned, Warp.identity(), identity, result.refinements, True), angle
         return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements), turn
 
     if not free:
         forward = solve(q_a, q_b, identity)
-        backward = solve(q_b, q_a, identity) if both_directions else None
+        backward = solve(q_b, q_a, identity, swapped=True) if both_directions else None
         return Comparison(forward, backward, unaligned)
     start = anchor_angle(*anchors, heading.up) if anchors is not None else angle
     identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, in fit
     forward, turn = fit(q_a, q_b, start)
-    backward = fit(q_b, q_a, -turn)[0] if both_directions else None
+    backward = fit(q_b, q_a, -turn, swapped=True)[0] if both_directions else None
     return Comparison(forward, backward, unaligned, turn)
 
 
@@ -155,6 +176,10 @@ class PairResult:
         With a free heading, the rotation (radians, about the up axis) that turns b onto a; 0 otherwise.
     fallback : bool
         The identity warp was cheaper than every grid path (see :class:`~mocapshape.elastic.ElasticResult`).
+    landmarks : tuple of Landmark
+        The frame pairs the warp was pinned through (:mod:`mocapshape.landmarks`).
+    residuals : tuple of float
+        Per landmark, where the forward warp sends its frame of a, minus its frame of b, in frames of b.
     """
 
     distance: float
@@ -166,6 +191,8 @@ class PairResult:
     configuration: Configuration
     angle: float = 0.0
     fallback: bool = False
+    landmarks: tuple[Landmark, ...] = ()
+    residuals: tuple[float, ...] = ()
 
     @property
     def per_joint(self) -> list[dict[str, Any]]:
@@ -196,7 +223,9 @@ def pair_result(
     )
 
 
-def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | None = None) -> PairResult:
+def distance(
+    a: Motion | str | Path, b: Motion | str | Path, metric: Metric | None = None, *, landmarks: LandmarkSpec = None
+) -> PairResult:
     """The elastic (reparametrization-invariant) distance between two motions of one skeleton.
 
     Parameters
@@ -205,6 +234,9 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
         Motions, or BVH files to read.
     metric : Metric, optional
         How to compare (default ``Metric()``: bone directions, 6 Hz analysis curve at 30 Hz, elastic alignment).
+    landmarks : "contacts", sequence of (frame of a, frame of b), or None
+        Frame pairs the warp must map onto each other (:mod:`mocapshape.landmarks`); "contacts" pairs both
+        motions' footstrikes. The distance is then the least over the warps through them.
 
     Returns
     -------
@@ -223,6 +255,8 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
     """
     first, second = prepare_pair(as_motion(a), as_motion(b), metric)
     configuration = first.configuration
+    frames = first.motion.frame_count, second.motion.frame_count
+    marks = resolve_landmarks(landmarks, first.motion, second.motion)
     comparison = compare_srvs(
         first.q,
         second.q,
@@ -231,6 +265,10 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
         heading=configuration.heading,
         anchors=(first.anchors, second.anchors),
         both_directions=True,
+        landmarks=landmark_parameters(marks, *frames),
     )
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
-    return pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)
+    result = pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)
+    if not marks:
+        return result
+    return replace(result, landmarks=tuple(marks), residuals=tuple(residuals(result.warp, marks, *frames)))

@@ -29,7 +29,7 @@ band is the whole table). Landmarks (pairs of grid points the warp must pass thr
 independent pieces.
 
 Public names: Warp, ElasticResult, slopes, elastic_distance, warp_cost, warp_distance, parametrized_distance,
-warp_pieces, turning_sums, interpolate, FULL_TABLE_CELLS.
+warp_pieces, turning_sums, interpolate, pinned, FULL_TABLE_CELLS.
 """
 
 from dataclasses import dataclass
@@ -479,6 +479,45 @@ def elastic_distance(
         if identity_cost.sum() < per_coordinate.sum():
             found, per_coordinate, fallback = Warp.identity(), identity_cost, True
     return ElasticResult(float(np.sqrt(max(per_coordinate.sum(), 0.0))), found, per_coordinate, refinements, fallback)
+
+
+def pinned(warp: Warp, grid: list[tuple[float, float]], exact: list[tuple[float, float]]) -> Warp:
+    """``warp`` moved to pass exactly through the points ``exact`` instead of the grid points ``grid`` it passes.
+
+    ``grid`` and ``exact`` are matching lists of (t, phi) in [0, 1], both non-decreasing in each coordinate, without
+    (0, 0) and (1, 1); each grid point must be a knot of ``warp`` (as the landmark pins of :func:`elastic_distance`
+    are). Between consecutive points each coordinate is mapped affinely from the grid span onto the exact span
+    (where the grid span is empty, by the fraction of the piece's L1 length), so the warp stays non-decreasing.
+    """
+    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
+    knots = np.column_stack([t, phi])
+    anchors_grid = np.array([(0.0, 0.0)] + list(grid) + [(1.0, 1.0)], dtype=float)
+    anchors_exact = np.array([(0.0, 0.0)] + list(exact) + [(1.0, 1.0)], dtype=float)
+    positions, start = [0], 0
+    for point in anchors_grid[1:-1]:  # the knot index of each grid point, in path order
+        hits = np.flatnonzero(np.all(np.abs(knots[start:] - point) <= 1e-12, axis=1))
+        if not len(hits):
+            raise ValueError(f"the warp does not pass through the grid point {tuple(point)}")
+        start += int(hits[0])
+        positions.append(start)
+    positions.append(len(knots) - 1)
+    pieces = []
+    for k in range(len(positions) - 1):
+        piece = knots[positions[k] : positions[k + 1] + 1]
+        if len(piece) == 1:  # two anchors on one knot: a straight segment between their exact points
+            piece = np.repeat(piece, 2, axis=0)
+        low, high = anchors_grid[k], anchors_grid[k + 1]
+        target_low, target_high = anchors_exact[k], anchors_exact[k + 1]
+        along = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(piece, axis=0)).sum(axis=1))])
+        fraction = along / along[-1] if along[-1] > 0 else np.linspace(0.0, 1.0, len(piece))
+        mapped = np.empty_like(piece)
+        for c in range(2):
+            span = high[c] - low[c]
+            share = (piece[:, c] - low[c]) / span if span > 0 else fraction
+            mapped[:, c] = target_low[c] + share * (target_high[c] - target_low[c])
+        pieces.append(mapped if k == 0 else mapped[1:])
+    path = np.maximum.accumulate(np.clip(np.concatenate(pieces), 0.0, 1.0), axis=0)
+    return Warp(path[:, 0], path[:, 1])
 
 
 def warp_pieces(n0: int, n1: int, warp: Warp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -5,7 +5,7 @@ Conventions
   and writes it with :func:`mocapshape.output.atomic_write`. ``size`` is the picture's (width, height) in pixels.
 - Distances and closure gaps of rotations are in radians; positions in file units.
 
-Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve.
+Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve, plot_contacts.
 """
 
 import io
@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 
 from . import so3
 from .comparison import check_same_skeleton
+from .contacts import Contacts
 from .motion import Motion
 from .output import atomic_write
 
@@ -231,4 +232,37 @@ def plot_blend(
     )
     axes.grid(alpha=0.3)
     axes.legend(loc="upper left")
+    _save(figure, path)
+
+
+def plot_contacts(
+    contacts: Contacts, path: str | Path, *, first_frame: int = 0, size: tuple[int, int] = (1000, 560)
+) -> None:
+    """Each foot's lowest point above the floor (% of body height) and horizontal speed (body heights/s) over the
+    file's frames, contact intervals shaded and footstrikes marked; one panel per foot."""
+    figure = _figure(size)
+    panels = figure.subplots(len(contacts.feet), 1, sharex=True, squeeze=False)[:, 0]
+    frames = first_frame + np.arange(contacts.frame_count)
+    for axes, foot in zip(panels, contacts.feet):
+        for start, stop in foot.intervals:
+            axes.axvspan(first_frame + start - 0.5, first_frame + stop - 0.5, color="#2ca02c", alpha=0.15, linewidth=0)
+        axes.plot(frames, 100 * foot.height, color="#1f77b4", linewidth=1.5, label="lowest foot point above floor")
+        for strike in foot.footstrikes:
+            axes.axvline(first_frame + strike, color="#2ca02c", linewidth=1)
+        axes.set_ylabel("height (% body height)")
+        axes.set_ylim(bottom=min(0.0, 100 * float(foot.height.min())))
+        speed = axes.twinx()
+        speed.plot(frames, foot.speed, color="#ff7f0e", linewidth=1, alpha=0.8, label="slowest foot point's speed")
+        speed.set_ylabel("speed (body heights/s)")
+        speed.set_ylim(bottom=0)
+        axes.set_title(
+            f"{foot.leg.side} foot: {len(foot.intervals)} contacts ({100 * float(np.mean(foot.contact)):.0f} % of the "
+            f"frames), {len(foot.footstrikes)} footstrikes",
+            fontsize=10,
+        )
+        axes.grid(alpha=0.3)
+        lines = axes.get_lines()[:1] + speed.get_lines()
+        axes.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
+    panels[-1].set_xlabel("file frame")
+    figure.suptitle(f"Contacts of {_stem(contacts.source)} (shaded; lines: footstrikes); floor {contacts.floor:.4g}")
     _save(figure, path)

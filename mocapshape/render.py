@@ -3,12 +3,21 @@
 Conventions
 - Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the image; pixel column i covers
   x in [i, i + 1). :func:`project` maps world points (file units) to them.
-- The camera is fixed and orthographic, the same for every frame: it looks at the motion from a 3/4 view,
+- The camera is orthographic and looks at the motion from a 3/4 view,
   ``AZIMUTH`` degrees round from the side view of the main horizontal direction of the points over all frames (for
   a walk its travel, so it goes left to right), on the side the body faces (from the joints named left/right, else
   the root's travel), and ``ELEVATION`` degrees from above.
   The file's up axis (``Motion.up_axis``) is up on screen; both screen axes have one scale (no squashing). The world
   is taken to be right-handed, as BVH files are (otherwise the picture is mirrored).
+- ``camera="fixed"`` keeps one view that frames the whole motion; ``"follow"`` moves the view along the floor with
+  the joint carrying the body (its horizontal path smoothed over ``FOLLOW_SMOOTHING`` seconds), at a scale that frames
+  the body alone, so a long walk stays large; ``"auto"`` (the default) follows when any motion's carrier travels
+  more than ``FOLLOW_BODY_HEIGHTS`` body heights along the floor. The ground grid stays put in the world, so a
+  followed figure is seen walking over it.
+- Planted feet (:func:`mocapshape.contacts.detect_contacts`) are drawn in ``CONTACT_COLOR``, thicker, with a mark on
+  the floor under them. A static reference root (a joint that never moves and hands the body on to its one child, as
+  Bandai-Namco's ``joint_Root`` at the origin; :func:`mocapshape.configuration.body_root`) is not drawn, nor its link
+  to the body.
 - Several motions are drawn side by side, one panel each, with one view direction, one scale (pixels per file unit)
   and one vertical placement (a height is on the same pixel row in every panel); each panel is centred
   horizontally on its own motion (all its frames and its ground grid fit).
@@ -23,7 +32,7 @@ Conventions
   with 1-pixel grey rules between cells: 8 frames of one motion at 640 x 480 make a 2560 x 960 sheet, of three
   motions a 640 x 3840 one; a single frame is exactly ``size``.
 
-Public names: Camera, project, fit_cameras, frame_plan, render_motions, Rendered, ffmpeg_available.
+Public names: Camera, project, fit_cameras, frame_plan, render_motions, Rendered, ffmpeg_available, CAMERAS.
 """
 
 import io
@@ -39,8 +48,12 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from PIL import Image
+from scipy.ndimage import gaussian_filter1d
 
+from .configuration import body_root
+from .contacts import detect_contacts
 from .errors import ArgumentError, MotionDataError, OutputError
 from .motion import Motion
 from .output import atomic_write
@@ -51,6 +64,10 @@ AZIMUTH, ELEVATION = 30.0, 15.0
 JOINT_COLOR = "#d62728"
 BONE_COLORS = ("#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#17becf", "#e377c2")
 GRID_COLOR = "#cfcfcf"
+CONTACT_COLOR = "#ff7f0e"
+CAMERAS = ("auto", "follow", "fixed")
+FOLLOW_BODY_HEIGHTS = 3.0  # horizontal travel beyond which the "auto" camera follows
+FOLLOW_SMOOTHING = 0.5  # seconds: standard deviation of the follow camera's smoothing of the carrier's path
 _DPI = 100
 
 
@@ -68,6 +85,8 @@ class Camera:
         Pixels per file unit.
     pixel : tuple of float
         (x, y) pixel coordinates of ``center``.
+    track : ndarray, shape (frames, 3), optional
+        A follow camera's move per frame (file units, along the floor): at frame f it looks at ``center + track[f]``.
     """
 
     right: np.ndarray
@@ -75,6 +94,13 @@ class Camera:
     center: np.ndarray
     scale: float
     pixel: tuple[float, float]
+    track: np.ndarray | None = None
+
+    def at(self, frame: int) -> "Camera":
+        """The fixed camera this one is at ``frame`` (itself when it does not follow)."""
+        if self.track is None:
+            return self
+        return Camera(self.right, self.up, self.center + self.track[frame], self.scale, self.pixel)
 
 
 class Rendered(NamedTuple):
@@ -164,21 +190,57 @@ def _grid(points, up, step=None):
     return np.array(segments)
 
 
-def fit_cameras(motions: list[Motion], size: tuple[int, int] = (640, 480)) -> list[Camera]:
+def _shown_points(motion: Motion) -> np.ndarray:
+    """Indices of the points drawn: all but a static reference root chain (:func:`body_root`)."""
+    hidden = set(body_root(motion)[:-1])
+    return np.array([p for p in range(len(motion.skeleton.point_parents)) if p not in hidden], dtype=np.int64)
+
+
+def _tracks(motions: list[Motion], camera: str) -> list[np.ndarray] | None:
+    """Each motion's follow track (frames, 3): its carrier's horizontal path smoothed, relative to its first frame;
+    None for a fixed camera ("auto" decides by the travel, see the module docstring)."""
+    if camera not in CAMERAS:
+        raise ArgumentError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
+    if camera == "fixed":
+        return None
+    up = motions[0].up_axis()
+    paths = []
+    for motion in motions:
+        path = motion.world_positions()[:, body_root(motion)[-1]].copy()
+        path[:, up] = 0.0
+        sigma = FOLLOW_SMOOTHING / motion.frame_time
+        if len(path) > 1:
+            path = gaussian_filter1d(path, sigma, axis=0, mode="nearest")
+        paths.append(path - path[:1])
+    travel = max(float(np.ptp(path, axis=0).max()) / m.body_height() for path, m in zip(paths, motions))
+    if camera == "auto" and travel <= FOLLOW_BODY_HEIGHTS:
+        return None
+    return paths
+
+
+def fit_cameras(motions: list[Motion], size: tuple[int, int] = (640, 480), camera: str = "auto") -> list[Camera]:
     """The cameras :func:`render_motions` uses for ``motions`` (already cut to the frame range), one per panel.
 
-    ``size`` is the (width, height) of one frame in pixels; the up axis is the first motion's ``up_axis()``.
+    ``size`` is the (width, height) of one frame in pixels; the up axis is the first motion's ``up_axis()``;
+    ``camera`` is "auto", "follow" or "fixed" (see the module docstring).
     """
-    return _fit([m.world_positions() for m in motions], motions[0].up_axis(), motions[0].skeleton.point_names, size)
+    positions = [m.world_positions()[:, _shown_points(m)] for m in motions]
+    names = [motions[0].skeleton.point_names[p] for p in _shown_points(motions[0])]
+    return _fit(positions, motions[0].up_axis(), names, size, _tracks(motions, camera))
 
 
-def _fit(positions, up, names, size):
+def _fit(positions, up, names, size, tracks=None):
     if not all(np.all(np.isfinite(p)) and np.abs(p).max(initial=0) < 1e150 for p in positions):
         raise MotionDataError("joint positions are too large or not finite to draw")
     right, screen_up = _view(positions, up, names)
     _, panels = _layout(size, len(positions))
-    step = _grid_step(positions, up)
-    clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up, step).reshape(-1, 3)]) for p in positions]
+    if tracks is not None:  # frame the body around its track, with a floor patch of one body span around it
+        relative = [p - t[:, None] for p, t in zip(positions, tracks)]
+        step = _grid_step(relative, up)
+        clouds = [np.concatenate([r.reshape(-1, 3), _grid(r, up, step).reshape(-1, 3)]) for r in relative]
+    else:
+        step = _grid_step(positions, up)
+        clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up, step).reshape(-1, 3)]) for p in positions]
     heights = np.concatenate([cloud @ screen_up for cloud in clouds])  # one vertical placement for all panels
     low, high = heights.min(), heights.max()
     fits = []
@@ -189,7 +251,10 @@ def _fit(positions, up, names, size):
         center = (x.min() + x.max()) / 2 * right + (low + high) / 2 * screen_up
         fits.append((scale, center, (x0 + width / 2, y0 + height / 2)))
     scale = min(f[0] for f in fits)
-    return [Camera(right, screen_up, center, scale, pixel) for _, center, pixel in fits]
+    return [
+        Camera(right, screen_up, center, scale, pixel, None if tracks is None else tracks[k])
+        for k, (_, center, pixel) in enumerate(fits)
+    ]
 
 
 def frame_plan(motions: list[Motion], fps: float | None = None, *, gif: bool = True) -> tuple[float, np.ndarray]:
@@ -223,13 +288,28 @@ def ffmpeg_available() -> bool:
     return ffmpeg_executable() is not None
 
 
+def _planted(motion: Motion) -> list[tuple[np.ndarray, tuple[int, ...]]]:
+    """Per foot, the frames it is in contact (frames,) and its points; none for a skeleton without feet or a
+    motion too short to tell."""
+    if motion.frame_count < 3:
+        return []
+    try:
+        found = detect_contacts(motion)
+    except MotionDataError:
+        return []
+    return [(foot.contact, foot.leg.foot_points) for foot in found.feet]
+
+
 class _Scene:
     """A figure with one panel per motion whose line data are updated for each frame."""
 
-    def __init__(self, motions, labels, starts, size):
+    def __init__(self, motions, labels, starts, size, camera="auto", contacts=True):
         self.positions = [m.world_positions() for m in motions]
+        shown = [_shown_points(m) for m in motions]
         up = motions[0].up_axis()
-        cameras = _fit(self.positions, up, motions[0].skeleton.point_names, size)
+        tracks = _tracks(motions, camera)
+        names = [motions[0].skeleton.point_names[p] for p in shown[0]]
+        cameras = _fit([p[:, kept] for p, kept in zip(self.positions, shown)], up, names, size, tracks)
         font, panels = _layout(size, len(motions))
         self.figure = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI, facecolor="white")
         self.canvas = FigureCanvasAgg(self.figure)
@@ -239,22 +319,59 @@ class _Scene:
         axes.set_axis_off()
         body_px = cameras[0].scale * motions[0].skeleton.characteristic_length()
         line_px, dot_px = float(np.clip(body_px / 100, 1.2, 3.5)), float(np.clip(body_px / 45, 2.5, 7))
+        step = _grid_step([p[:, kept] for p, kept in zip(self.positions, shown)], up)
         self.panels = []
-        for k, (motion, camera, (x0, _y0, width, _height)) in enumerate(zip(motions, cameras, panels)):
+        for k, (motion, camera_k, (x0, y0, width, height)) in enumerate(zip(motions, cameras, panels)):
             skeleton = motion.skeleton
             ends = skeleton.end_sites
             child = np.concatenate([np.flatnonzero(skeleton.parents >= 0), skeleton.joint_count + np.arange(len(ends))])
             parent = np.concatenate([skeleton.parents[skeleton.parents >= 0], [e.parent for e in ends]]).astype(int)
-            pixels = project(self.positions[k], camera)
-            grid = project(_grid(self.positions[k], up, _grid_step(self.positions, up)), camera)
-            axes.add_collection(LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1))
+            hidden = set(body_root(motion)[:-1])  # a static reference root and its link to the body
+            keep = np.array([c not in hidden and p not in hidden for c, p in zip(child, parent)], dtype=bool)
+            child, parent = child[keep], parent[keep]
+            frames = motion.frame_count
+            offsets = np.zeros((frames, 2))
+            if camera_k.track is not None:  # the camera's move, in pixels, per frame
+                offsets = np.stack(
+                    [camera_k.scale * camera_k.track @ camera_k.right, -camera_k.scale * camera_k.track @ camera_k.up],
+                    axis=1,
+                )
+            pixels = project(self.positions[k], camera_k) - offsets[:, None]
+            grid = project(_grid(self.positions[k][:, shown[k]], up, step), camera_k)
+            clip = Rectangle((x0, y0), width, height, transform=axes.transData, fill=False, visible=False)
+            axes.add_patch(clip)
+            floor = LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1)
+            floor.set_clip_path(clip)
+            axes.add_collection(floor)
             bones = LineCollection(
                 [], colors=BONE_COLORS[k % len(BONE_COLORS)], linewidths=line_px * 72 / _DPI, capstyle="round", zorder=2
             )
+            bones.set_clip_path(clip)
             axes.add_collection(bones)
+            planted = LineCollection(
+                [], colors=CONTACT_COLOR, linewidths=2.2 * line_px * 72 / _DPI, capstyle="round", zorder=2.5
+            )
+            planted.set_clip_path(clip)
+            axes.add_collection(planted)
+            (marks,) = axes.plot(
+                [], [], "s", color=CONTACT_COLOR, markersize=1.6 * dot_px * 72 / _DPI, markeredgewidth=0, zorder=1.5
+            )
+            marks.set_clip_path(clip)
             (joints,) = axes.plot(
                 [], [], "o", color=JOINT_COLOR, markersize=dot_px * 72 / _DPI, markeredgewidth=0, zorder=3
             )
+            joints.set_clip_path(clip)
+            feet = []
+            if contacts:
+                for contact, points in _planted(motion):
+                    members = set(points)
+                    foot_bones = np.flatnonzero([c in members and p in members for c, p in zip(child, parent)])
+                    # the mark: each foot point dropped onto the floor plane (its lowest one marked per frame)
+                    dropped = self.positions[k][:, list(points)].copy()
+                    dropped[..., up] = float(np.min(self.positions[k][:, shown[k], up]))
+                    lowest = np.argmin(self.positions[k][:, list(points), up], axis=1)
+                    mark = project(dropped[np.arange(frames), lowest], camera_k) - offsets
+                    feet.append((contact, foot_bones, mark))
             fits = max(int(width / (0.72 * font * _DPI / 72)), 4)  # characters of bold text that fit the panel
             label = labels[k] if len(labels[k]) <= fits else labels[k][: fits - 1] + "\u2026"
             axes.text(
@@ -271,18 +388,41 @@ class _Scene:
             )
             if k:
                 axes.plot([x0, x0], [0, size[1]], color="#999999", linewidth=0.8)
+            shown_joints = shown[k][shown[k] < skeleton.joint_count]
             self.panels.append(
-                (pixels, child, parent, bones, joints, text, starts[k], motion.frame_time, skeleton.joint_count)
+                {
+                    "pixels": pixels,
+                    "child": child,
+                    "parent": parent,
+                    "bones": bones,
+                    "joints": joints,
+                    "joint_points": shown_joints,
+                    "text": text,
+                    "start": starts[k],
+                    "frame_time": motion.frame_time,
+                    "floor": floor,
+                    "grid": grid,
+                    "offsets": offsets,
+                    "planted": planted,
+                    "marks": marks,
+                    "feet": feet,
+                }
             )
 
     def draw(self, frames) -> np.ndarray:
         """RGB pixels (height, width, 3) with each motion at its frame ``frames[k]``."""
-        for (pixels, child, parent, bones, joints, text, start, frame_time, count), frame in zip(self.panels, frames):
-            points = pixels[frame]
-            bones.set_segments(np.stack([points[child], points[parent]], axis=1))
-            joints.set_data(points[:count, 0], points[:count, 1])
-            number = start + int(frame)
-            text.set_text(f"frame {number}   {number * frame_time:.3f} s")
+        for panel, frame in zip(self.panels, frames):
+            points = panel["pixels"][frame]
+            segments = np.stack([points[panel["child"]], points[panel["parent"]]], axis=1)
+            panel["bones"].set_segments(segments)
+            panel["joints"].set_data(points[panel["joint_points"], 0], points[panel["joint_points"], 1])
+            if np.any(panel["offsets"]):
+                panel["floor"].set_segments(panel["grid"] - panel["offsets"][frame])
+            down = [(bones, mark[frame]) for contact, bones, mark in panel["feet"] if contact[frame]]
+            panel["planted"].set_segments(segments[np.concatenate([b for b, _ in down])] if down else [])
+            panel["marks"].set_data([m[0] for _, m in down], [m[1] for _, m in down])
+            number = panel["start"] + int(frame)
+            panel["text"].set_text(f"frame {number}   {number * panel['frame_time']:.3f} s")
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
@@ -295,6 +435,8 @@ def render_motions(
     frame_range: tuple[int | None, int | None] | None = None,
     fps: float | None = None,
     size: tuple[int, int] = (640, 480),
+    camera: str = "auto",
+    contacts: bool = True,
 ) -> Rendered:
     """Draw ``motions`` (a Motion or a list, one skeleton each) side by side as stick figures to ``path``.
 
@@ -313,6 +455,10 @@ def render_motions(
         motion's rate and the GIF cap.
     size : (int, int)
         Width and height of one frame in pixels.
+    camera : {"auto", "follow", "fixed"}
+        Whether the view follows the body along the floor (see the module docstring).
+    contacts : bool
+        Draw planted feet in ``CONTACT_COLOR`` with a mark on the floor.
 
     Returns
     -------
@@ -351,7 +497,7 @@ def render_motions(
     starts = [range(m.frame_count)[window].start for m in motions]
     motions = [m.frames(window.start, window.stop) for m in motions]
     rate, plan = frame_plan(motions, fps, gif=kind == ".gif")
-    scene = _Scene(motions, labels, starts, size)
+    scene = _Scene(motions, labels, starts, size, camera, contacts)
     if kind == ".png":
         picks = np.unique(np.round(np.linspace(0, len(plan) - 1, min(SHEET_FRAMES, len(plan)))).astype(int))
         columns = min(len(picks), 4 if len(motions) == 1 else 1)
@@ -378,7 +524,7 @@ def _label(motion, k):
 
 def _palette() -> Image.Image:
     """A fixed GIF palette: the drawing colours, their blends with white (antialiasing) and joint-bone blends."""
-    hexes = ("#ffffff", "#000000", "#333333", "#999999", GRID_COLOR, JOINT_COLOR) + BONE_COLORS
+    hexes = ("#ffffff", "#000000", "#333333", "#999999", GRID_COLOR, JOINT_COLOR, CONTACT_COLOR) + BONE_COLORS
     base = np.array([[int(h[i : i + 2], 16) for i in (1, 3, 5)] for h in hexes], float)
     blends = [t * base[1:] + (1 - t) * base[0] for t in (0.15, 0.3, 0.5, 0.7, 0.85)]
     blends.append(0.5 * base[5] + 0.5 * base[6:])

@@ -71,8 +71,10 @@ def test_blend_weight_one_keeps_every_frame_of_a_faster_second_motion():
 
 
 def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and_run):
+    """The SRV geodesic itself (footplants off: IK may turn a leg faster than either input does; bone lengths with
+    footplants are checked in test_blend_feet.py)."""
     walk, run_ = walk_and_run
-    for blended in blend_series(walk, run_, [0.25, 0.5, 0.75]):
+    for blended in blend_series(walk, run_, [0.25, 0.5, 0.75], footplants=False):
         positions = blended.world_positions()
         skeleton = blended.skeleton
         for joint in range(1, skeleton.joint_count):
@@ -166,8 +168,8 @@ def test_close_refuses_fewer_than_three_frames_and_closes_three(tmp_path):
 
 def test_an_already_closed_motion_comes_back_unchanged():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    loop = close(motion, keep_last=True).motion
-    again = close(loop, keep_last=True)
+    loop = close(motion, keep_last=True, footplants=False).motion  # the flow itself: footplants off
+    again = close(loop, keep_last=True, footplants=False)
     assert again.iterations == 0
     np.testing.assert_allclose(again.motion.rotations(), loop.rotations(), atol=1e-9)
     np.testing.assert_allclose(again.motion.positions(), loop.positions(), atol=1e-9)

@@ -78,13 +78,14 @@ def test_a_loop_on_bone_directions_closes_every_bone_and_the_twist(clip):
 @pytest.mark.parametrize("geometry", ["rotations", "directions"])
 def test_a_blend_with_itself_turned_and_moved_is_itself_under_a_free_heading(geometry):
     """Registration: the free heading turns the second motion onto the first and the floor shift puts it at the
-    same start, so a walk blended with its own copy turned 90 degrees and moved is the walk."""
+    same start, so a walk blended with its own copy turned 90 degrees and moved is the walk (the SRV maths and the
+    registration: footplants off, as they would also hold the walk's own sliding feet)."""
     walk = read_bvh(FIXTURE_FILES[0])[1:300]
     up = walk.up_axis()
     turned = walk.moved(so3.axis_rotation("XYZ"[up], np.array(np.pi / 2)), np.array([100.0, 0.0, 50.0]))
-    free = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry))
+    free = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry), footplants=False)
     assert np.abs(free.world_positions() - walk.world_positions()).max() < 1e-9 * walk.body_height()
-    fixed = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry, heading="fixed"))
+    fixed = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry, heading="fixed"), footplants=False)
     assert np.abs(fixed.world_positions() - walk.world_positions()).max() > 0.5 * walk.body_height()
 
 

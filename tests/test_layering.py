@@ -37,6 +37,8 @@ LAYERS = [
             "blending",
             "closing",
             "contacts",
+            "footskate",
+            "landmarks",
             "footplant",
             "editing",
             "batch",

@@ -1,0 +1,247 @@
+"""Landmarks: pairs of frames, one in each motion, that the time warp must map onto each other (Bauer,
+Eslitzbichler and Grasmair 2017; METHOD.md section 9).
+
+They are hard constraints: the warp passes through every pair exactly (:func:`~mocapshape.comparison.compare_srvs`
+pins the DP at the nearest analysis-grid nodes, then maps each piece between pins onto the exact frames), and each
+landmark's *residual* (where the warp sends the first motion's frame, minus the second motion's frame, in frames of
+the second motion) is reported.
+
+Where they come from:
+- ``"contacts"``: :func:`contact_landmarks` pairs the footstrikes of the same foot in order (see there);
+- a file (:func:`read_landmarks`): JSON ``[[first, second], ...]`` (or ``{"landmarks": [...]}``, or objects
+  ``{"first": f, "second": g}``), or CSV lines ``first,second`` (a header line and ``#`` comments allowed);
+- a list of (first, second) frame pairs in the library.
+
+Frames are 0-based frames of each motion as given (the command line takes file frames and subtracts its
+``--frames`` start); they may be fractional. Pairs must not cross (both frames rise together; ties are allowed) and
+must lie inside both motions.
+
+Public names: Landmark, contact_landmarks, read_landmarks, checked_landmarks, landmark_parameters, residuals,
+resolve_landmarks, LandmarkSpec.
+"""
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import product
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .contacts import Contacts, detect_contacts
+from .elastic import Warp
+from .errors import ArgumentError, InputNotFoundError, MotionDataError
+from .motion import Motion
+
+LandmarkSpec = str | Sequence[tuple[float, float]] | None  # "contacts", "auto" (blend), pairs of frames, or None
+
+
+@dataclass(frozen=True)
+class Landmark:
+    """A pair of frames (first motion, second motion) the warp maps onto each other; ``label`` says where it comes
+    from (e.g. "left footstrike 2")."""
+
+    first: float
+    second: float
+    label: str = ""
+
+    def to_dict(self, residual: float | None = None) -> dict[str, Any]:
+        """JSON-ready row, with the residual (frames of the second motion) when given."""
+        row: dict[str, Any] = {"first": self.first, "second": self.second, "label": self.label}
+        if residual is not None:
+            row["residual_frames"] = residual
+        return row
+
+
+def _ordered(pairs: list[tuple[float, float, str]]) -> bool:
+    pairs = sorted(pairs)
+    return all(b[1] >= a[1] for a, b in zip(pairs, pairs[1:]))
+
+
+def contact_landmarks(first: Contacts, second: Contacts, *, toe_offs: bool = True) -> list[Landmark]:
+    """Contact events of the same foot and kind (footstrikes, and toe-offs unless ``toe_offs`` is False), paired in
+    order.
+
+    For each foot and kind, the k-th event of the first motion is paired with the (k + shift)-th of the second.
+    With equal counts the shift is 0; with unequal counts each shift is one of those that pair as many events as
+    possible, the one whose pairs are nearest in normalized time (frame / (frames - 1)); the shifts of all feet and
+    kinds are chosen together so that no two pairs cross (time runs forwards in both motions). An event left over
+    is not a landmark. Feet are matched by their joints (both motions have one skeleton).
+    """
+    channels = []
+    for foot in first.feet:
+        partner = next((f for f in second.feet if f.leg.ankle == foot.leg.ankle), None)
+        if partner is None:
+            continue
+        kinds = [("footstrike", foot.footstrikes, partner.footstrikes)]
+        if toe_offs:
+            kinds.append(("toe-off", foot.toe_offs, partner.toe_offs))
+        for kind, events_a, events_b in kinds:
+            a = events_a / max(first.frame_count - 1, 1)
+            b = events_b / max(second.frame_count - 1, 1)
+            if not len(a) or not len(b):
+                continue
+            count = min(len(a), len(b))
+            choices = []
+            for shift in range(-(len(a) - count), len(b) - count + 1):  # pairs (a[k], b[k + shift])
+                ks = [k for k in range(len(a)) if 0 <= k + shift < len(b)]
+                label = f"{foot.leg.side} {kind}"
+                pairs = [(float(events_a[k]), float(events_b[k + shift]), label, k) for k in ks]
+                choices.append((float(sum(abs(a[k] - b[k + shift]) for k in ks)), pairs))
+            channels.append(sorted(choices, key=lambda choice: choice[0]))
+    best: list = []
+    best_cost = math.inf
+    for combination in product(*channels):
+        pairs = [pair for _, chosen in combination for pair in chosen]
+        cost = sum(cost for cost, _ in combination)
+        if cost < best_cost and _ordered([(p[0], p[1], p[2]) for p in pairs]):
+            best, best_cost = pairs, cost
+    if not best and channels:  # no choice keeps every pair in order: the channel with most pairs alone
+        best = max((choices[0][1] for choices in channels), key=len)
+    return [Landmark(a, b, f"{label} {k + 1}") for a, b, label, k in sorted(best, key=lambda pair: (pair[0], pair[1]))]
+
+
+def read_landmarks(path: str | Path) -> list[Landmark]:
+    """Frame pairs from a JSON or CSV file (see the module docstring); one clear error for a bad file."""
+    where = str(path)
+    if not Path(path).is_file():
+        raise InputNotFoundError(f"{where}: no such landmarks file (give 'contacts' or a JSON/CSV file of frame pairs)")
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (UnicodeDecodeError, OSError):
+        raise MotionDataError(
+            f"{where}: a landmarks file must be UTF-8 text (JSON or CSV lines 'first,second')"
+        ) from None
+    rows: list[tuple[Any, Any, str]] = []
+    if text.lstrip()[:1] in ("[", "{"):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as error:
+            raise MotionDataError(f"{where}:{error.lineno}: not valid JSON ({error.msg})") from None
+        if isinstance(data, dict):
+            data = data.get("landmarks")
+        if not isinstance(data, list):
+            raise MotionDataError(f'{where}: expected a JSON list of [first, second] pairs or {{"landmarks": [...]}}')
+        for k, item in enumerate(data):
+            if isinstance(item, dict) and {"first", "second"} <= set(item):
+                rows.append((item["first"], item["second"], f"{where} pair {k + 1}"))
+            elif isinstance(item, list) and len(item) == 2:
+                rows.append((item[0], item[1], f"{where} pair {k + 1}"))
+            else:
+                raise MotionDataError(f"{where}: pair {k + 1} is {item!r}; expected [first, second] frame numbers")
+    else:
+        for number, line in enumerate(csv.reader(io.StringIO(text)), 1):
+            cells = [cell.strip() for cell in line]
+            if not any(cells) or cells[0].startswith("#"):
+                continue
+            if len(cells) != 2:
+                raise MotionDataError(f"{where}:{number}: expected two frame numbers 'first,second', got {line!r}")
+            if number == 1 and not _is_number(cells[0]):
+                continue  # a header line
+            rows.append((cells[0], cells[1], f"{where}:{number}"))
+    landmarks = []
+    for first, second, label in rows:
+        if not (_is_number(first) and _is_number(second)):
+            raise MotionDataError(f"{label}: frames must be finite numbers, got {first!r} and {second!r}")
+        landmarks.append(Landmark(float(first), float(second), label))
+    if not landmarks:
+        raise MotionDataError(f"{where}: no landmark pairs in the file")
+    return landmarks
+
+
+def _is_number(value: Any) -> bool:
+    if isinstance(value, bool):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def checked_landmarks(
+    landmarks: Sequence[Landmark] | Sequence[tuple[float, float]], first_frames: int, second_frames: int
+) -> list[Landmark]:
+    """Landmarks (or plain pairs) checked against motions of ``first_frames`` and ``second_frames`` frames: inside
+    both and not crossing; sorted. Raises :class:`ArgumentError` for a pair that is not two numbers and
+    :class:`MotionDataError` for pairs outside the motions or crossing."""
+    result = []
+    for item in landmarks:
+        if isinstance(item, Landmark):
+            result.append(item)
+            continue
+        if isinstance(item, str) or not isinstance(item, Sequence) or len(item) != 2:
+            raise ArgumentError(f"a landmark is a pair of frames (first, second), got {item!r}")
+        if not (_is_number(item[0]) and _is_number(item[1])):
+            raise ArgumentError(f"landmark frames must be finite numbers, got {item!r}")
+        result.append(Landmark(float(item[0]), float(item[1]), f"pair {len(result) + 1}"))
+    for mark in result:
+        if not (0 <= mark.first <= first_frames - 1 and 0 <= mark.second <= second_frames - 1):
+            raise MotionDataError(
+                f"{mark.label or 'landmark'}: frames ({mark.first:g}, {mark.second:g}) are outside the motions "
+                f"(frames 0..{first_frames - 1} and 0..{second_frames - 1})"
+            )
+    result.sort(key=lambda mark: (mark.first, mark.second))
+    for a, b in zip(result, result[1:]):
+        if b.second < a.second:
+            raise MotionDataError(
+                f"landmarks ({a.first:g}, {a.second:g}) and ({b.first:g}, {b.second:g}) cross: a time warp cannot "
+                "pass through both"
+            )
+    return result
+
+
+def landmark_parameters(
+    landmarks: Sequence[Landmark], first_frames: int, second_frames: int
+) -> list[tuple[float, float]]:
+    """The landmarks as curve parameters (t_first, t_second) in [0, 1]: frame / (frames - 1)."""
+    return [(m.first / max(first_frames - 1, 1), m.second / max(second_frames - 1, 1)) for m in landmarks]
+
+
+def residuals(warp: Warp, landmarks: Sequence[Landmark], first_frames: int, second_frames: int) -> list[float]:
+    """Where ``warp`` sends each landmark's first frame, minus its second frame, in frames of the second motion."""
+    if not landmarks:
+        return []
+    t = np.array([m.first for m in landmarks]) / max(first_frames - 1, 1)
+    sent = np.asarray(warp(t)) * (second_frames - 1)
+    return (sent - np.array([m.second for m in landmarks])).tolist()
+
+
+def resolve_landmarks(
+    spec: LandmarkSpec,
+    first: Motion,
+    second: Motion,
+    *,
+    contacts: tuple[Contacts | None, Contacts | None] | None = None,
+) -> list[Landmark]:
+    """The landmarks ``spec`` names for two motions, checked.
+
+    ``spec`` is None (none), ``"contacts"`` (footstrikes paired by :func:`contact_landmarks`; an error when there
+    are none to pair), ``"auto"`` (the same, or none when either motion shows no footstrike or has no feet), or a
+    sequence of :class:`Landmark` or (first, second) frame pairs. ``contacts`` are both motions' contacts when
+    already known.
+    """
+    if spec is None:
+        return []
+    if isinstance(spec, str):
+        if spec not in ("contacts", "auto"):
+            raise ArgumentError(f"landmarks must be 'contacts', 'auto', None or frame pairs, got {spec!r}")
+        try:
+            found = [
+                c if c is not None else detect_contacts(m) for c, m in zip(contacts or (None, None), (first, second))
+            ]
+        except MotionDataError:
+            if spec == "auto":
+                return []
+            raise
+        pairs = contact_landmarks(found[0], found[1])
+        if not pairs and spec == "contacts":
+            raise MotionDataError(
+                f"{first.source or 'first motion'} and {second.source or 'second motion'}: no footstrikes of one foot "
+                "in both motions to pair as landmarks"
+            )
+        return checked_landmarks(pairs, first.frame_count, second.frame_count)
+    return checked_landmarks(list(spec), first.frame_count, second.frame_count)

@@ -1,0 +1,220 @@
+"""Foot contacts: legs from the tree, the floor, the contact rule against independently found footstrikes, jumps.
+
+The references in tests/data/contacts/ were computed by Zeni et al.'s (2008) coordinate method on Blender's reading
+of the files (not ours): see tests/data/contacts/README.md.
+"""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mocapshape import so3
+from mocapshape.bvh import read_bvh
+from mocapshape.contacts import (
+    CONTACT_RULE,
+    ContactRule,
+    detect_contacts,
+    find_legs,
+    floor_height,
+    intervals_of,
+    mask_of,
+)
+from mocapshape.errors import MotionDataError
+from mocapshape.skeleton import Skeleton
+
+from conftest import FIXTURES, run_cli, shared
+
+REFERENCES = Path(__file__).resolve().parent / "data" / "contacts"
+WALKS = {
+    "cmu_12_01_walk": "cmu_pybvh/cmu_12_01_walk.bvh",
+    "neutral_01_000": "xia_dme/neutral_01_000.bvh",
+    "sexy_01_000": "xia_dme/sexy_01_000.bvh",
+    "sexy_01_001": "xia_dme/sexy_01_001.bvh",
+    "strutting_01_000": "xia_dme/strutting_01_000.bvh",
+    **{f"dataset-1_walk_{s}_001": f"bandai1/dataset-1_walk_{s}_001.bvh" for s in ("angry", "happy", "normal", "old")},
+    **{f"dataset-1_walk_{s}_001": f"bandai1/dataset-1_walk_{s}_001.bvh" for s in ("sad", "tired")},
+}
+
+
+def footstrike_errors(name: str, clip: str, rule=None) -> tuple[list[float], list[int]]:
+    """Per reference footstrike, the nearest detected footstrike of that foot minus it, in frames at 30 fps; and the
+    detected footstrikes inside the reference's complete range with no reference within 6 frames at 30 fps."""
+    reference = json.loads((REFERENCES / f"{name}.json").read_text())
+    first = reference["first_frame_used"]
+    motion = read_bvh(shared(clip))[first:]
+    found = detect_contacts(motion, rule)
+    per_30fps = motion.fps / 30
+    errors, extra = [], []
+    low, high = reference["complete_range"]
+    for foot in found.feet:
+        strikes = foot.footstrikes + first
+        expected = np.array(reference[f"{foot.leg.side}_footstrikes"])
+        edges = np.array(reference.get("edge_events", {}).get(f"{foot.leg.side}_footstrikes", []), int)
+        for frame in expected:
+            errors.append(float(np.min(np.abs(strikes - frame)) if len(strikes) else np.inf) / per_30fps)
+            errors[-1] *= np.sign(strikes[np.argmin(np.abs(strikes - frame))] - frame) if len(strikes) else 1
+        known = np.concatenate([expected, edges])
+        extra += [int(s) for s in strikes if low <= s <= high and np.min(np.abs(known - s)) > 6 * per_30fps]
+    return errors, extra
+
+
+def test_footstrikes_agree_with_the_independent_reference_within_3_frames_at_30_fps():
+    """93 footstrikes of 11 walks (CMU 12_01, four Xia walks, six Bandai-Namco walks): every one is found, within
+    3 frames at 30 fps (measured: within 2, 0.5 frames after on average), and no footstrike is found where the
+    reference has none."""
+    errors, extra = [], []
+    for name, clip in WALKS.items():
+        found, spurious = footstrike_errors(name, clip)
+        errors += found
+        extra += [(name, frame) for frame in spurious]
+    errors = np.array(errors)
+    assert len(errors) == 93
+    assert np.abs(errors).max() <= 3, errors
+    assert not extra, extra
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"speed_off": 0.6},
+        {"speed_off": 1.0},
+        {"cutoff": 12.0},
+        {"height_on": 0.015},
+        {"height_on": 0.03},
+        {"height_off": 0.06},
+        {"speed_on": 0.1},
+        {"speed_on": 0.25},
+    ],
+    ids=lambda change: ",".join(f"{k}={v}" for k, v in change.items()),
+)
+def test_the_default_rule_is_not_tuned_to_a_knife_edge(change):
+    """The same agreement for every threshold moved across the range the module docstring states."""
+    rule = replace(CONTACT_RULE, **change)
+    errors, extra = [], []
+    for name, clip in WALKS.items():
+        found, spurious = footstrike_errors(name, clip, rule)
+        errors += found
+        extra += spurious
+    assert np.abs(errors).max() <= 3 and not extra
+
+
+def airborne_reference(name):
+    return json.loads((REFERENCES / f"{name}_airborne.json").read_text())
+
+
+@pytest.mark.parametrize(
+    "name, clip",
+    [("neutral_16_000", "xia_dme/neutral_16_000.bvh"), ("01_01", "cmu_assimp/01_01.bvh")],
+    ids=["xia jump", "cmu hops"],
+)
+def test_a_jump_gives_its_airborne_intervals(name, clip):
+    """Each airborne interval of the reference (both feet 5 % of body height above their ground) is found once, with
+    ends within 0.05 s of the reference's own 3 % run (the most airborne of its sensitivity runs)."""
+    reference = airborne_reference(name)
+    first = reference["first_frame_used"]
+    motion = read_bvh(shared(clip))[first:]
+    found = detect_contacts(motion).airborne() + first
+    wide = np.array(reference["sensitivity_intervals"]["3%"])
+    assert len(found) == len(reference["airborne_intervals"]) == len(wide)
+    tolerance = 0.05 * motion.fps
+    assert np.abs(found - wide).max() <= tolerance, (found.tolist(), wide.tolist())
+
+
+def test_legs_come_from_the_tree_not_the_names():
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    legs = find_legs(walk)
+    names = walk.skeleton.joint_names
+    assert [leg.side for leg in legs] == ["left", "right"]
+    assert [(names[leg.hip], names[leg.knee], names[leg.ankle]) for leg in legs] == [
+        ("LeftUpLeg", "LeftLeg", "LeftFoot"),
+        ("RightUpLeg", "RightLeg", "RightFoot"),
+    ]
+    assert names[legs[0].pelvis] == "Hips" and walk.skeleton.point_names[legs[0].toe] == "LeftToeBase End Site"
+    anonymous = replace(walk, skeleton=replace(walk.skeleton, joint_names=tuple(f"j{k}" for k in range(len(names)))))
+    unnamed = find_legs(anonymous)
+    assert [(leg.hip, leg.knee, leg.ankle) for leg in unnamed] == [(leg.hip, leg.knee, leg.ankle) for leg in legs]
+    assert [leg.side for leg in unnamed] == ["leg 1", "leg 2"]
+    found, again = detect_contacts(walk), detect_contacts(anonymous)
+    for a, b in zip(found.feet, again.feet):
+        assert np.array_equal(a.contact, b.contact)
+
+
+def test_a_skeleton_without_two_feet_is_one_clear_error():
+    skeleton = Skeleton(("Hips", "Chest"), np.array([-1, 0]), np.array([[0, 0, 0], [0, 10, 0]]), (("Xposition",), ()))
+    from mocapshape.motion import Motion
+
+    motion = Motion(skeleton, np.zeros((5, 1)), 1 / 30)
+    with pytest.raises(MotionDataError, match="feet|leaves"):
+        find_legs(motion)
+
+
+def test_a_floor_not_at_zero_moves_the_floor_not_the_contacts():
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    up = walk.up_axis()
+    lifted = walk.moved(np.eye(3), 50.0 * np.eye(3)[up])
+    before, after = detect_contacts(walk), detect_contacts(lifted)
+    assert after.floor == pytest.approx(before.floor + 50.0, abs=1e-9)
+    for a, b in zip(before.feet, after.feet):
+        assert np.array_equal(a.contact, b.contact) and np.array_equal(a.planted, b.planted)
+    assert floor_height(lifted) == pytest.approx(after.floor)
+
+
+def test_a_foot_that_never_touches_has_no_contacts_and_the_other_keeps_its_own():
+    """The left thigh raised 70 degrees on every frame: that foot hangs in the air for the whole clip."""
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    skeleton = walk.skeleton
+    rotations = walk.rotations()
+    slot = list(skeleton.rotation_joints).index(skeleton.index("LeftUpLeg"))
+    rotations[:, slot] = so3.axis_rotation("X", np.array(np.radians(-70.0))) @ rotations[:, slot]
+    raised = walk.with_pose(walk.positions(), rotations, reference_frames=np.arange(walk.frame_count))
+    assert raised.world_positions()[:, skeleton.index("LeftFoot"), 1].min() > 0.1 * walk.body_height()
+    found, original = detect_contacts(raised), detect_contacts(walk)
+    left, right = found.feet
+    assert not left.contact.any() and not left.planted.any() and len(left.footstrikes) == 0
+    assert found.floor == pytest.approx(original.floor, abs=0.015 * walk.body_height())  # one foot sets it now
+    assert np.mean(right.contact == original.feet[1].contact) > 0.98
+
+
+def test_intervals_and_masks_are_inverse_and_footstrikes_exclude_the_clip_ends():
+    mask = np.array([1, 1, 0, 0, 1, 1, 1, 0, 1], bool)
+    runs = intervals_of(mask)
+    assert runs.tolist() == [[0, 2], [4, 7], [8, 9]] and np.array_equal(mask_of(runs, len(mask)), mask)
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    for foot in detect_contacts(walk).feet:
+        starts, stops = foot.intervals.T
+        assert set(foot.footstrikes) == set(starts[starts > 0]) and set(foot.toe_offs) == set(stops[stops < 523])
+        assert np.all(foot.planted <= foot.contact)  # a plant lies inside its contact
+
+
+def test_rule_checks_its_thresholds():
+    with pytest.raises(ValueError, match="hysteresis"):
+        ContactRule(height_on=0.05, height_off=0.04)
+    with pytest.raises(ValueError, match="finite"):
+        ContactRule(speed_on=float("nan"))
+
+
+def test_contacts_command_table_json_csv_and_plot(tmp_path):
+    walk = FIXTURES / "cmu_12_01_walk.bvh"
+    result = run_cli("contacts", walk, "--frames", "1:")
+    assert result.exit_code == 0, result.stderr
+    assert "left (LeftFoot)" in result.stdout and "footstrikes [99, 249, 405]" in result.stdout
+    result = run_cli("contacts", walk, "--frames", "1:", "--json")
+    report = json.loads(result.stdout)
+    assert report["first_frame"] == 1 and report["feet"][0]["footstrikes"] == [99, 249, 405]
+    assert report["feet"][0]["joints"] == {
+        "pelvis": "Hips",
+        "hip": "LeftUpLeg",
+        "knee": "LeftLeg",
+        "ankle": "LeftFoot",
+        "toe": "LeftToeBase End Site",
+    }
+    out = tmp_path / "contacts.csv"
+    assert run_cli("contacts", walk, "--frames", "1:", "-o", out, "--plot", tmp_path / "c.png").exit_code == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == "frame,seconds,left contact,right contact,airborne" and len(lines) == 1 + 523
+    assert lines[1].startswith("1,") and (tmp_path / "c.png").stat().st_size > 10_000
+    assert run_cli("contacts", walk, "--json", "--csv").exit_code == 2
+    assert run_cli("contacts", tmp_path / "missing.bvh").exit_code == 66
