@@ -30,6 +30,13 @@ demo: install
 		--plot $(OUT)/walk_loop.png --force
 	$(MS) render $(WALK) --compare $(OUT)/walk_hop_0.5.bvh --compare $(HOP) --frames 1:480 --size 960x360 \
 		-o $(OUT)/walk_blend_hop.gif --force
+	$(MS) contacts $(FIX)/cmu_12_01_walk.bvh --frames 1: --plot $(OUT)/walk_contacts.png
+	$(MS) blend $(WALK) $(HOP) --range 1: -w 0.5 -o $(OUT)/plain_SRV_blend.bvh --no-footplants --force
+	$(MS) blend $(WALK) $(HOP) --range 1: -w 0.5 -o $(OUT)/landmarks_and_footplants.bvh \
+		--report $(OUT)/walk_hop_feet.json --force
+	$(MS) render $(OUT)/plain_SRV_blend.bvh --compare $(OUT)/landmarks_and_footplants.bvh --frames 240:480 \
+		--size 800x250 -o $(OUT)/footplants_before_after.png --force
+	$(MS) blend $(WALK) $(HOP) --range 1:400 --transition 1:0.5 -o $(OUT)/walk_into_hop.bvh --force
 	@echo "demo outputs are in $(OUT)/"
 
 test: install
@@ -58,6 +65,9 @@ bench: install
 	$(PY) bench/bench_parse.py
 	$(PY) bench/bench_align.py
 	$(PY) bench/bench_close.py
+	$(PY) bench/bench_footplants.py
+	$(PY) bench/bench_blend_feet.py
+	$(PY) bench/bench_blend_feet.py --geometry directions
 	$(PY) bench/bench_batch.py
 	$(PY) bench/bench_render.py
 

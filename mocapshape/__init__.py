@@ -12,16 +12,19 @@ blends along the SRV geodesic and loop closing (Celledoni, Eslitzbichler and Sch
 True
 
 Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
-result types PairResult, Alignment, Closure, DistanceMatrix. Errors subclass MocapshapeError (and the builtin they
+result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
+measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
+blend. Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
 """
 
 from .alignment import Alignment, align
 from .batch import DistanceMatrix, distance_matrix
-from .blending import blend, blend_series
+from .blending import Transition, WeightCurve, blend, blend_series
 from .bvh import read_bvh, write_bvh
 from .closing import Closure, close
 from .comparison import PairResult, distance
+from .contacts import Contacts, detect_contacts
 from .elastic import Warp
 from .errors import (
     ArgumentError,
@@ -33,6 +36,8 @@ from .errors import (
     OutputError,
     SkeletonMismatchError,
 )
+from .footskate import FootQuality, measure_feet
+from .landmarks import Landmark, read_landmarks
 from .metric import Metric
 from .motion import Motion
 from .skeleton import Skeleton
@@ -46,8 +51,11 @@ __all__ = [
     "ArgumentError",
     "BvhSyntaxError",
     "Closure",
+    "Contacts",
     "DistanceMatrix",
+    "FootQuality",
     "InputNotFoundError",
+    "Landmark",
     "Metric",
     "MocapshapeError",
     "Motion",
@@ -57,16 +65,21 @@ __all__ = [
     "PairResult",
     "Skeleton",
     "SkeletonMismatchError",
+    "Transition",
     "Warp",
+    "WeightCurve",
     "__version__",
     "align",
     "blend",
     "blend_series",
     "close",
+    "detect_contacts",
     "distance",
     "distance_matrix",
+    "measure_feet",
     "read",
     "read_bvh",
+    "read_landmarks",
     "write",
     "write_bvh",
 ]

@@ -263,7 +263,9 @@ def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedM
     carrier = body_root(a.motion)[-1]
     gap = a.motion.world_transforms()[0][0, carrier] - turn @ motion.world_transforms()[0][0, carrier]
     gap[up] = 0.0
-    moved = motion.moved(turn, gap)
+    # a static reference root (Bandai-Namco's joint_Root) stays as it is: the body under it is moved
+    movable = carrier in skeleton.position_joints and carrier in skeleton.rotation_joints
+    moved = motion.moved(turn, gap, joint=carrier if movable and carrier in body_root(motion) else None)
     return replace(b, motion=moved, raw=b.configuration.curve(moved))
 
 
@@ -580,6 +582,7 @@ def _blend_footplants(
         clearances=clearances,
         lift=lifts,
         pitch=pitches,
+        ground_plants=True,
         strength=strength,
         legs=contacts_a.legs,
     )

@@ -9,7 +9,8 @@ so that the ankle lands where the corrected foot is:
   centred, so the foot stays where the motion puts it on average over the plant;
 - *vertically*, at every frame, the pivot is put at a given height above its ground level (``lift``; blends pass
   their inputs' interpolated lift, so a foot that floats or sinks comes back to where its inputs had it, and heel
-  strike, toe-off and the swing keep their inputs' heights); without ``lift`` heights are left alone;
+  strike, toe-off and the swing keep their inputs' heights), with ``ground_plants`` on its ground level over a
+  plant (the two fade into each other over the ramps); without ``lift`` heights are left alone;
 - *pitch*: with ``pitch``, over the plants (and their ramps) the foot is first turned (about a horizontal axis,
   its heading kept) so that it slopes from ankle to toe as given (blends pass their inputs' interpolated pitch: a
   blend of joint rotations can tilt a planted foot by tens of degrees, as its integrated rotations drift); a
@@ -281,6 +282,7 @@ def enforce_footplants(
     lift: Sequence[np.ndarray] | None = None,
     pitch: Sequence[np.ndarray] | None = None,
     target_weight: np.ndarray | None = None,
+    ground_plants: bool = False,
     strength: np.ndarray | None = None,
     legs: tuple[Leg, ...] | None = None,
     ramp: float = RAMP_SECONDS,
@@ -307,6 +309,10 @@ def enforce_footplants(
     target_weight : ndarray, shape (frames,), optional
         How much of the ``lift`` and ``pitch`` targets to apply per frame, in [0, 1] (default 1; a loop passes 0
         near its seam, where the input's targets no longer describe the loop).
+    ground_plants : bool
+        Put a planted pivot on its ground level whatever ``lift`` says there (fading over the ramps): a blend's
+        interpolated lift can leave a plant in the air where one input is still on the ground and the other
+        already lifting.
     strength : ndarray, shape (frames,), optional
         Scale of the corrections in [0, 1] per frame (default 1).
     legs : tuple of Leg, optional
@@ -332,7 +338,8 @@ def enforce_footplants(
     for k, leg in enumerate(legs):
         feet = points[:, list(leg.foot_points)]  # (frames, foot points, 3)
         inside = np.asarray(plants[k], bool) & (strength > 0)
-        near = _ramped(np.ones((frames, 1)), inside, ramp_frames, False)[:, 0] * strength  # plant weight
+        planted_weight = _ramped(np.ones((frames, 1)), inside, ramp_frames, False)[:, 0]  # 1 in a plant, fading
+        near = planted_weight * strength
         turn = np.broadcast_to(np.eye(3), (frames, 3, 3))
         if pitch is not None:
             foot = points[:, leg.toe] - points[:, leg.ankle]
@@ -362,7 +369,10 @@ def enforce_footplants(
             correction = np.where(inside[:, None], correction - means[run_of.clip(0)], 0.0)  # ... then centred
         correction = _ramped(correction, inside, ramp_frames, free_ends)
         if lift is not None:
-            correction[:, up_axis] = (np.asarray(lift[k], dtype=float) - above[index, pivot]) * scale * weight
+            wanted = np.asarray(lift[k], dtype=float)
+            if ground_plants:  # a planted pivot on the ground, whatever the targets say there
+                wanted = (1 - planted_weight) * wanted
+            correction[:, up_axis] = (wanted - above[index, pivot]) * scale * weight
         correction *= strength[:, None]
         lowest = (feet[..., up_axis] + correction[:, None, up_axis]).min(axis=1)
         correction[:, up_axis] += np.maximum(floor_line - lowest, 0.0) * strength  # no foot below the floor

@@ -57,52 +57,67 @@ class Landmark:
         return row
 
 
-def _ordered(pairs: list[tuple[float, float, str]]) -> bool:
-    pairs = sorted(pairs)
-    return all(b[1] >= a[1] for a, b in zip(pairs, pairs[1:]))
+def _largest_ordered(pairs: list[tuple[float, float, str, int]], weights: list[float]) -> list[int]:
+    """Indices of the heaviest subset of ``pairs`` (first, second, ...) that does not cross (both frames rise
+    together; ties allowed): a weighted longest increasing subsequence, O(n^2) for the few events of a clip."""
+    order = sorted(range(len(pairs)), key=lambda k: (pairs[k][0], pairs[k][1]))
+    best = [0.0] * len(order)
+    previous = [-1] * len(order)
+    for i, k in enumerate(order):
+        best[i] = weights[k]
+        for j in range(i):
+            if pairs[order[j]][1] <= pairs[k][1] and best[j] + weights[k] > best[i]:
+                best[i], previous[i] = best[j] + weights[k], j
+    if not order:
+        return []
+    i = max(range(len(order)), key=lambda m: best[m])
+    chosen = []
+    while i >= 0:
+        chosen.append(order[i])
+        i = previous[i]
+    return chosen[::-1]
 
 
 def contact_landmarks(first: Contacts, second: Contacts, *, toe_offs: bool = True) -> list[Landmark]:
     """Contact events of the same foot and kind (footstrikes, and toe-offs unless ``toe_offs`` is False), paired in
     order.
 
-    For each foot and kind, the k-th event of the first motion is paired with the (k + shift)-th of the second.
-    With equal counts the shift is 0; with unequal counts each shift is one of those that pair as many events as
-    possible, the one whose pairs are nearest in normalized time (frame / (frames - 1)); the shifts of all feet and
-    kinds are chosen together so that no two pairs cross (time runs forwards in both motions). An event left over
-    is not a landmark. Feet are matched by their joints (both motions have one skeleton).
+    For each foot and kind, the k-th event of the first motion is paired with the (k + shift)-th of the second:
+    with equal counts the shift is 0; with unequal counts it is one of those that pair as many events as possible
+    (a leftover event is not a landmark). Pairs must not cross (time runs forwards in both motions), and the order
+    of a toe-off and the other foot's footstrike differs between a walk (double support) and a run (flight), so of
+    all the pairs the heaviest non-crossing set is kept, a footstrike weighing twice a toe-off; among equally
+    heavy choices of shifts and sets, the one whose pairs are nearest in normalized time (frame / (frames - 1)).
+    Feet are matched by their joints (both motions have one skeleton).
     """
     channels = []
     for foot in first.feet:
         partner = next((f for f in second.feet if f.leg.ankle == foot.leg.ankle), None)
         if partner is None:
             continue
-        kinds = [("footstrike", foot.footstrikes, partner.footstrikes)]
+        kinds = [("footstrike", foot.footstrikes, partner.footstrikes, 2.0)]
         if toe_offs:
-            kinds.append(("toe-off", foot.toe_offs, partner.toe_offs))
-        for kind, events_a, events_b in kinds:
-            a = events_a / max(first.frame_count - 1, 1)
-            b = events_b / max(second.frame_count - 1, 1)
-            if not len(a) or not len(b):
+            kinds.append(("toe-off", foot.toe_offs, partner.toe_offs, 1.0))
+        for kind, events_a, events_b, weight in kinds:
+            if not len(events_a) or not len(events_b):
                 continue
-            count = min(len(a), len(b))
+            count = min(len(events_a), len(events_b))
             choices = []
-            for shift in range(-(len(a) - count), len(b) - count + 1):  # pairs (a[k], b[k + shift])
-                ks = [k for k in range(len(a)) if 0 <= k + shift < len(b)]
+            for shift in range(-(len(events_a) - count), len(events_b) - count + 1):  # pairs (a[k], b[k + shift])
+                ks = [k for k in range(len(events_a)) if 0 <= k + shift < len(events_b)]
                 label = f"{foot.leg.side} {kind}"
-                pairs = [(float(events_a[k]), float(events_b[k + shift]), label, k) for k in ks]
-                choices.append((float(sum(abs(a[k] - b[k + shift]) for k in ks)), pairs))
-            channels.append(sorted(choices, key=lambda choice: choice[0]))
+                choices.append([(float(events_a[k]), float(events_b[k + shift]), label, k, weight) for k in ks])
+            channels.append(choices)
+    scale_a, scale_b = max(first.frame_count - 1, 1), max(second.frame_count - 1, 1)
     best: list = []
-    best_cost = math.inf
+    best_score = (-math.inf, -math.inf)
     for combination in product(*channels):
-        pairs = [pair for _, chosen in combination for pair in chosen]
-        cost = sum(cost for cost, _ in combination)
-        if cost < best_cost and _ordered([(p[0], p[1], p[2]) for p in pairs]):
-            best, best_cost = pairs, cost
-    if not best and channels:  # no choice keeps every pair in order: the channel with most pairs alone
-        best = max((choices[0][1] for choices in channels), key=len)
-    return [Landmark(a, b, f"{label} {k + 1}") for a, b, label, k in sorted(best, key=lambda pair: (pair[0], pair[1]))]
+        pairs = [pair for chosen in combination for pair in chosen]
+        kept = [pairs[k] for k in _largest_ordered([p[:4] for p in pairs], [p[4] for p in pairs])]
+        score = (sum(p[4] for p in kept), -sum(abs(p[0] / scale_a - p[1] / scale_b) for p in kept))
+        if score > best_score:
+            best, best_score = kept, score
+    return [Landmark(a, b, f"{label} {k + 1}") for a, b, label, k, _ in sorted(best, key=lambda p: (p[0], p[1]))]
 
 
 def read_landmarks(path: str | Path) -> list[Landmark]:
@@ -202,12 +217,23 @@ def landmark_parameters(
 
 
 def residuals(warp: Warp, landmarks: Sequence[Landmark], first_frames: int, second_frames: int) -> list[float]:
-    """Where ``warp`` sends each landmark's first frame, minus its second frame, in frames of the second motion."""
-    if not landmarks:
-        return []
-    t = np.array([m.first for m in landmarks]) / max(first_frames - 1, 1)
-    sent = np.asarray(warp(t)) * (second_frames - 1)
-    return (sent - np.array([m.second for m in landmarks])).tolist()
+    """Per landmark, how far the warp path passes from it along the second motion, in its frames: 0 when the path
+    goes through it (also on a vertical piece, where the warp passes over a stretch of the second motion at one
+    instant of the first), else the nearest frame of the second motion the path shows at the first frame, minus
+    the landmark's."""
+    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
+    result = []
+    for mark in landmarks:
+        at = mark.first / max(first_frames - 1, 1)
+        left, right = np.searchsorted(t, at, "left"), np.searchsorted(t, at, "right") - 1
+        if right >= left:  # knots at this instant: the path covers phi[left] .. phi[right]
+            low, high = phi[left], phi[right]
+        else:
+            low = high = float(np.interp(at, t, phi))
+        target = mark.second / max(second_frames - 1, 1)
+        shown = min(max(target, low), high)
+        result.append(float((shown - target) * (second_frames - 1)))
+    return result
 
 
 def resolve_landmarks(

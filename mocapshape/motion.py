@@ -160,12 +160,13 @@ class Motion:
             values[:, columns] = np.degrees(angles)
         return Motion(skeleton, values, self.frame_time if frame_time is None else frame_time, self.source)
 
-    def moved(self, rotation: np.ndarray, translation: np.ndarray) -> "Motion":
+    def moved(self, rotation: np.ndarray, translation: np.ndarray, *, joint: int | None = None) -> "Motion":
         """The whole motion moved rigidly in the world: ``x -> rotation @ x + translation`` (file units), applied
-        to the root joint's transform (its position and rotation channels). Raises :class:`MotionDataError` when
-        the root lacks position or rotation channels."""
+        to the transform (position and rotation channels) of the root joint, or of ``joint`` (a joint whose
+        ancestors carry nothing else, such as the body under a static reference root; the ancestors stay as they
+        are). Raises :class:`MotionDataError` when that joint lacks position or rotation channels."""
         skeleton = self.skeleton
-        root = int(np.flatnonzero(skeleton.parents < 0)[0])
+        root = int(np.flatnonzero(skeleton.parents < 0)[0]) if joint is None else int(joint)
         if root not in skeleton.position_joints or root not in skeleton.rotation_joints:
             raise MotionDataError(
                 f"{self.source or 'motion'}: the root {skeleton.joint_names[root]!r} needs position and rotation "
@@ -174,8 +175,18 @@ class Motion:
         positions, rotations = self.positions(), self.rotations()
         p_slot = list(skeleton.position_joints).index(root)
         r_slot = list(skeleton.rotation_joints).index(root)
-        positions[:, p_slot] = positions[:, p_slot] @ np.asarray(rotation).T + translation
-        rotations[:, r_slot] = np.asarray(rotation) @ rotations[:, r_slot]
+        rotation, translation = np.asarray(rotation, dtype=float), np.asarray(translation, dtype=float)
+        parent = skeleton.parents[root]
+        if parent < 0:
+            positions[:, p_slot] = positions[:, p_slot] @ rotation.T + translation
+            rotations[:, r_slot] = rotation @ rotations[:, r_slot]
+        else:  # in the parent's frame (P, o): p' = P^T (Q (P p + o) + t - o), R' = P^T Q P R
+            origins, frames_world = self.world_transforms()
+            origin, world = origins[:, parent], frames_world[:, parent]
+            placed = np.einsum("fij,fj->fi", world, positions[:, p_slot]) + origin
+            moved = placed @ rotation.T + translation - origin
+            positions[:, p_slot] = np.einsum("fji,fj->fi", world, moved)
+            rotations[:, r_slot] = np.swapaxes(world, -1, -2) @ rotation @ world @ rotations[:, r_slot]
         return self.with_pose(positions, rotations, reference_frames=np.arange(self.frame_count))
 
     def sample(self, fractional_frames: np.ndarray, *, frame_time: float | None = None) -> "Motion":
@@ -232,7 +243,12 @@ class Motion:
         if len(leaves) < 2:
             return skeleton.characteristic_length()
         heights = self.world_positions()[:, leaves, self.up_axis()].mean(axis=0)
-        length = skeleton.path_length(leaves[int(np.argmax(heights))], leaves[int(np.argmin(heights))])
+        # mirror-image leaves (two feet) tie within 1 % of the span: the first in file order, whichever is lower
+        # in this clip, so that every clip of a skeleton gets the same chain
+        tie = 0.01 * max(float(np.ptp(heights)), 1e-300)
+        top = int(np.flatnonzero(heights >= heights.max() - tie)[0])
+        bottom = int(np.flatnonzero(heights <= heights.min() + tie)[0])
+        length = skeleton.path_length(leaves[top], leaves[bottom])
         return length if length > 0 else skeleton.characteristic_length()
 
     def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:

@@ -288,22 +288,22 @@ def ffmpeg_available() -> bool:
     return ffmpeg_executable() is not None
 
 
-def _planted(motion: Motion) -> list[tuple[np.ndarray, tuple[int, ...]]]:
-    """Per foot, the frames it is in contact (frames,) and its points; none for a skeleton without feet or a
-    motion too short to tell."""
+def _planted(motion: Motion) -> list[tuple[np.ndarray, tuple[int, ...], float]]:
+    """Per foot, the frames it is in contact (frames,), its points and the floor's height; none for a skeleton
+    without feet or a motion too short to tell."""
     if motion.frame_count < 3:
         return []
     try:
         found = detect_contacts(motion)
     except MotionDataError:
         return []
-    return [(foot.contact, foot.leg.foot_points) for foot in found.feet]
+    return [(foot.contact, foot.leg.foot_points, found.floor) for foot in found.feet]
 
 
 class _Scene:
     """A figure with one panel per motion whose line data are updated for each frame."""
 
-    def __init__(self, motions, labels, starts, size, camera="auto", contacts=True):
+    def __init__(self, motions, labels, starts, size, camera="auto", contacts=None):
         self.positions = [m.world_positions() for m in motions]
         shown = [_shown_points(m) for m in motions]
         up = motions[0].up_axis()
@@ -362,13 +362,13 @@ class _Scene:
             )
             joints.set_clip_path(clip)
             feet = []
-            if contacts:
-                for contact, points in _planted(motion):
+            if contacts is not None:
+                for contact, points, level in contacts[k]:
                     members = set(points)
                     foot_bones = np.flatnonzero([c in members and p in members for c, p in zip(child, parent)])
-                    # the mark: each foot point dropped onto the floor plane (its lowest one marked per frame)
+                    # the mark: the foot's lowest point dropped onto the floor (the contacts' floor)
                     dropped = self.positions[k][:, list(points)].copy()
-                    dropped[..., up] = float(np.min(self.positions[k][:, shown[k], up]))
+                    dropped[..., up] = level
                     lowest = np.argmin(self.positions[k][:, list(points), up], axis=1)
                     mark = project(dropped[np.arange(frames), lowest], camera_k) - offsets
                     feet.append((contact, foot_bones, mark))
@@ -495,9 +495,11 @@ def render_motions(
         raise ValueError(f"{len(labels)} labels for {len(motions)} motions")
     window = frame_range if isinstance(frame_range, slice) else slice(*(frame_range or (None, None)))
     starts = [range(m.frame_count)[window].start for m in motions]
+    # contacts come from whole motions (a range of one frame has no speeds), then are cut to the range
+    planted = [[(c[window], p, f) for c, p, f in _planted(m)] for m in motions] if contacts else None
     motions = [m.frames(window.start, window.stop) for m in motions]
     rate, plan = frame_plan(motions, fps, gif=kind == ".gif")
-    scene = _Scene(motions, labels, starts, size, camera, contacts)
+    scene = _Scene(motions, labels, starts, size, camera, planted)
     if kind == ".png":
         picks = np.unique(np.round(np.linspace(0, len(plan) - 1, min(SHEET_FRAMES, len(plan)))).astype(int))
         columns = min(len(picks), 4 if len(motions) == 1 else 1)

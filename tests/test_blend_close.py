@@ -48,11 +48,12 @@ def test_blend_weight_zero_reproduces_the_first_motion(walk_and_run):
 
 def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_and_run):
     """s = 1 is the run, registered onto the walk: turned about the up axis by the free heading's angle (these two
-    clips go opposite ways) and moved to start where the walk starts."""
+    clips go opposite ways) and moved to start where the walk starts. (Blends pin the warp through both clips'
+    contacts by default, which moves the angle a little: it is the distance's through the same landmarks.)"""
     walk, run_ = walk_and_run
     blended = blend_series(walk, run_, [1.0])[0]
     assert blended.frame_count == run_.frame_count  # its duration at the first motion's (equal) frame rate
-    angle = distance(walk, run_, ROTATIONS).angle
+    angle = distance(walk, run_, ROTATIONS, landmarks="contacts").angle
     assert abs(abs(np.degrees(angle)) - 180) < 10
     turned = run_.moved(so3.axis_rotation("XYZ"[walk.up_axis()], np.array(angle)), np.zeros(3))
     reference = resampled_rotations(turned, blended.frame_count)

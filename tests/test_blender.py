@@ -107,3 +107,28 @@ def test_blender_reads_blend_and_loop_on_bone_directions(tmp_path):
     out = tmp_path / "dir_loop.bvh"
     run("close", shared("bandai1/dataset-1_walk_normal_001.bvh"), "--geometry", "directions", "-o", out)
     assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_footplant_transition_and_landmark_outputs(tmp_path):
+    """Issue 11's outputs: a transition (footplants in its window), a blend on directions with footplants (issue 14:
+    a walk into a run), and a retimed motion with landmarks and footplants."""
+    walk, run_ = shared("xia_dme/neutral_01_000.bvh"), shared("xia_dme/angry_13_000.bvh")
+    out = tmp_path / "transition.bvh"
+    run("blend", walk, run_, "--transition", "0.6:0.5", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+    out = tmp_path / "dir_walk_run.bvh"
+    normal, happy = shared("bandai1/dataset-1_walk_normal_001.bvh"), shared("bandai1/dataset-1_run_happy_001.bvh")
+    run("blend", normal, happy, "--geometry", "directions", "-w", "0.5", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+    out = tmp_path / "aligned_feet.bvh"
+    run(
+        "align",
+        normal,
+        shared("bandai1/dataset-1_walk_happy_001.bvh"),
+        "--landmarks",
+        "contacts",
+        "--footplants",
+        "-o",
+        out,
+    )
+    assert_blender_agrees(out, tmp_path)

@@ -147,7 +147,7 @@ def test_a_skeleton_without_two_feet_is_one_clear_error():
     from mocapshape.motion import Motion
 
     motion = Motion(skeleton, np.zeros((5, 1)), 1 / 30)
-    with pytest.raises(MotionDataError, match="feet|leaves"):
+    with pytest.raises(MotionDataError, match=r"feet|leaves"):
         find_legs(motion)
 
 

@@ -20,6 +20,7 @@ from mocapshape.closing import close
 from mocapshape.errors import MotionDataError, OutputError, SkeletonMismatchError
 from mocapshape.plots import plot_blend, plot_close, plot_distances, plot_warp, pose_distance_curve
 from mocapshape.render import (
+    CONTACT_COLOR,
     GIF_MAX_FPS,
     JOINT_COLOR,
     ffmpeg_available,
@@ -29,7 +30,7 @@ from mocapshape.render import (
     render_motions,
 )
 
-from conftest import FIXTURES, run_cli
+from conftest import FIXTURES, run_cli, shared
 
 JOINT_RGB = np.array([int(JOINT_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
 
@@ -139,11 +140,13 @@ def test_compare_sheet_has_one_labelled_panel_per_motion_on_one_scale(walk, hop,
             assert_not_blank(pixels[row * 240 + 2 : (row + 1) * 240, panel * 300 + 2 : (panel + 1) * 300])
 
 
-def check_joints_where_projected(picture, motion, camera, frame=0):
-    """Every joint's predicted pixel (or a neighbour) has the joint colour."""
+def check_joints_where_projected(picture, motion, camera, frame=0, hidden=()):
+    """Every joint's predicted pixel (or a neighbour) has the joint colour (but the ``hidden`` joints')."""
     pixels = project(motion.world_positions()[frame, : motion.skeleton.joint_count], camera)
     misses = []
     for name, (x, y) in zip(motion.skeleton.joint_names, pixels):
+        if name in hidden:
+            continue
         column, row = int(np.floor(x)), int(np.floor(y))
         patch = picture[max(row - 1, 0) : row + 2, max(column - 1, 0) : column + 2]
         if not is_joint_colour(patch).any():
@@ -374,3 +377,61 @@ def test_render_command_and_plot_options_write_pictures(tmp_path):
         with Image.open(picture) as image:
             pixels = np.asarray(image.convert("L"), float)
         assert pixels.std() > 10, arguments[0]
+
+
+# --- follow camera, planted feet, static reference roots (issue 11) -------------------------------------------------
+
+CONTACT_RGB = np.array([int(CONTACT_COLOR[i : i + 2], 16) for i in (1, 3, 5)])
+
+
+def is_contact_colour(pixels):
+    return np.all(np.abs(pixels - CONTACT_RGB) <= 12, axis=-1)
+
+
+def test_a_follow_camera_keeps_the_figure_large_and_draws_joints_where_it_projects(walk12, tmp_path):
+    motion = walk12.frames(1, None)
+    fixed, follow = fit_cameras([motion], (640, 480), camera="fixed")[0], fit_cameras([motion], (640, 480), "follow")[0]
+    assert fit_cameras([motion], (640, 480))[0].track is None  # 2.3 body heights of travel: "auto" stays fixed
+    assert follow.scale > 1.5 * fixed.scale and follow.track is not None and follow.track.shape == (523, 3)
+    path = tmp_path / "follow.png"
+    render_motions(motion, path, size=(640, 480), camera="follow", contacts=False)
+    pictures = frames_of(path)
+    _, plan = frame_plan([motion], gif=False)
+    picks = np.unique(np.round(np.linspace(0, len(plan) - 1, 8)).astype(int))
+    for cell, pick in enumerate(picks):  # every cell: the joints where the camera of that frame projects them
+        x, y = cell % 4 * 640, cell // 4 * 480
+        check_joints_where_projected(pictures[0][y : y + 480, x : x + 640], motion, follow.at(int(pick)), int(pick))
+    assert (
+        run_cli("render", FIXTURES / "cmu_12_01_walk.bvh", "-o", tmp_path / "x.gif", "--camera", "sideways").exit_code
+        == 2
+    )
+
+
+def test_auto_camera_follows_a_long_walk():
+    walk = read_bvh(shared("bandai1/dataset-1_walk_sad_001.bvh"))
+    assert fit_cameras([walk])[0].track is not None  # 4.7 body heights of travel
+
+
+def test_planted_feet_are_drawn_in_the_contact_colour(walk12, tmp_path):
+    motion = walk12.frames(1, None)
+    drawn, plain = tmp_path / "feet.png", tmp_path / "plain.png"
+    render_motions(motion, drawn, frame_range=(150, 151), size=(640, 480))  # the left foot is planted there
+    render_motions(motion, plain, frame_range=(150, 151), size=(640, 480), contacts=False)
+    assert is_contact_colour(frames_of(drawn)[0]).sum() > 20
+    assert not is_contact_colour(frames_of(plain)[0]).any()
+
+
+def test_a_static_reference_root_is_not_drawn_as_a_bone_to_the_pelvis(tmp_path):
+    walk = read_bvh(shared("bandai1/dataset-1_walk_normal_001.bvh"))
+    frame = walk.frames(100, 101)
+    path = tmp_path / "bandai.png"
+    render_motions(walk, path, frame_range=(100, 101), size=(640, 480), camera="fixed")
+    picture = frames_of(path)[0]
+    camera = fit_cameras([frame], (640, 480), camera="fixed")[0]
+    origin, hips = project(frame.world_positions()[0, :2], camera)  # joint_Root at the origin, then Hips
+    for share in (0.3, 0.5, 0.7):  # along the segment from the origin to the hips: background only
+        x, y = origin + share * (hips - origin)
+        if 0 <= x < 640 and 0 <= y < 480:
+            patch = picture[int(y) - 1 : int(y) + 2, int(x) - 1 : int(x) + 2]
+            assert np.all(patch > 180), f"something drawn at {share} of the way from the origin to the hips"
+    check_joints_where_projected(picture, frame, camera, hidden=("joint_Root",))
