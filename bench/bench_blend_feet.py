@@ -91,6 +91,25 @@ def main() -> None:
             rows.append((kind, Path(first).stem, Path(second).stem, w, inputs, measured, passed, held, after))
     elapsed = time.perf_counter() - started
 
+    header = (
+        "pair",
+        "w",
+        "inputs sliding %",
+        "inputs contact %",
+        "before sliding %",
+        "before skate bh/s",
+        "before penetration max/p95 %bh",
+        "before contact %",
+        "after sliding %",
+        "after skate bh/s",
+        "after penetration max/p95 %bh",
+        "after contact %",
+        "landmarks",
+        "root drop %bh",
+        "issue checks",
+        "contact within 20 % of the weighted mean",
+    )
+
     def cells(q):
         return (
             f"{100 * q.sliding:.0f}",
@@ -99,31 +118,22 @@ def main() -> None:
             f"{100 * q.contact_time:.0f}",
         )
 
-    header = (
-        "pair",
-        "w",
-        "inputs sliding %",
-        "inputs contact %",
-        "before: sliding %, skate bh/s, penetration max/p95 %bh, contact %",
-        "after: sliding %, skate bh/s, penetration max/p95 %bh, contact %",
-        "landmarks",
-        "root drop %bh",
-        "checks",
-    )
     lines = []
     for kind, first, second, w, inputs, (plain, held), passed, result, plan in rows:
         drop = 100 * result.footplants.max_root_drop if result.footplants else 0.0
+        issue = {k: v for k, v in passed.items() if k != "contact vs weighted"}
         lines.append(
             (
                 f"{kind}: {first} x {second}",
                 f"{w:g}",
                 f"{100 * inputs[0].sliding:.0f} / {100 * inputs[1].sliding:.0f}",
                 f"{100 * inputs[0].contact_time:.0f} / {100 * inputs[1].contact_time:.0f}",
-                " | ".join(cells(plain)),
-                " | ".join(cells(held)),
+                *cells(plain),
+                *cells(held),
                 str(len(plan.landmarks)),
                 f"{drop:.1f}",
-                "ok" if all(passed.values()) else "FAIL " + ",".join(k for k, v in passed.items() if not v),
+                "ok" if all(issue.values()) else "FAIL " + ", ".join(k for k, v in issue.items() if not v),
+                "yes" if passed["contact vs weighted"] else "no",
             )
         )
     if arguments.markdown:
@@ -134,8 +144,15 @@ def main() -> None:
     else:
         for line in lines:
             print("  ".join(line))
+    before = np.array([[m[0].sliding, m[0].penetration_max] for *_, m, _, _, _ in rows])
+    after = np.array([[m[1].sliding, m[1].penetration_max] for *_, m, _, _, _ in rows])
+    print(
+        f"\nsliding % of contact frames: before {100 * before[:, 0].min():.0f}-{100 * before[:, 0].max():.0f}, after "
+        f"{100 * after[:, 0].min():.0f}-{100 * after[:, 0].max():.0f}; penetration max before "
+        f"{100 * before[:, 1].max():.2f} %, after {100 * after[:, 1].max():.2f} % of body height"
+    )
     print(f"\ngeometry {arguments.geometry}: {len(rows)} blends in {elapsed:.1f} s")
-    print(f"failed checks: {failures or 'none'}")
+    print(f"failed checks (the weighted-mean one is for information): {failures or 'none'}")
 
 
 if __name__ == "__main__":

@@ -685,11 +685,12 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
     entries = []
     for k, result in enumerate(results):
         fraction = result.fraction
-        described: Any = (
-            fraction
-            if isinstance(fraction, float)
-            else (fraction.describe() if hasattr(fraction, "describe") else {"samples": np.asarray(fraction).tolist()})
-        )
+        if isinstance(fraction, float):
+            described: Any = fraction
+        elif isinstance(fraction, (Transition, WeightCurve)):
+            described = fraction.describe()
+        else:
+            described = {"samples": np.asarray(fraction).tolist()}
         motion = result.motion
         entries.append(
             {

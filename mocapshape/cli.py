@@ -1042,10 +1042,8 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
     check_outputs([output, plot_path], [source], force=force)
-    motion = read_motion(source, strict, frame_range)
+    motion, first = _read_with_offset(source, strict, frame_range)
     found = detect_contacts(motion)
-    first = (frame_range[0] or 0) if frame_range else 0
-    first = first if first >= 0 else first + read_bvh(source).frame_count
     if plot_path:
         from .plots import plot_contacts
 
