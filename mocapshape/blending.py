@@ -32,14 +32,15 @@ import numpy as np
 
 from . import so3
 from .bvh import as_motion
-from .comparison import compare_srvs, prepare_pair
+from .comparison import JointMap, compare_srvs, corresponding
 from .configuration import body_root
+from .correspondence import in_layout
 from .elastic import Warp
 from .errors import ArgumentError, MotionDataError
 from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
-from .prepared import PreparedMotion
+from .prepared import PreparedMotion, configuration_for, prepare
 from .srv import weighted_norm
 
 Fraction = float | np.ndarray
@@ -121,11 +122,15 @@ def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedM
     return replace(b, motion=moved, raw=b.configuration.curve(moved))
 
 
-def plan_blend(first: Motion, second: Motion, metric: Metric | None = None) -> BlendPlan:
-    """Prepare blends of ``first`` and ``second``: the optimal warp of the second onto the first (found on their
-    analysis curves), and both raw curves and their SRVs on the warp path's lambda grid."""
-    a, b = prepare_pair(first, second, metric or BLEND_METRIC)
-    configuration = a.configuration
+def plan_blend(first: Motion, second: Motion, metric: Metric | None = None, *, joint_map: JointMap = None) -> BlendPlan:
+    """Prepare blends of ``first`` and ``second``: the second read through the joint correspondence into the
+    first's layout (its rotations by name, translations scaled by the ratio of leg lengths), the optimal warp of
+    the second onto the first (found on their analysis curves), and both raw curves and their SRVs on the warp
+    path's lambda grid."""
+    first, second, _ = corresponding(first, second, joint_map)
+    configuration = configuration_for(first, metric or BLEND_METRIC)
+    a = prepare(first, configuration=configuration)
+    b = prepare(in_layout(second, first), configuration=configuration)
     space, diagonal = configuration.space, configuration.diagonal
     comparison = compare_srvs(
         a.q, b.q, diagonal, configuration.metric, heading=configuration.heading, anchors=(a.anchors, b.anchors)
@@ -151,13 +156,14 @@ def blend(
     *,
     frames: int | None = None,
     frame_time: float | None = None,
+    joint_map: JointMap = None,
 ) -> Motion:
     """The motion a fraction ``s`` of the way from ``first`` to ``second`` on the elastic SRV geodesic.
 
     Parameters
     ----------
     first, second : Motion or path
-        Motions of one skeleton; the result has the first one's skeleton, channel orders and frame time.
+        Motions whose joints correspond; the result has the first one's skeleton, channel orders and frame time.
     s : float or ndarray, shape (samples,)
         The fraction in [0, 1] (0 gives ``first``, 1 ``second`` retimed), or fractions sampled uniformly over the
         blend's time line from its first frame to its last (interpolated linearly in between), for a blend that
@@ -169,6 +175,11 @@ def blend(
         Frame count of the result (default from the interpolated duration).
     frame_time : float, optional
         Seconds per frame of the result (default ``first``'s).
+    joint_map : dict, str or path, optional
+        Renames the second motion's joints into the first's names (see :func:`mocapshape.distance`). Joints
+        correspond by name and parent in any file order; the second is written with the first's skeleton, its
+        root translation scaled by the ratio of leg lengths so that strides fit
+        (:func:`~mocapshape.correspondence.in_layout`).
 
     Examples
     --------
@@ -179,7 +190,7 @@ def blend(
     >>> half.skeleton is walk.skeleton and half.frame_time == walk.frame_time
     True
     """
-    return blend_series(first, second, [s], metric, frames=frames, frame_time=frame_time)[0]
+    return blend_series(first, second, [s], metric, frames=frames, frame_time=frame_time, joint_map=joint_map)[0]
 
 
 def blend_series(
@@ -190,12 +201,13 @@ def blend_series(
     *,
     frames: int | None = None,
     frame_time: float | None = None,
+    joint_map: JointMap = None,
 ) -> list[Motion]:
     """One blend per fraction (see :func:`blend`), sharing the alignment."""
     if frames is not None and frames < 2:
         raise MotionDataError("a blend needs at least 2 frames")
     checked = [_checked_fraction(s) for s in fractions]
-    plan = plan_blend(as_motion(first), as_motion(second), metric)
+    plan = plan_blend(as_motion(first), as_motion(second), metric, joint_map=joint_map)
     return [_blend_one(plan, s, frames, frame_time) for s in checked]
 
 

@@ -22,8 +22,12 @@ from .blending import blend_series
 from .bvh import read_bvh, write_bvh
 from .closing import ROOT_MODES
 from .closing import close as close_motion
-from .errors import MocapshapeError, NotConvergedError
+from .comparison import corresponding
+from .editing import INTERPOLATIONS, MAX_FPS, concatenate, renamed, resample, with_euler_order
+from .editing import mirror as mirror_motion
+from .errors import MocapshapeError, MotionDataError, NotConvergedError
 from .export import EXPORT_SUFFIXES, describe, export_positions
+from .joint_maps import PRESETS, parse_joint_map, preset_map
 from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
 from .output import atomic_write, check_outputs
 from .version import __version__
@@ -93,7 +97,20 @@ class Number(click.ParamType):
         return number
 
 
+class EulerOrder(click.ParamType):
+    """A permutation of XYZ (any case), e.g. ``ZXY``."""
+
+    name = "ORDER"
+
+    def convert(self, value, param, ctx):
+        order = str(value).upper()
+        if len(order) != 3 or set(order) != set("XYZ"):
+            self.fail(f"{value!r} is not an Euler order like ZXY (a permutation of X, Y, Z)", param, ctx)
+        return order
+
+
 FRAMES = FrameRange()
+EULER_ORDER = EulerOrder()
 FILE_PATH = click.Path(dir_okay=False)
 CORES = os.cpu_count() or 1
 JOBS_HELP = "Local worker processes (or Dask workers with --dask local)."
@@ -104,6 +121,38 @@ force_option = click.option("--force", is_flag=True, help="Allow writing over an
 plot_option = click.option(
     "--plot", "plot_path", type=click.Path(dir_okay=False), help="Also draw what was computed to this PNG."
 )
+
+
+class JointMapOption(click.ParamType):
+    """A joint map: a preset's name, 'auto', or a JSON/CSV file (loaded here, so a bad one stops before any work)."""
+
+    name = "FILE|PRESET|auto"
+
+    def convert(self, value, param, ctx):
+        return parse_joint_map(value)
+
+
+map_option = click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET|auto",
+    help="Rename the second motion's joints into the first's names: a JSON {theirs: ours} or CSV theirs,ours file, "
+    f"a preset ({', '.join(PRESETS)}), or 'auto' (the one preset that makes the trees match).",
+)
+common_joints_option = click.option(
+    "--common-joints", is_flag=True, help="Compare on the joints both motions have (the others are named on stderr)."
+)
+
+
+def _note_matching(name: str, matching, first: str | None = None) -> None:
+    """Say on stderr which preset a joint map used for file ``name`` and which joints ``--common-joints`` left out
+    of it (and of the ``first`` file, for a pair)."""
+    if matching.preset:
+        stderr.print(f"{name}: joints renamed by the {matching.preset!r} joint map")
+    for path, dropped in ((first, matching.dropped_first), (name, matching.dropped_second)):
+        if dropped and path:
+            stderr.print(f"warning: {path}: --common-joints leaves out {', '.join(dropped)}")
 
 
 def read_motion(path, strict: bool = False, frames=None):
@@ -182,16 +231,93 @@ def _info_table(report: dict) -> Table:
     type=FRAMES,
     help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.",
 )
+@click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET",
+    help=f"Rename joints: a JSON {{old: new}} or CSV old,new file, or a preset ({', '.join(PRESETS)}) to rename into.",
+)
+@click.option(
+    "--euler-order", type=EULER_ORDER, help="Write every three-axis joint's rotations in this order, e.g. ZXY."
+)
+@click.option(
+    "--mirror",
+    type=click.Choice(["auto", "X", "Y", "Z"], case_sensitive=False),
+    is_flag=False,
+    flag_value="auto",
+    help="Swap left and right (by name: Left/Right, _L/_R, .L/.R, LHip/RHip) and reflect through the world plane "
+    "normal to this axis (default: the horizontal axis the body's left and right lie along).",
+)
+@click.option("--fps", type=Number(minimum=0, maximum=MAX_FPS, open_minimum=True), help="Resample to this frame rate.")
+@click.option(
+    "--interpolation",
+    type=click.Choice(INTERPOLATIONS),
+    default="cubic",
+    show_default=True,
+    help="For --fps: cubic Hermite on the group (through every frame) or linear (slerp).",
+)
 @strict_option
 @force_option
-def convert(source, output, frames, strict, force):
-    """Rewrite SOURCE through mocapshape's reader and writer, or export world joint positions."""
+def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpolation, strict, force):
+    """Rewrite SOURCE through mocapshape's reader and writer (optionally renamed, reordered, mirrored, resampled,
+    in that order), or export world joint positions."""
+    if joint_map == "auto":
+        raise click.UsageError("--map auto needs two motions; give a file or a preset to convert")
     check_outputs([output], [source], force=force)
     motion = read_motion(source, strict, frames)
+    if joint_map:
+        mapping = preset_map(joint_map, motion.skeleton.joint_names) if isinstance(joint_map, str) else joint_map
+        missing = [name for name in mapping if name not in motion.skeleton.joint_names]
+        if missing:
+            raise MotionDataError(f"{joint_map}: names joints {source} does not have: {', '.join(missing)}")
+        motion = renamed(motion, mapping)
+    if euler_order:
+        motion = with_euler_order(motion, euler_order)
+    if mirror:
+        motion = mirror_motion(motion, None if mirror == "auto" else "XYZ".index(mirror.upper()))
+    if fps:
+        motion = resample(motion, fps, interpolation=interpolation)
     if output.lower().endswith(EXPORT_SUFFIXES):
         export_positions(motion, output)
     else:
         write_bvh(motion, output)
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("sources", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, help="The concatenated BVH ('-' for stdout).")
+@click.option(
+    "--root",
+    type=click.Choice(["continue", "keep"]),
+    default="continue",
+    show_default=True,
+    help="continue: move each clip along the floor to start where the previous one ends; keep: as captured.",
+)
+@click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET|auto",
+    help="Rename the later clips' joints into the first's.",
+)
+@strict_option
+@force_option
+def concat(sources, output, root, joint_map, strict, force):
+    """Play SOURCES one after another, in the first one's skeleton and frame rate.
+
+    Joints correspond by name and parent (--map renames them); a clip of another layout is read through the
+    correspondence (its translations scaled by the ratio of leg lengths), one of another frame rate is resampled.
+    """
+    if len(sources) < 2:
+        raise click.UsageError("concat needs at least two clips")
+    check_outputs([output], list(sources), force=force)
+    motions = [read_motion(path, strict) for path in sources]
+    motions = [motions[0]] + [corresponding(motions[0], m, joint_map)[1] for m in motions[1:]]
+    joined = concatenate(motions, root=root)
+    write_bvh(joined, output)
+    if output != "-":
+        stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")
 
 
 def analysis_options(function):
@@ -307,6 +433,8 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @plot_option
 @force_option
+@map_option
+@common_joints_option
 @analysis_options
 def distance(
     inputs,
@@ -328,13 +456,15 @@ def distance(
     quiet,
     plot_path,
     force,
+    joint_map,
+    common_joints,
     **options,
 ):
-    """Elastic (reparametrization-invariant) distances between motions of one skeleton.
+    """Elastic (reparametrization-invariant) distances between motions whose joints correspond.
 
-    INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
-    (mean of both warp directions), the unaligned SRV distance, for a pair each joint's share, and with labels the
-    leave-one-out 1-nearest-neighbour accuracy and confusion matrix.
+    INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Joints correspond by name and parent, in
+    any file order (--map renames them first). Reports the elastic distance, the unaligned SRV distance, for a pair
+    each joint's share, and with labels the leave-one-out 1-nearest-neighbour accuracy and confusion matrix.
     """
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
@@ -364,8 +494,12 @@ def distance(
             strict=options["strict"],
             warnings=notes,
             on_progress=advance,
+            joint_map=joint_map,
+            common_joints=common_joints,
         )
     report = matrix.to_dict(nearest=nearest)
+    for name, matching in zip(matrix.names, matrix.matchings):
+        _note_matching(name, matching)
     for note in notes:
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
@@ -485,15 +619,22 @@ def _short(path) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print the warp report as JSON on stdout.")
 @force_option
 @plot_option
+@map_option
+@common_joints_option
 @analysis_options
-def align(reference, moving, output, warp_path, as_json, force, plot_path, **options):
-    """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
+def align(reference, moving, output, warp_path, as_json, force, plot_path, joint_map, common_joints, **options):
+    """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp.
+
+    The output is written in REFERENCE's layout (joint order, channels, offsets), MOVING read through the joint
+    correspondence; with --common-joints, in MOVING's own.
+    """
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
     check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
     first = read_motion(reference, options["strict"], options["frames"])
     second = read_motion(moving, options["strict"], options["frames"])
-    alignment = align_motions(first, second, metric_from(options))
+    alignment = align_motions(first, second, metric_from(options), joint_map=joint_map, common_joints=common_joints)
+    _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
     _finish(
         alignment.report(),
@@ -565,10 +706,27 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
     "it must contain {w}).",
 )
+@map_option
 def blend(
-    first, second, fractions, output, no_align, geometry, frame_count, fps, frame_range, strict, force, plot_path
+    first,
+    second,
+    fractions,
+    output,
+    no_align,
+    geometry,
+    frame_count,
+    fps,
+    frame_range,
+    strict,
+    force,
+    plot_path,
+    joint_map,
 ):
-    """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first)."""
+    """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first).
+
+    The blend has FIRST's skeleton; SECOND is read through the joint correspondence (by name and parent, --map
+    to rename), its root translation scaled by the ratio of leg lengths so that strides fit.
+    """
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
     if len(fractions) > 1 and "{w}" not in output:
@@ -585,13 +743,14 @@ def blend(
         Metric(geometry=geometry, align=not no_align),
         frames=frame_count,
         frame_time=1 / fps if fps else None,
+        joint_map=joint_map,
     )
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
             from .plots import plot_blend
 
-            plot_blend(motion, *motions, plots[k], fraction=w)
+            plot_blend(motion, motions[0], corresponding(*motions, joint_map)[1], plots[k], fraction=w)
         if path != "-":
             stderr.print(f"wrote {path}: weight {w:g}, {motion.frame_count} frames at {motion.fps:.6g} fps")
 

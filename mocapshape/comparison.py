@@ -5,10 +5,11 @@ distance), the batch workers, :mod:`~mocapshape.alignment` and :mod:`~mocapshape
 motion: the forward result finds phi with ``b o phi`` nearest ``a``; the backward result warps ``a`` onto ``b``, and
 the two agree (the DP's steps and costs are symmetric), so the distance is the forward one.
 
-Public names: Comparison, compare_srvs, PairResult, pair_result, distance, check_same_skeleton, prepare_pair.
+Public names: Comparison, compare_srvs, PairResult, pair_result, distance, corresponding, prepare_pair.
 """
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -16,9 +17,11 @@ import numpy as np
 
 from .bvh import as_motion
 from .configuration import Configuration
+from .correspondence import Matching, read_through
 from .elastic import ElasticResult, Warp, elastic_distance, warp_cost, warp_pieces
-from .errors import SkeletonMismatchError
+from .errors import MocapshapeError, SkeletonMismatchError
 from .heading import Heading, anchor_angle, best_angle, rotate
+from .joint_maps import resolve_joint_map
 from .metric import Metric
 from .motion import Motion
 from .prepared import PreparedMotion, configuration_for, prepare
@@ -117,18 +120,46 @@ def compare_srvs(
     return Comparison(forward, backward, unaligned, turn)
 
 
-def check_same_skeleton(a: Motion, b: Motion) -> None:
-    """Raise :class:`SkeletonMismatchError` unless the two motions share joint names, tree and channel kinds."""
-    difference = a.skeleton.first_difference(b.skeleton)
-    if difference:
-        raise SkeletonMismatchError(f"{a.source} and {b.source} do not share a skeleton: {difference}")
+JointMap = Mapping[str, str] | str | Path | None
 
 
-def prepare_pair(a: Motion, b: Motion, metric: Metric | None) -> tuple[PreparedMotion, PreparedMotion]:
-    """Both motions prepared in the first one's configuration."""
-    check_same_skeleton(a, b)
+def corresponding(
+    a: Motion, b: Motion, joint_map: JointMap = None, common_joints: bool = False
+) -> tuple[Motion, Motion, Matching]:
+    """Both motions in one layout: b renamed by ``joint_map`` (a dict, preset, ``"auto"`` or file; see
+    :mod:`~mocapshape.joint_maps`) and reordered into a's joint order (:func:`~mocapshape.correspondence.read_through`).
+
+    Raises :class:`SkeletonMismatchError` naming both files when the joints do not correspond.
+    """
+    try:
+        mapping, preset = resolve_joint_map(joint_map, a.skeleton, b.skeleton, common_joints=common_joints)
+        return read_through(a, b, joint_map=mapping, common_joints=common_joints, preset=preset)
+    except SkeletonMismatchError as error:
+        raise SkeletonMismatchError(
+            f"{a.source} and {b.source} do not share a skeleton: {error}{_map_hint(a, b, joint_map, common_joints)}"
+        ) from None
+
+
+def _map_hint(a: Motion, b: Motion, joint_map: JointMap, common_joints: bool) -> str:
+    """A hint naming the preset that would make the joints correspond, when none was given and one would."""
+    if joint_map is not None:
+        return ""
+    try:
+        mapping, preset = resolve_joint_map("auto", a.skeleton, b.skeleton, common_joints=common_joints)
+        read_through(a, b, joint_map=mapping, common_joints=common_joints)
+    except MocapshapeError:
+        return ""
+    return f" (--map {preset} matches them)" if mapping else ""
+
+
+def prepare_pair(
+    a: Motion, b: Motion, metric: Metric | None, *, joint_map: JointMap = None, common_joints: bool = False
+) -> tuple[PreparedMotion, PreparedMotion, Matching]:
+    """Both motions prepared in the first one's configuration, the second read through the correspondence
+    (:func:`corresponding`), and how it was read."""
+    a, b, matching = corresponding(a, b, joint_map, common_joints)
     configuration = configuration_for(a, metric)
-    return prepare(a, configuration=configuration), prepare(b, configuration=configuration)
+    return prepare(a, configuration=configuration), prepare(b, configuration=configuration), matching
 
 
 @dataclass(frozen=True)
@@ -155,6 +186,8 @@ class PairResult:
         With a free heading, the rotation (radians, about the up axis) that turns b onto a; 0 otherwise.
     fallback : bool
         The identity warp was cheaper than every grid path (see :class:`~mocapshape.elastic.ElasticResult`).
+    matching : Matching
+        How b's joints were matched to a's (renamed, reordered, joints left out).
     """
 
     distance: float
@@ -166,6 +199,7 @@ class PairResult:
     configuration: Configuration
     angle: float = 0.0
     fallback: bool = False
+    matching: Matching = field(default_factory=Matching)
 
     @property
     def per_joint(self) -> list[dict[str, Any]]:
@@ -179,9 +213,15 @@ class PairResult:
 
 
 def pair_result(
-    forward: ElasticResult, backward: float, unaligned: float, configuration: Configuration, angle: float = 0.0
+    forward: ElasticResult,
+    backward: float,
+    unaligned: float,
+    configuration: Configuration,
+    angle: float = 0.0,
+    matching: Matching | None = None,
 ) -> PairResult:
-    """The :class:`PairResult` of a forward elastic result, the backward distance, d_P and the heading angle."""
+    """The :class:`PairResult` of a forward elastic result, the backward distance, d_P, the heading angle and the
+    joint matching."""
     squared = forward.per_coordinate.reshape(-1, 3).sum(axis=1)
     return PairResult(
         forward.distance,
@@ -193,18 +233,33 @@ def pair_result(
         configuration,
         angle,
         forward.fallback,
+        matching or Matching(),
     )
 
 
-def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | None = None) -> PairResult:
-    """The elastic (reparametrization-invariant) distance between two motions of one skeleton.
+def distance(
+    a: Motion | str | Path,
+    b: Motion | str | Path,
+    metric: Metric | None = None,
+    *,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
+) -> PairResult:
+    """The elastic (reparametrization-invariant) distance between two motions whose joints correspond.
 
     Parameters
     ----------
     a, b : Motion or path
-        Motions, or BVH files to read.
+        Motions, or BVH files to read. Joints correspond by name and parent, in any file order; each motion is
+        measured on its own skeleton (bone directions from its own rest pose, translations in its own body heights).
     metric : Metric, optional
-        How to compare (default ``Metric()``: bone directions, 6 Hz analysis curve at 30 Hz, elastic alignment).
+        How to compare (default ``Metric()``: bone directions, 6 Hz Gaussian analysis curve at 60 Hz, free heading,
+        elastic alignment).
+    joint_map : dict, str or path, optional
+        Renames b's joints into a's names: ``{"theirs": "ours"}``, a preset (``"cmu-mb"``, ...), ``"auto"`` or a
+        JSON/CSV file (:mod:`mocapshape.joint_maps`).
+    common_joints : bool
+        Compare on the joints both have (the rest are dropped; ``result.matching`` lists them).
 
     Returns
     -------
@@ -221,7 +276,9 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
     >>> mocapshape.distance(walk, walk).distance
     0.0
     """
-    first, second = prepare_pair(as_motion(a), as_motion(b), metric)
+    first, second, matching = prepare_pair(
+        as_motion(a), as_motion(b), metric, joint_map=joint_map, common_joints=common_joints
+    )
     configuration = first.configuration
     comparison = compare_srvs(
         first.q,
@@ -233,4 +290,4 @@ def distance(a: Motion | str | Path, b: Motion | str | Path, metric: Metric | No
         both_directions=True,
     )
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
-    return pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)
+    return pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle, matching)

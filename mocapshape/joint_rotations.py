@@ -27,8 +27,11 @@ class RotationConfiguration(Configuration):
     """Translations of the position joints (body heights), then local rotations of the rotation joints."""
 
     def curve(self, motion: Motion) -> Curve:
-        """Translations (frames, P, 3) in the motion's body heights and rotations (frames, J, 3, 3)."""
-        return Curve((motion.positions() / motion.body_height(), motion.rotations()))
+        """Translations (frames, P, 3) in the motion's body heights and rotations (frames, J, 3, 3) of this
+        layout's position and rotation joints (for a motion listed in this layout's joint order whose channels
+        differ, a joint without position channels gives its OFFSET, one without rotation channels the identity)."""
+        translations = motion.local_translations()[:, self.skeleton.position_joints]
+        return Curve((translations / motion.body_height(), motion.local_rotations()[:, self.skeleton.rotation_joints]))
 
     def anchors(self, curve: Curve) -> np.ndarray:
         """The mean axes (3, 3) of the joint carrying the body (rows: its x, y, z axes in the world)."""

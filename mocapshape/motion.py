@@ -235,15 +235,28 @@ class Motion:
         length = skeleton.path_length(leaves[int(np.argmax(heights))], leaves[int(np.argmin(heights))])
         return length if length > 0 else skeleton.characteristic_length()
 
+    def local_rotations(self) -> np.ndarray:
+        """Every joint's local rotation (frames, joints, 3, 3): its rotation channels, the identity without."""
+        skeleton = self.skeleton
+        rotations = np.broadcast_to(np.eye(3), (self.frame_count, skeleton.joint_count, 3, 3)).copy()
+        rotations[:, skeleton.rotation_joints] = self.rotations()
+        return rotations
+
+    def local_translations(self) -> np.ndarray:
+        """Every joint's translation from its parent (frames, joints, 3), file units: its position channels,
+        else its OFFSET."""
+        skeleton = self.skeleton
+        translations = np.broadcast_to(skeleton.offsets, (self.frame_count, skeleton.joint_count, 3)).copy()
+        translations[:, skeleton.position_joints] = self.positions()
+        return translations
+
     def world_transforms(self) -> tuple[np.ndarray, np.ndarray]:
         """Forward kinematics of the joints: world positions (frames, joints, 3) in file units and world rotations
         (frames, joints, 3, 3) (joint frame to world)."""
         skeleton = self.skeleton
         frames = self.frame_count
-        local_rotations = np.broadcast_to(np.eye(3), (frames, skeleton.joint_count, 3, 3)).copy()
-        local_rotations[:, skeleton.rotation_joints] = self.rotations()
-        translations = np.broadcast_to(skeleton.offsets, (frames, skeleton.joint_count, 3)).copy()
-        translations[:, skeleton.position_joints] = self.positions()
+        local_rotations = self.local_rotations()
+        translations = self.local_translations()
         world_rotations = np.empty_like(local_rotations)
         world_positions = np.empty((frames, skeleton.joint_count, 3))
         for joint, parent in enumerate(skeleton.parents):

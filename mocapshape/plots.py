@@ -17,7 +17,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import so3
-from .comparison import check_same_skeleton
+from .comparison import corresponding
 from .motion import Motion
 from .output import atomic_write
 
@@ -192,12 +192,13 @@ def pose_distance_curve(motion: Motion, reference: Motion) -> np.ndarray:
 
     Frame i of ``motion`` (at u = i / (frames - 1)) is compared with ``reference`` sampled on its geodesics at
     fractional frame ``u (reference frames - 1)``: ``sqrt(sum_j |log(R_j R_ref,j^T)|^2)`` over the rotation
-    joints (translations ignored). Both must share a skeleton.
+    joints (translations ignored). Their joints must correspond by name and tree (:func:`corresponding`).
     """
-    check_same_skeleton(reference, motion)
+    reference, motion, _ = corresponding(reference, motion)
+    joints = reference.skeleton.rotation_joints
     u = np.arange(motion.frame_count) / max(motion.frame_count - 1, 1)
-    rotations = reference.sample(u * (reference.frame_count - 1)).rotations()
-    angles = so3.log(motion.rotations() @ np.swapaxes(rotations, -1, -2))
+    rotations = reference.sample(u * (reference.frame_count - 1)).local_rotations()[:, joints]
+    angles = so3.log(motion.local_rotations()[:, joints] @ np.swapaxes(rotations, -1, -2))
     return np.sqrt(np.einsum("fjk,fjk->f", angles, angles))
 
 

@@ -101,7 +101,7 @@ def test_bad_files_fail_before_any_work_or_are_skipped_by_name(library, tmp_path
     log, out = tmp_path / "pairs.jsonl", tmp_path / "report.json"
     result = run_cli("distance", library, bad, other, "--jsonl", log, "-o", out, "-q")
     assert result.exit_code == 65
-    assert f"{bad}:20:" in result.stderr and f"{other}: its skeleton differs" in result.stderr
+    assert f"{bad}:20:" in result.stderr and f"{other}: its joints do not match" in result.stderr
     assert not log.exists() and not out.exists()
     result = run_cli("distance", library, bad, other, "--skip-bad", "-o", out, "-q")
     assert result.exit_code == 0

@@ -107,3 +107,35 @@ def test_blender_reads_blend_and_loop_on_bone_directions(tmp_path):
     out = tmp_path / "dir_loop.bvh"
     run("close", shared("bandai1/dataset-1_walk_normal_001.bvh"), "--geometry", "directions", "-o", out)
     assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_convert_utilities_and_concat(tmp_path):
+    walk = FIXTURES / "cmu_12_01_walk.bvh"
+    for name, options in (
+        ("mirrored", ["--mirror"]),
+        ("at30", ["--fps", "30"]),
+        ("xyz", ["--euler-order", "XYZ"]),
+        ("renamed", ["--map", "cmu-max"]),
+    ):
+        out = tmp_path / f"{name}.bvh"
+        run("convert", walk, "--frames", "1:", *options, "-o", out)
+        assert_blender_agrees(out, tmp_path)
+    out = tmp_path / "joined.bvh"
+    run("concat", tmp_path / "at30.bvh", FIXTURES / "cmu_131_01_walk.bvh", "--map", "cmu-mb", "-o", out)
+    assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_a_blend_across_namings(tmp_path):
+    out = tmp_path / "mb_max.bvh"
+    run(
+        "blend",
+        shared("cmu_pybvh/cmu_12_01_walk.bvh"),
+        shared("cmu131_bvh11/131_01.bvh"),
+        "--range",
+        "1:400",
+        "--map",
+        "auto",
+        "-o",
+        out,
+    )
+    assert_blender_agrees(out, tmp_path)

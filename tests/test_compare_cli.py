@@ -70,13 +70,16 @@ def test_distance_options_change_what_is_compared(tmp_path):
     assert run_cli(*base, "--joints", "Nobody").exit_code == 65
 
 
-def test_distance_between_different_skeletons_names_the_first_difference():
+def test_distance_between_different_namings_lists_the_differences_and_the_map_that_matches():
     result = run_cli("distance", WALK, OTHER_SKELETON)
     assert result.exit_code == 65
-    assert result.stderr == (
-        f"Error: {OTHER_SKELETON}: its skeleton differs from that of {WALK} (the first input): "
-        "joint 2 is 'LeftHip' in one and 'LeftUpLeg' in the other\n"
+    assert result.stderr.startswith(
+        f"Error: {OTHER_SKELETON}: its joints do not match those of {WALK} (the first input): "
+        "only in the first: LeftHip, LeftKnee, LeftAnkle, LeftToe, RightHip, RightKnee, RightAnkle, RightToe and 14 "
+        "more; only in the second: LeftUpLeg, LeftLeg,"
     )
+    assert result.stderr.endswith("RThumb (RightWrist / RightHand) (--map cmu-max matches them)\n")
+    assert len(result.stderr.splitlines()) == 1
 
 
 def test_align_writes_moving_motion_on_reference_grid_with_its_own_skeleton(tmp_path):

@@ -25,7 +25,7 @@ LAYERS = [
             "joint_rotations",
             "bone_directions",
             "correspondence",
-            "presets",
+            "joint_maps",
         },
     ),
     (

@@ -13,16 +13,18 @@ Public names: DistanceMatrix, distance_matrix, prepare_all.
 import json
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..bvh import read_bvh
-from ..comparison import PairResult, compare_srvs, pair_result
+from ..comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
 from ..configuration import Configuration
-from ..errors import MocapshapeError, MotionDataError, SkeletonMismatchError
+from ..correspondence import Matching, restricted
+from ..errors import MocapshapeError, MotionDataError
+from ..joint_maps import resolve_joint_map
 from ..metric import Metric
 from ..motion import Motion
 from ..output import REPORT_VERSION
@@ -64,6 +66,10 @@ class DistanceMatrix:
         With a free heading, the rotation (radians, about the up axis) that turns motion j onto motion i.
     fallbacks : tuple of (int, int)
         Pairs (i, j) for which the identity warp was cheaper than every grid path (reported, never silent).
+    body_heights : tuple of float, (files,)
+        Each motion's body height (file units): its translations are measured in it.
+    matchings : tuple of Matching, (files,)
+        How each motion's joints were matched to the first input's (renamed, reordered, left out).
 
     Examples
     --------
@@ -86,6 +92,8 @@ class DistanceMatrix:
     pair: PairResult | None = None
     angle: np.ndarray | None = None
     fallbacks: tuple[tuple[int, int], ...] = ()
+    body_heights: tuple[float, ...] = ()
+    matchings: tuple[Matching, ...] = ()
 
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.distance, dtype=dtype)
@@ -107,7 +115,14 @@ class DistanceMatrix:
             "frames": self.frames,
             "settings": self.configuration.describe(),
             "skipped": list(self.skipped),
+            "translations": {
+                "unit": "body heights of each motion (its own head-to-toe chain length, file units)",
+                "body_heights": dict(zip(self.names, self.body_heights)),
+            },
         }
+        matched = {name: m.report() for name, m in zip(self.names, self.matchings) if m != Matching()}
+        if matched:
+            report["joints"] = matched
         if self.reference is not None:
             report["reference"] = self.reference
         report.update(distance=self.distance.tolist(), unaligned=self.unaligned.tolist())
@@ -158,6 +173,8 @@ class _Prepared:
     q: np.ndarray
     anchors: np.ndarray
     frames: int
+    body_height: float = 1.0
+    matching: Matching = field(default_factory=Matching)
 
 
 @dataclass(frozen=True)
@@ -192,6 +209,8 @@ def prepare_all(
     strict: bool = False,
     warnings: list | None = None,
     jobs: int = 1,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
 ) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
     """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
 
@@ -211,29 +230,39 @@ def prepare_all(
             codes.append(error.exit_code)
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
-    reference = motions[0][1]
+    reference = whole = motions[0][1]
+    if common_joints:
+        reference = _on_shared_joints(reference, [m for _, m in motions[1:]], joint_map)
+        motions[0] = (motions[0][0], reference)
     configuration = configuration_for(reference, metric)
+    layout = json.dumps([reference.skeleton.joint_names, str(joint_map), common_joints])
     cache = (
-        SrvCache(cache_dir, metric.to_json(), __version__, frame_range, configuration.diagonal)
+        SrvCache(cache_dir, metric.to_json() + layout, __version__, frame_range, configuration.diagonal)
         if cache_dir is not None
         else None
     )
-    usable, prepared = [], {}
+    usable, prepared, matchings = [], {}, {}
     for k, (source, motion) in enumerate(motions):
-        difference = reference.skeleton.first_difference(motion.skeleton)
-        if difference:
+        if k == 0:  # the reference: what --common-joints left out of it (as the "second" of no pair)
+            dropped = tuple(n for n in whole.skeleton.joint_names if n not in reference.skeleton.joint_names)
+            matchings[k] = Matching(dropped_second=dropped)
+        try:
+            if k > 0:
+                _, motion, matchings[k] = corresponding(reference, motion, joint_map, common_joints)
+        except MocapshapeError as error:
             problems.append(
                 (
                     source.name,
-                    f"{source.name}: its skeleton differs from that of {reference.source} "
-                    f"(the first input): {difference}",
+                    f"{source.name}: its joints do not match those of {reference.source} (the first input): "
+                    + str(error).split("do not share a skeleton: ", 1)[-1],
                 )
             )
-            codes.append(SkeletonMismatchError.exit_code)
+            codes.append(error.exit_code)
             continue
+        motions[k] = (source, motion)
         cached = cache.load(Path(source.name).read_bytes()) if cache is not None and source.motion is None else None
         if cached is not None:
-            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count)
+            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k])
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
     transformed = _transform_all(configuration, [motions[k][1] for k in todo], jobs)
@@ -244,7 +273,7 @@ def prepare_all(
             codes.append(outcome.exit_code)
             continue
         q, anchors = outcome
-        prepared[k] = _Prepared(q, anchors, motion.frame_count)
+        prepared[k] = _Prepared(q, anchors, motion.frame_count, motion.body_height(), matchings[k])
         if cache is not None and source.motion is None:
             cache.store(Path(source.name).read_bytes(), q, anchors)
     if problems and not skip_bad:
@@ -252,6 +281,18 @@ def prepare_all(
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
     return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
+
+
+def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointMap) -> Motion:
+    """The reference restricted to the joints that every other motion also has (after the joint map)."""
+    shared = set(reference.skeleton.joint_names)
+    for motion in others:
+        try:
+            mapping, _ = resolve_joint_map(joint_map, reference.skeleton, motion.skeleton, common_joints=True)
+        except MocapshapeError:
+            continue  # reported with the motion
+        shared &= {mapping.get(n, n) for n in motion.skeleton.joint_names}
+    return restricted(reference, [n for n in reference.skeleton.joint_names if n in shared])
 
 
 def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:
@@ -288,6 +329,8 @@ def distance_matrix(
     strict: bool = False,
     warnings: list | None = None,
     on_progress: Callable[[int, int], None] | None = None,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
 ) -> DistanceMatrix:
     """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
 
@@ -318,6 +361,11 @@ def distance_matrix(
         Reading warnings are appended here.
     on_progress : callable, optional
         ``on_progress(done, total)`` as pairs finish.
+    joint_map : dict, str or path, optional
+        Renames every motion's joints into the first's names (:func:`mocapshape.distance`); joints correspond by
+        name and parent in any file order.
+    common_joints : bool
+        Compare on the joints every motion has (the first's restricted to them); the report lists what each drops.
     """
     metric = metric or Metric()
     everything = _sources(
@@ -333,6 +381,8 @@ def distance_matrix(
         strict=strict,
         warnings=warnings,
         jobs=jobs if scheduler is None else 1,
+        joint_map=joint_map,
+        common_joints=common_joints,
     )
     if reference is not None and (not kept or kept[0] is not everything[0]):
         raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
@@ -351,6 +401,7 @@ def distance_matrix(
         "metric": metric.to_json(),
         "frame_range": list(frame_range) if frame_range else None,
         "reference": reference is not None,
+        "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
     }
     log = PairLog(jsonl, header, resume) if jsonl else None
     results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
@@ -403,6 +454,7 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             fallbacks.append((i - 1, j - 1) if has_reference else (i, j))
     frames = [p.frames for p in prepared]
     labels = [source.label for source in kept]
+    heights, matchings = tuple(p.body_height for p in prepared), tuple(p.matching for p in prepared)
     if has_reference:
         return DistanceMatrix(
             names[1:],
@@ -415,6 +467,8 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             tuple(skipped),
             angle=angle[0, 1:],
             fallbacks=tuple(fallbacks),
+            body_heights=heights[1:],
+            matchings=matchings[1:],
         )
     pair = None
     if detail is not None:
@@ -427,7 +481,21 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
                 heading=configuration.heading,
                 anchors=(prepared[0].anchors, prepared[1].anchors),
             ).forward
-        pair = pair_result(detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1])
+        pair = pair_result(
+            detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1], prepared[1].matching
+        )
     return DistanceMatrix(
-        names, labels, frames, distance, unaligned, configuration, None, tuple(skipped), pair, angle, tuple(fallbacks)
+        names,
+        labels,
+        frames,
+        distance,
+        unaligned,
+        configuration,
+        None,
+        tuple(skipped),
+        pair,
+        angle,
+        tuple(fallbacks),
+        heights,
+        matchings,
     )
