@@ -20,13 +20,12 @@ picks one only when exactly one makes the two trees match (presets giving the sa
 Public names: PRESETS, preset_map, load_joint_map, parse_joint_map, resolve_joint_map.
 """
 
-import csv
-import json
 from collections.abc import Mapping
 from pathlib import Path
 
 from .correspondence import match_joints
-from .errors import ArgumentError, InputNotFoundError, MotionDataError, SkeletonMismatchError
+from .errors import ArgumentError, MotionDataError, SkeletonMismatchError
+from .metric import read_name_table
 from .skeleton import Skeleton
 
 
@@ -180,35 +179,12 @@ def load_joint_map(path: str | Path) -> dict[str, str]:
     Raises :class:`MotionDataError` (exit 65) for a file that is not one, names that are empty or not text, or a
     name mapped twice, and :class:`InputNotFoundError` (66) for a missing file.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputNotFoundError(f"{path}: no such joint map file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise MotionDataError(f"{path}: cannot read the joint map ({error})") from None
-    if path.suffix.lower() == ".json" or text.lstrip().startswith("{"):
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
-        if not isinstance(data, dict):
-            raise MotionDataError(f'{path}: a joint map is a JSON object {{"theirs": "ours"}}')
-        pairs = list(data.items())
-        lines = [1] * len(pairs)
-    else:
-        rows = [(k + 1, row) for k, row in enumerate(csv.reader(text.splitlines())) if any(c.strip() for c in row)]
-        if rows and [c.strip().lower() for c in rows[0][1]] == ["theirs", "ours"]:
-            rows = rows[1:]
-        pairs, lines = [], []
-        for line, row in rows:
-            if len(row) != 2:
-                raise MotionDataError(f"{path}:{line}: a joint map row has two columns, theirs,ours; got {len(row)}")
-            pairs.append((row[0].strip(), row[1].strip()))
-            lines.append(line)
+    rows = read_name_table(path, "joint map", '{"theirs": "ours"}')
+    if rows and rows[0][0] is not None and [str(c).lower() for c in rows[0][1:]] == ["theirs", "ours"]:
+        rows = rows[1:]  # a CSV header
     mapping: dict[str, str] = {}
     targets: dict[str, str] = {}
-    for (theirs, ours), line in zip(pairs, lines):
+    for line, theirs, ours in rows:
         if not isinstance(theirs, str) or not isinstance(ours, str) or not theirs or not ours:
             raise MotionDataError(f"{path}:{line}: joint names must be non-empty text, got {theirs!r}: {ours!r}")
         if theirs in mapping:

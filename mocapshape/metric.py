@@ -9,6 +9,7 @@ by that text and the package version, so any change of the metric invalidates th
 Public names: Metric, read_joint_weights, GEOMETRIES, HEADINGS.
 """
 
+import csv
 import json
 import math
 from collections.abc import Iterable, Mapping
@@ -164,35 +165,44 @@ def _names(names: Iterable[str] | str, what: str) -> tuple[str, ...]:
     return tuple(str(name) for name in names)
 
 
-def read_joint_weights(path: str | Path) -> dict[str, float]:
-    """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
+def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int | None, Any, Any]]:
+    """Rows ``(line, name, value)`` of a small table file: a JSON object ``{name: value}`` (line None), or lines of
+    two columns ``name,value`` (CSV) or ``name value``; blank lines and lines starting with ``#`` are skipped.
+
+    ``what`` names the file in messages and ``example`` shows its JSON form. Raises :class:`InputNotFoundError`
+    for a missing file and :class:`MotionDataError` for one that is not UTF-8, not valid JSON, not an object, or
+    has a line of another width.
+    """
     if not Path(path).is_file():
-        raise InputNotFoundError(f"{path}: no such joint-weights file")
+        raise InputNotFoundError(f"{path}: no such {what} file")
     try:
         text = Path(path).read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise MotionDataError(
-            f"{path}: a joint-weights file must be UTF-8 text (JSON or lines 'joint,weight')"
-        ) from None
-    numbers: list[int | None]
-    if text.lstrip().startswith("{"):
+    except (OSError, UnicodeDecodeError) as error:
+        reason = "not UTF-8 text" if isinstance(error, UnicodeDecodeError) else error.strerror
+        raise MotionDataError(f"{path}: cannot read the {what} ({reason})") from None
+    if Path(path).suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
-            weights = json.loads(text)
+            data = json.loads(text)
         except json.JSONDecodeError as error:
             raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
-        if not isinstance(weights, dict):
-            raise MotionDataError(f'{path}: expected a JSON object {{"joint": weight}}')
-        items = list(weights.items())
-        numbers = [None] * len(items)
-    else:
-        items, numbers = [], []
-        for number, line in enumerate(text.splitlines(), 1):
-            if line.strip() and not line.lstrip().startswith("#"):
-                name, _, value = line.strip().rpartition("," if "," in line else " ")
-                items.append((name.strip(), value.strip()))
-                numbers.append(number)
+        if not isinstance(data, dict):
+            raise MotionDataError(f"{path}: a {what} is a JSON object {example}")
+        return [(None, name, value) for name, value in data.items()]
+    rows: list[tuple[int | None, Any, Any]] = []
+    for number, line in enumerate(text.splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = next(csv.reader([line])) if "," in line else line.split()
+        if len(cells) != 2:
+            raise MotionDataError(f"{path}:{number}: a {what} line has two columns, got {len(cells)}")
+        rows.append((number, cells[0].strip(), cells[1].strip()))
+    return rows
+
+
+def read_joint_weights(path: str | Path) -> dict[str, float]:
+    """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
     result = {}
-    for (name, value), line_number in zip(items, numbers):
+    for line_number, name, value in read_name_table(path, "joint-weights", '{"joint": weight}'):
         try:
             weight = float(value)
             if not (math.isfinite(weight) and weight >= 0):

@@ -222,7 +222,7 @@ def test_common_joints_reports_what_it_drops(tmp_path):
         ("{bad json", ".json", "not valid JSON"),
         ('{"LeftHip": ""}', ".json", "joint names must be non-empty text"),
         ('{"LeftHip": "A", "LeftKnee": "A"}', ".json", "are both mapped to 'A'"),
-        ("LeftHip,LeftUpLeg,extra\n", ".csv", "a joint map row has two columns"),
+        ("LeftHip,LeftUpLeg,extra\n", ".csv", "a joint map line has two columns, got 3"),
         ("NoSuchJoint,LeftUpLeg\n", ".csv", "does not have: NoSuchJoint"),
         ('{"LeftHip": "RightHip"}', ".json", "joint names appear twice after the joint map: RightHip"),
     ],
