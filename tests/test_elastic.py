@@ -122,17 +122,18 @@ def warped_copy(motion, amplitude=0.05):
 
 
 def test_distance_to_reparametrized_self_is_small_for_a_real_31_joint_motion():
-    """d_S(c, c o phi) against d_P(c, c o phi): measured 6.2 % on this walk (issue target 2 %, see next test)."""
+    """d_S(c, c o phi) against d_P(c, c o phi): measured 3.9 % on this walk with the default metric (6.2 % with
+    the first release's piecewise-constant SRVs at the file's rate; the first wave's 2 % target, see next test)."""
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     warped, _ = warped_copy(motion)
     pair = distance(motion, warped)
-    assert pair.forward < 0.07 * pair.unaligned
+    assert pair.forward < 0.045 * pair.unaligned
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="DP on the 35-slope grid leaves a floor of about 4 % even on analytic curves, "
-    "and resampling real 120 fps data adds more; the 2 % target is not met yet",
+    reason="the warp found on the 35-slope grid of 60 Hz nodes leaves about 4 % of d_P on this walk "
+    "(the real-capture target is 5 %, met; the first wave's 2 % is not)",
 )
 def test_distance_to_reparametrized_self_meets_two_percent_target():
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
