@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .bvh import as_motion
-from .comparison import JointMap, compare_srvs, prepare_pair
+from .comparison import JointMap, compare_prepared, prepare_pair
 from .configuration import Configuration
 from .correspondence import Matching, in_layout
 from .elastic import Warp
@@ -103,15 +103,7 @@ def align(
     reference, moving = as_motion(reference), as_motion(moving)
     first, second, matching = prepare_pair(reference, moving, metric, joint_map=joint_map, common_joints=common_joints)
     configuration = first.configuration
-    comparison = compare_srvs(
-        first.q,
-        second.q,
-        configuration.diagonal,
-        configuration.metric,
-        heading=configuration.heading,
-        anchors=(first.anchors, second.anchors),
-        both_directions=False,
-    )
+    comparison = compare_prepared(first, second)
     warp = comparison.forward.warp
     frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
     if common_joints:  # the moving motion keeps its own skeleton (the reference's has joints it lacks)

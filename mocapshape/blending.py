@@ -32,7 +32,7 @@ import numpy as np
 
 from . import so3
 from .bvh import as_motion
-from .comparison import JointMap, compare_srvs, corresponding
+from .comparison import JointMap, compare_prepared, corresponding
 from .configuration import body_root
 from .correspondence import in_layout
 from .elastic import Warp
@@ -132,9 +132,7 @@ def plan_blend(first: Motion, second: Motion, metric: Metric | None = None, *, j
     a = prepare(first, configuration=configuration)
     b = prepare(in_layout(second, first), configuration=configuration)
     space, diagonal = configuration.space, configuration.diagonal
-    comparison = compare_srvs(
-        a.q, b.q, diagonal, configuration.metric, heading=configuration.heading, anchors=(a.anchors, b.anchors)
-    )
+    comparison = compare_prepared(a, b)
     warp = comparison.forward.warp
     if configuration.metric.heading == "free":
         b = _registered(a, b, comparison.angle)

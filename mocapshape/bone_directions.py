@@ -73,29 +73,12 @@ class DirectionConfiguration(Configuration):
         """Each bone's mean direction over the frames, shape (bones, 3)."""
         return curve.points[1].mean(axis=0)
 
-    def to_motion(
-        self,
-        curve: Curve,
-        template: Motion,
-        *,
-        frame_time: float | None = None,
-        reference_frames: np.ndarray | None = None,
-        reference_rotations: np.ndarray | None = None,
-    ) -> Motion:
-        """A motion of ``template``'s skeleton whose bones point along ``curve`` (see :func:`rotations_from`).
-
-        ``reference_rotations`` (frames, rotation joints, 3, 3) give each joint's twist about its bone (default:
-        the template's rotations at ``reference_frames``, else at evenly spaced fractional frames).
-        """
-        frames = curve.frame_count
-        if reference_frames is None:
-            reference_frames = np.rint(np.linspace(0, template.frame_count - 1, frames))
-        if reference_rotations is None:
-            reference_rotations = template.rotations()[np.asarray(reference_frames, dtype=np.int64)]
-        positions, rotations = rotations_from(
-            self, curve, template, reference_rotations, np.asarray(reference_frames, dtype=np.int64)
-        )
-        return template.with_pose(positions, rotations, frame_time=frame_time, reference_frames=reference_frames)
+    def pose(
+        self, curve: Curve, template: Motion, reference_frames: np.ndarray, reference_rotations: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint rotations whose bones point along the curve, each joint's twist about its bone from
+        ``reference_rotations`` (see :func:`rotations_from`)."""
+        return rotations_from(self, curve, template, reference_rotations, reference_frames)
 
 
 def _kabsch(targets: np.ndarray, rests: np.ndarray, weights: np.ndarray) -> np.ndarray:

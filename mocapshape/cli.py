@@ -320,6 +320,11 @@ def concat(sources, output, root, joint_map, strict, force):
         stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")
 
 
+def _non_negative(flag: str, default: float, help_text: str):
+    """A finite, non-negative number option with its default shown."""
+    return click.option(flag, type=Number(minimum=0), default=default, show_default=True, help=help_text)
+
+
 def analysis_options(function):
     """Options shared by the commands that compare motions; they become a Metric."""
     options = [
@@ -352,26 +357,18 @@ def analysis_options(function):
             show_default=True,
             help="free: minimize over a turn of the second motion about the up axis (facing directions differ).",
         ),
-        click.option(
+        _non_negative(
             "--analysis-rate",
-            type=Number(minimum=0),
-            default=60.0,
-            show_default=True,
-            help="Hz: distances and warps use each motion resampled to this rate (0: each file's own frames).",
+            60.0,
+            "Hz: distances and warps use each motion resampled to this rate (0: each file's own frames).",
         ),
-        click.option(
-            "--cutoff",
-            type=Number(minimum=0),
-            default=6.0,
-            show_default=True,
-            help="Hz: low-pass filter on the group before resampling (-3 dB point; 0: no filter).",
+        _non_negative(
+            "--cutoff", 6.0, "Hz: low-pass filter on the group before resampling (-3 dB point; 0: no filter)."
         ),
-        click.option(
+        _non_negative(
             "--translation-weight",
-            type=Number(minimum=0),
-            default=1.0,
-            show_default=True,
-            help="Weight of the root path, in body heights (1 body height counts like 1 radian; 0 ignores it).",
+            1.0,
+            "Weight of the root path, in body heights (1 body height counts like 1 radian; 0 ignores it).",
         ),
         click.option(
             "--max-step",

@@ -5,7 +5,8 @@ distance), the batch workers, :mod:`~mocapshape.alignment` and :mod:`~mocapshape
 motion: the forward result finds phi with ``b o phi`` nearest ``a``; the backward result warps ``a`` onto ``b``, and
 the two agree (the DP's steps and costs are symmetric), so the distance is the forward one.
 
-Public names: Comparison, compare_srvs, PairResult, pair_result, distance, corresponding, prepare_pair.
+Public names: Comparison, compare_srvs, compare_prepared, PairResult, pair_result, distance, corresponding,
+prepare_pair.
 """
 
 from collections.abc import Mapping
@@ -121,6 +122,20 @@ def compare_srvs(
 
 
 JointMap = Mapping[str, str] | str | Path | None
+
+
+def compare_prepared(a: PreparedMotion, b: PreparedMotion, *, both_directions: bool = False) -> Comparison:
+    """:func:`compare_srvs` of two motions prepared in one configuration (its metric, heading and anchors)."""
+    configuration = a.configuration
+    return compare_srvs(
+        a.q,
+        b.q,
+        configuration.diagonal,
+        configuration.metric,
+        heading=configuration.heading,
+        anchors=(a.anchors, b.anchors),
+        both_directions=both_directions,
+    )
 
 
 def corresponding(
@@ -280,14 +295,6 @@ def distance(
         as_motion(a), as_motion(b), metric, joint_map=joint_map, common_joints=common_joints
     )
     configuration = first.configuration
-    comparison = compare_srvs(
-        first.q,
-        second.q,
-        configuration.diagonal,
-        configuration.metric,
-        heading=configuration.heading,
-        anchors=(first.anchors, second.anchors),
-        both_directions=True,
-    )
+    comparison = compare_prepared(first, second, both_directions=True)
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
     return pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle, matching)

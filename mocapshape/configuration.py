@@ -95,10 +95,25 @@ class Configuration:
         reference_rotations: np.ndarray | None = None,
     ) -> Motion:
         """A motion of ``template``'s skeleton that has ``curve`` (Euler angles in each joint's order, continuous;
-        with ``reference_frames``, each frame's triple nearest the template's at that frame).
+        each frame's triple nearest the template's at its reference frame).
 
+        ``reference_frames`` (frames,) are the template's frames the new ones stand for (default: evenly spaced);
         ``reference_rotations`` (frames, rotation joints, 3, 3) give what the curve does not determine (a joint's
-        twist about its bone, for bone directions); default: the template's rotations at ``reference_frames``."""
+        twist about its bone, for bone directions); default: the template's rotations at ``reference_frames``.
+        """
+        if reference_frames is None:
+            reference_frames = np.linspace(0, template.frame_count - 1, curve.frame_count)
+        frames = np.rint(np.asarray(reference_frames, dtype=float)).astype(np.int64)
+        if reference_rotations is None:
+            reference_rotations = template.rotations()[frames]
+        positions, rotations = self.pose(curve, template, frames, reference_rotations)
+        return template.with_pose(positions, rotations, frame_time=frame_time, reference_frames=frames)
+
+    def pose(
+        self, curve: Curve, template: Motion, reference_frames: np.ndarray, reference_rotations: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (frames, P, 3) in file units and local rotations (frames, R, 3, 3) of ``template``'s position
+        and rotation joints for ``curve`` (see :meth:`to_motion`)."""
         raise NotImplementedError
 
     def describe(self) -> dict[str, Any]:

@@ -40,6 +40,8 @@ import numpy as np
 from numba import njit
 from numpy.lib.stride_tricks import sliding_window_view
 
+from .errors import ArgumentError
+
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
 GUIDE_MAX_STEP = 2  # slopes of the guide solved whole (3 slopes and the flat steps: about 20 stencil terms a cell)
@@ -402,7 +404,7 @@ def _pins(landmarks, n0: int, n1: int) -> list[tuple[int, int]]:
     pins = [(0, 0)] + [p for p in points if p not in ((0, 0), (n0, n1))] + [(n0, n1)]
     for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
         if not (0 <= ia <= ib <= n0 and 0 <= ja <= jb <= n1):
-            raise ValueError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
+            raise ArgumentError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
     return pins
 
 

@@ -40,21 +40,13 @@ class RotationConfiguration(Configuration):
             return np.zeros((0, 3))
         return np.swapaxes(curve.points[1][:, turning[-1]].mean(axis=0), 0, 1)
 
-    def to_motion(
-        self,
-        curve: Curve,
-        template: Motion,
-        *,
-        frame_time: float | None = None,
-        reference_frames: np.ndarray | None = None,
-        reference_rotations: np.ndarray | None = None,
-    ) -> Motion:
-        """The template's skeleton with the curve's translations (scaled by the template's body height) and
-        rotations (``reference_rotations`` are not needed: the curve has every rotation)."""
+    def pose(
+        self, curve: Curve, template: Motion, reference_frames: np.ndarray, reference_rotations: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The curve's translations (scaled by the template's body height) and rotations; the references are not
+        needed (the curve has every rotation)."""
         positions, rotations = curve.points
-        return template.with_pose(
-            positions * template.body_height(), rotations, frame_time=frame_time, reference_frames=reference_frames
-        )
+        return positions * template.body_height(), rotations
 
 
 def rotation_configuration(reference: Motion, metric: Metric) -> RotationConfiguration:

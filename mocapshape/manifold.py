@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import so3
+from .errors import ArgumentError
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +46,7 @@ class Curve:
     def __post_init__(self) -> None:
         counts = {len(p) for p in self.points}
         if len(counts) > 1:
-            raise ValueError(f"every family needs the same number of frames, got {sorted(counts)}")
+            raise ArgumentError(f"every family needs the same number of frames, got {sorted(counts)}")
 
     @property
     def frame_count(self) -> int:
@@ -210,7 +211,7 @@ class ProductSpace:
 
     def __post_init__(self) -> None:
         if len(self.names) != sum(f.count for f in self.families):
-            raise ValueError(f"{len(self.names)} names for {sum(f.count for f in self.families)} factors")
+            raise ArgumentError(f"{len(self.names)} names for {sum(f.count for f in self.families)} factors")
 
     @property
     def factor_count(self) -> int:

@@ -346,7 +346,7 @@ def render_motions(
         raise OutputError(f"{path}: fps must be positive, got {fps}")
     labels = list(labels) if labels is not None else [_label(m, k) for k, m in enumerate(motions)]
     if len(labels) != len(motions):
-        raise ValueError(f"{len(labels)} labels for {len(motions)} motions")
+        raise ArgumentError(f"{len(labels)} labels for {len(motions)} motions")
     window = frame_range if isinstance(frame_range, slice) else slice(*(frame_range or (None, None)))
     starts = [range(m.frame_count)[window].start for m in motions]
     motions = [m.frames(window.start, window.stop) for m in motions]

@@ -16,6 +16,7 @@ Public functions: srv_transform, srv_inverse, srv_nodes, weighted_norm.
 
 import numpy as np
 
+from .errors import MotionDataError
 from .manifold import Curve, ProductSpace
 
 
@@ -27,7 +28,7 @@ def weighted_norm(vectors: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
 def srv_transform(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.ndarray:
     """SRV q, shape (frames - 1, dimension), of ``curve`` under the inner product ``diagonal`` (dimension,)."""
     if curve.frame_count < 2:
-        raise ValueError("a curve needs at least two frames for its SRV")
+        raise MotionDataError("a curve needs at least two frames for its SRV")
     velocity = space.increments(curve) * (curve.frame_count - 1)
     speed = weighted_norm(velocity, diagonal)
     scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
@@ -44,7 +45,7 @@ def srv_nodes(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.nda
     """Node SRV, shape (frames, dimension): ``v_k / sqrt(|v_k|)`` with v_k the mean velocity of the intervals next
     to frame k (per unit parameter), 0 where the pose is still."""
     if curve.frame_count < 2:
-        raise ValueError("a curve needs at least two frames for its SRV")
+        raise MotionDataError("a curve needs at least two frames for its SRV")
     pieces = space.increments(curve) * (curve.frame_count - 1)
     velocity = np.concatenate([pieces[:1], 0.5 * (pieces[:-1] + pieces[1:]), pieces[-1:]])
     speed = weighted_norm(velocity, diagonal)
