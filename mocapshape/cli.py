@@ -320,6 +320,17 @@ def concat(sources, output, root, joint_map, strict, force):
         stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")
 
 
+def _rebuilt_geometry_option(verb: str):
+    """``--geometry`` of the commands that write new rotations (blend, close): rotations by default."""
+    return click.option(
+        "--geometry",
+        type=click.Choice(GEOMETRIES),
+        default="rotations",
+        show_default=True,
+        help=f"{verb} joint rotations, or bone directions in the world (rotations rebuilt from them).",
+    )
+
+
 def _non_negative(flag: str, default: float, help_text: str):
     """A finite, non-negative number option with its default shown."""
     return click.option(flag, type=Number(minimum=0), default=default, show_default=True, help=help_text)
@@ -679,13 +690,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     help="Output BVH; with several weights it must contain {w}, e.g. out_{w}.bvh ('-' for one weight).",
 )
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
-@click.option(
-    "--geometry",
-    type=click.Choice(GEOMETRIES),
-    default="rotations",
-    show_default=True,
-    help="Interpolate joint rotations, or bone directions in the world (rotations rebuilt from them).",
-)
+@_rebuilt_geometry_option("Interpolate")
 @click.option(
     "--frames",
     "frame_count",
@@ -770,13 +775,7 @@ def blend(
     show_default=True,
     help="Up axis for --root travel (auto: from the motion, centroid to head).",
 )
-@click.option(
-    "--geometry",
-    type=click.Choice(GEOMETRIES),
-    default="rotations",
-    show_default=True,
-    help="Close joint rotations, or bone directions in the world (rotations rebuilt from them).",
-)
+@_rebuilt_geometry_option("Close")
 @click.option(
     "--keep-last",
     is_flag=True,
