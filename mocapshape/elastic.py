@@ -38,7 +38,6 @@ from math import gcd
 
 import numpy as np
 from numba import njit
-from numpy.lib.stride_tricks import sliding_window_view
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -172,19 +171,53 @@ def _stencil_tables(max_step: int):
 
 
 @njit(cache=True)
-def _gram_band(q0w, q1, first, last):
-    """Entries ``<Q0_r, Q1_c>`` for columns first[r]..last[r] of each node row r; shape (N0 + 1, max width)."""
+def _gram_columns(lower, upper, reach, n1):
+    """For each node row r of q0, the columns first[r]..last[r] of the Gram matrix that the band's stencils read:
+    row r is read by steps ending at rows r .. r + reach, at columns down to ``reach`` before their band."""
+    rows = lower.shape[0]
+    first = np.empty(rows, np.int64)
+    last = np.empty(rows, np.int64)
+    for r in range(rows):
+        low, high = lower[r], upper[r]
+        for ahead in range(r + 1, min(r + reach, rows - 1) + 1):
+            low, high = min(low, lower[ahead]), max(high, upper[ahead])
+        first[r] = min(max(low - reach, 0), n1)
+        last[r] = min(max(high, 0), n1)
+    return first, last
+
+
+@njit(cache=True)
+def _gram_band(q0w, q1t, first, last):
+    """Entries ``<Q0_r, Q1_c>`` (q0w = Q0 W, q1t = Q1^T) for columns first[r]..last[r] of each node row r, at
+    gram[r, c - first[r]]; shape (N0 + 1, max width).
+
+    Each entry is the sum over coordinates k = 0, 1, ... in order from 0.0, as in a plain dot product; the
+    coordinates are taken four at a time over the row's columns (vectorized), which keeps that order.
+    """
     rows, dimension = q0w.shape
     width = 1
     for r in range(rows):
         width = max(width, last[r] - first[r] + 1)
     gram = np.zeros((rows, width))
     for r in range(rows):
-        for c in range(first[r], last[r] + 1):
-            total = 0.0
-            for k in range(dimension):
-                total += q0w[r, k] * q1[c, k]
-            gram[r, c - first[r]] = total
+        count = last[r] - first[r] + 1
+        out = gram[r, :count]
+        k = 0
+        while k + 4 <= dimension:
+            x0, x1, x2, x3 = q0w[r, k], q0w[r, k + 1], q0w[r, k + 2], q0w[r, k + 3]
+            y0 = q1t[k, first[r] : first[r] + count]
+            y1 = q1t[k + 1, first[r] : first[r] + count]
+            y2 = q1t[k + 2, first[r] : first[r] + count]
+            y3 = q1t[k + 3, first[r] : first[r] + count]
+            for c in range(count):
+                out[c] = (((out[c] + x0 * y0[c]) + x1 * y1[c]) + x2 * y2[c]) + x3 * y3[c]
+            k += 4
+        while k < dimension:
+            x0 = q0w[r, k]
+            y0 = q1t[k, first[r] : first[r] + count]
+            for c in range(count):
+                out[c] = out[c] + x0 * y0[c]
+            k += 1
     return gram
 
 
@@ -271,31 +304,50 @@ def _all_steps(max_step: int) -> np.ndarray:
     return np.array(slopes(max_step) + ((1, 0), (0, 1)), dtype=np.int64)
 
 
+@dataclass(frozen=True, eq=False)
+class _Curves:
+    """What the DP tables of one pair of node SRVs share: q0 weighted by the inner product (N0 + 1, d), q1
+    (N1 + 1, d) and its transpose, and both prefix energies (:func:`_prefix_energy`)."""
+
+    q0w: np.ndarray
+    q1: np.ndarray
+    q1t: np.ndarray
+    energy0: np.ndarray
+    energy1: np.ndarray
+
+    @classmethod
+    def of(cls, q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray) -> "_Curves":
+        contiguous = np.ascontiguousarray(q1)
+        return cls(
+            np.ascontiguousarray(q0 * diagonal),
+            contiguous,
+            np.ascontiguousarray(contiguous.T),
+            _prefix_energy(q0, diagonal),
+            _prefix_energy(q1, diagonal),
+        )
+
+
 def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
     """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the steps in choice order.
 
-    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d). Only the Gram entries the band's stencils touch are
-    computed: node row r is used by steps ending at rows r .. r + max_step, at columns down to max_step before
-    their band. A full band uses one matrix product instead.
+    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d).
     """
-    n0, n1 = len(q0) - 1, len(q1) - 1
+    return _dp_table(_Curves.of(q0, q1, diagonal), max_step, lower, upper)
+
+
+def _dp_table(curves: _Curves, max_step, lower, upper):
+    """:func:`_dp_cost_table` on prepared curves. Only the Gram entries the band's stencils touch are computed
+    (:func:`_gram_columns`); a full band uses one matrix product instead."""
+    n1 = len(curves.q1) - 1
     slope_steps, *stencils = _stencil_tables(max_step)
-    reach = int(slope_steps.max())
-    # window over rows r .. r + reach (padded past the last row with its own values)
-    padded_lower = np.concatenate([lower, np.full(reach, lower[-1])])
-    padded_upper = np.concatenate([upper, np.full(reach, upper[-1])])
-    ahead_lower = sliding_window_view(padded_lower, reach + 1)[: n0 + 1].min(axis=1)
-    ahead_upper = sliding_window_view(padded_upper, reach + 1)[: n0 + 1].max(axis=1)
-    first = np.clip(ahead_lower - reach, 0, n1).astype(np.int64)
-    last = np.clip(ahead_upper, 0, n1).astype(np.int64)
-    q0w = np.ascontiguousarray(q0 * diagonal)
-    if np.all(first == 0) and np.all(last == n1):  # the whole matrix: one BLAS product
-        gram = q0w @ np.ascontiguousarray(q1).T
+    lower, upper = lower.astype(np.int64), upper.astype(np.int64)
+    first, last = _gram_columns(lower, upper, int(slope_steps.max()), n1)
+    if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product
+        gram = curves.q0w @ curves.q1.T
     else:
-        gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)
-    energies = _prefix_energy(q0, diagonal), _prefix_energy(q1, diagonal)
-    bounds = lower.astype(np.int64), upper.astype(np.int64)
-    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds)
+        gram = _gram_band(curves.q0w, curves.q1t, first, last)
+    energies = curves.energy0, curves.energy1
+    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, lower, upper)  # type: ignore[call-arg]
     return cost, choice, _all_steps(max_step)
 
 
@@ -357,34 +409,36 @@ def _guides(q0, q1, diagonal, band):
     basin when either finds it (on 511 real pairs, the worst excess over the full table fell from 0.86 % with the
     first guide alone to 0.53 %)."""
     half0, half1 = _coarsen(q0), _coarsen(q1)
-    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True)
+    curves = _Curves.of(half0, half1, diagonal)
+    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves)
     m0, m1 = len(half0) - 1, len(half1) - 1
     guides = [(coarse_i / m0, coarse_j / m1)]
     if (m0 + 1) * (m1 + 1) <= GUIDE_TABLE_CELLS:
         full = np.zeros(m0 + 1, np.int64), np.full(m0 + 1, m1, np.int64)
-        _, choice, steps = _dp_cost_table(half0, half1, diagonal, GUIDE_MAX_STEP, *full)
+        _, choice, steps = _dp_table(curves, GUIDE_MAX_STEP, *full)
         guide_i, guide_j = _backtrack(choice, full[0], steps)
         guides.append((guide_i / m0, guide_j / m1))
     return guides
 
 
-def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
+def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine, curves=None):
     """Grid path (i, j) of the optimal warp and the number of band refinements.
 
     Small tables (or ``coarse_to_fine`` off) are solved whole. Large ones: guide paths (:func:`_guides`), then the
     full problem in the band around them; where the optimum touches the band's edge, the band is widened around it (its
-    half-width doubled) and solved again.
+    half-width doubled) and solved again. ``curves``: the pair's :class:`_Curves`, if already made.
     """
     n0, n1 = len(q0) - 1, len(q1) - 1
+    curves = curves or _Curves.of(q0, q1, diagonal)
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
     if not coarse_to_fine or (n0 + 1) * (n1 + 1) <= FULL_TABLE_CELLS or min(n0, n1) <= 4 * max_step:
-        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+        _, choice, steps = _dp_table(curves, max_step, *full)
         return (*_backtrack(choice, full[0], steps), 0)
     bands = [_band_around(t, phi, n0, n1, band) for t, phi in _guides(q0, q1, diagonal, band)]
     lower, upper = np.min([b[0] for b in bands], axis=0), np.max([b[1] for b in bands], axis=0)
     width = band
     for refinements in range(MAX_REFINEMENTS + 1):
-        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, lower, upper)
+        _, choice, steps = _dp_table(curves, max_step, lower, upper)
         path_i, path_j = _backtrack(choice, lower, steps)
         whole = np.all(lower == 0) and np.all(upper == n1)
         if whole or not _touches_edge(path_i, path_j, lower, upper, n1):
@@ -392,7 +446,7 @@ def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
         width *= 2
         wider = _band_around(path_i / n0, path_j / n1, n0, n1, width)
         lower, upper = np.minimum(lower, wider[0]), np.maximum(upper, wider[1])
-    _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+    _, choice, steps = _dp_table(curves, max_step, *full)
     return (*_backtrack(choice, full[0], steps), MAX_REFINEMENTS + 1)
 
 
