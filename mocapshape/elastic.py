@@ -142,30 +142,24 @@ def _prefix_energy(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
 
 
 @cache
-def _stencil_tables(max_step: int):
-    """Slopes and their stencils for the kernel, grouped by Gram row: slope s has groups start[s]:start[s + 1];
-    group g reads node row ``pi + row[g]`` at consecutive columns from ``column[g]``, with weights
-    ``weights[offset[g]:offset[g + 1]]`` (zero where the stencil skips a column)."""
+def _stencil_terms(max_step: int):
+    """Slopes and their stencils as flat term lists for the kernel: (steps (S, 2), start (S + 1,), row, column,
+    weight). Slope s has the terms start[s]:start[s + 1]; term t adds ``weight[t] <Q0[pi + row[t]], Q1[pj +
+    column[t]]>`` to the cross term of the step from (pi, pj), in the order of :func:`_stencil` (by row, then
+    column), which is the order the kernel sums them in."""
     steps = slopes(max_step)
-    start, row, column, offset, weights = [0], [], [], [0], []
+    start, rows, columns, weights = [0], [], [], []
     for a, b in steps:
         dk, dl, weight = _stencil(a, b)
-        for node in np.unique(dk):
-            chosen = dk == node
-            columns, values = dl[chosen], weight[chosen]
-            dense = np.zeros(columns.max() - columns.min() + 1)
-            dense[columns - columns.min()] = values
-            row.append(node)
-            column.append(columns.min())
-            weights += list(dense)
-            offset.append(len(weights))
-        start.append(len(row))
+        rows += list(dk)
+        columns += list(dl)
+        weights += list(weight)
+        start.append(len(rows))
     return (
         np.array(steps, dtype=np.int64),
         np.array(start, dtype=np.int64),
-        np.array(row, dtype=np.int64),
-        np.array(column, dtype=np.int64),
-        np.array(offset, dtype=np.int64),
+        np.array(rows, dtype=np.int64),
+        np.array(columns, dtype=np.int64),
         np.array(weights, dtype=float),
     )
 
@@ -221,18 +215,120 @@ def _gram_band(q0w, q1t, first, last):
     return gram
 
 
+CHUNK_LANES = 2048  # lanes (cells plus margins) of the rows whose cross terms the kernel computes at once
+
+
 @njit(cache=True)
-def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, group_offset, weights, lower, upper):
+def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
+    """``out[L] = (out[L], or 0 when fresh) + weights[t] windows[offsets[t] + L] + ...`` for L < lanes, with the
+    ``count`` (8, 4, 2 or 1) terms from t added one after another in that order, in one pass over the lanes."""
+    if count == 8:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5, e6, e7 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+            windows[offsets[t + 6] :],
+            windows[offsets[t + 7] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (
+                    ((((((0.0 + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
+                    + w6 * e6[k]
+                ) + w7 * e7[k]
+        else:
+            for k in range(lanes):
+                out[k] = (
+                    ((((((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
+                    + w6 * e6[k]
+                ) + w7 * e7[k]
+    elif count == 4:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (((0.0 + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]
+        else:
+            for k in range(lanes):
+                out[k] = (((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]
+    elif count == 2:
+        w0, w1 = weights[t], weights[t + 1]
+        e0, e1 = windows[offsets[t] :], windows[offsets[t + 1] :]
+        if fresh:
+            for k in range(lanes):
+                out[k] = (0.0 + w0 * e0[k]) + w1 * e1[k]
+        else:
+            for k in range(lanes):
+                out[k] = (out[k] + w0 * e0[k]) + w1 * e1[k]
+    else:
+        w0 = weights[t]
+        e0 = windows[offsets[t] :]
+        if fresh:
+            for k in range(lanes):
+                out[k] = 0.0 + w0 * e0[k]
+        else:
+            for k in range(lanes):
+                out[k] = out[k] + w0 * e0[k]
+
+
+@njit(cache=True)
+def _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_start, rows, reach):
+    """Gram rows laid out along the band rows first_row .. first_row + rows - 1: plane d (d = 0..reach), window of
+    row i (lanes window_start[i - first_row] + k) holds ``G[i - d, lower[i] - reach + k]``, 0 outside the Gram
+    band. A stencil term of slope (a, b) then reads plane a - row at one fixed lane offset for every cell."""
+    for d in range(reach + 1):
+        for row in range(rows):
+            i = first_row + row
+            begin, end = d * plane + window_start[row], d * plane + window_start[row + 1]
+            r = i - d
+            column0 = lower[i] - reach  # the window's first column
+            low, high = column0, column0 + end - begin - 1  # the columns held, clipped to the Gram band's
+            if r >= 0:
+                low, high = max(low, gram_first[r]), min(high, gram_first[r] + gram.shape[1] - 1)
+            if r < 0 or low > high:
+                windows[begin:end] = 0.0
+                continue
+            windows[begin : begin + low - column0] = 0.0
+            windows[begin + low - column0 : begin + high - column0 + 1] = gram[
+                r, low - gram_first[r] : high - gram_first[r] + 1
+            ]
+            windows[begin + high - column0 + 1 : end] = 0.0
+
+
+@njit(cache=True)
+def _dp_kernel(
+    gram, gram_first, energy0, energy1, steps, term_start, term_row, term_column, term_weight, lower, upper, chunk_lanes
+):
     """The DP table inside the band lower[i] <= j <= upper[i], compiled.
 
     cost[i, j - lower[i]] is the least cost of a path from (0, 0) to (i, j); choice holds its last step: s < S is
     slope s, S the flat step (1, 0), S + 1 the step (0, 1). Row by row (a row depends on earlier rows and, through
-    (0, 1), on itself from left to right); within a row, slope by slope, the stencil's cross terms are accumulated
-    over all the row's columns at once on contiguous slices (which the compiler vectorizes).
+    (0, 1), on itself from left to right); within a row, slope by slope in order, a step's cost is
+    ``cost[pi, pj] + E0 + E1 - scale * cross`` and replaces the best so far only when strictly lower.
+
+    The cross terms do not depend on the table, so they are computed ahead for chunks of rows: the Gram rows are
+    copied into windows along the band rows (:func:`_fill_windows`), which makes every stencil term one fixed
+    offset for all cells of a chunk, so each pass runs over all of the chunk's lanes (:func:`_add_terms`). Each
+    cross term is the sum of its stencil's terms in stencil order from 0.0, as a plain loop would add them.
     O(cells * stencil terms).
     """
     n0, n1 = energy0.shape[0] - 1, energy1.shape[0] - 1
     slope_count = steps.shape[0]
+    reach = 1
+    for s in range(slope_count):
+        reach = max(reach, steps[s, 0], steps[s, 1])
     width = 1
     for i in range(n0 + 1):
         width = max(width, upper[i] - lower[i] + 1)
@@ -242,59 +338,80 @@ def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, gr
     for k in range(1, upper[0] + 1):  # row 0 (lower[0] == 0): passing over the start of q1
         cost[0, k] = cost[0, k - 1] + energy1[k] - energy1[k - 1]
         choice[0, k] = slope_count + 1
+    scales = np.empty(slope_count)
+    for s in range(slope_count):
+        a, b = steps[s, 0], steps[s, 1]
+        scales[s] = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
+    plane = max(chunk_lanes, width + reach) + reach + 1
+    windows = np.empty((reach + 1) * plane)
+    cross = np.empty((slope_count, plane))
+    window_start = np.empty(n0 + 2, np.int64)
+    offsets = np.empty(term_row.shape[0], np.int64)
     best = np.empty(width)
-    cross = np.empty(width)
-    for i in range(1, n0 + 1):
-        low, high = lower[i], upper[i]
-        best[:] = np.inf
-        row_choice = choice[i]
+    first_row = 1
+    while first_row <= n0:
+        rows, lanes = 0, 0  # the chunk: rows first_row .. first_row + rows - 1, a window of width + reach each
+        while first_row + rows <= n0:
+            span = upper[first_row + rows] - lower[first_row + rows] + 1 + reach
+            if rows > 0 and lanes + span > chunk_lanes:
+                break
+            window_start[rows] = lanes
+            lanes += span
+            rows += 1
+        window_start[rows] = lanes
+        _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_start, rows, reach)
         for s in range(slope_count):
             a, b = steps[s, 0], steps[s, 1]
-            pi = i - a
-            if pi < 0:
-                continue
-            j_low = max(low, lower[pi] + b)
-            j_high = min(high, upper[pi] + b)
-            if j_low > j_high:
-                continue
-            count = j_high - j_low + 1
-            accumulated = cross[:count]
-            accumulated[:] = 0.0
-            for g in range(start[s], start[s + 1]):
-                r = pi + row[g]
-                shift = j_low - b + column[g] - gram_first[r]
-                w_first, w_last = group_offset[g], group_offset[g + 1]
-                entries = gram[r, shift : shift + count + w_last - w_first - 1]
-                for m in range(w_last - w_first):
-                    weight = weights[w_first + m]
-                    for k in range(count):
-                        accumulated[k] += weight * entries[k + m]
-            scale = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
+            t, last = term_start[s], term_start[s + 1]
+            for term in range(t, last):
+                offsets[term] = (a - term_row[term]) * plane + reach - b + term_column[term]
+            while t < last:
+                count = 8 if last - t >= 8 else 4 if last - t >= 4 else 2 if last - t >= 2 else 1
+                _add_terms(cross[s], windows, offsets, term_weight, t, count, lanes, t == term_start[s])
+                t += count
+        for i in range(first_row, first_row + rows):
+            low, high = lower[i], upper[i]
+            best[:] = np.inf
+            row_choice = choice[i]
+            window = window_start[i - first_row]
+            for s in range(slope_count):
+                a, b = steps[s, 0], steps[s, 1]
+                pi = i - a
+                if pi < 0:
+                    continue
+                j_low = max(low, lower[pi] + b)
+                j_high = min(high, upper[pi] + b)
+                if j_low > j_high:
+                    continue
+                count = j_high - j_low + 1
+                accumulated = cross[s, window + j_low - low : window + j_low - low + count]
+                scale = scales[s]
+                e0 = energy0[i] - energy0[pi]
+                offset = j_low - b - lower[pi]
+                previous = cost[pi, offset : offset + count]
+                ends, starts = energy1[j_low : j_low + count], energy1[j_low - b : j_low - b + count]
+                target = best[j_low - low : j_low - low + count]
+                picks = row_choice[j_low - low : j_low - low + count]
+                for k in range(count):
+                    total = previous[k] + e0 + ends[k] - starts[k] - scale * accumulated[k]
+                    if total < target[k]:
+                        target[k] = total
+                        picks[k] = s
+            pi = i - 1  # the flat step (1, 0): q1 pauses while q0 moves on
             e0 = energy0[i] - energy0[pi]
-            offset = j_low - b - lower[pi]
-            previous = cost[pi, offset : offset + count]
-            ends, starts = energy1[j_low : j_low + count], energy1[j_low - b : j_low - b + count]
-            target = best[j_low - low : j_low - low + count]
-            picks = row_choice[j_low - low : j_low - low + count]
-            for k in range(count):
-                total = previous[k] + e0 + ends[k] - starts[k] - scale * accumulated[k]
-                if total < target[k]:
-                    target[k] = total
-                    picks[k] = s
-        pi = i - 1  # the flat step (1, 0): q1 pauses while q0 moves on
-        e0 = energy0[i] - energy0[pi]
-        for j in range(max(low, lower[pi]), min(high, upper[pi]) + 1):
-            total = cost[pi, j - lower[pi]] + e0
-            if total < best[j - low]:
-                best[j - low] = total
-                row_choice[j - low] = slope_count
-        for k in range(1, high - low + 1):  # the step (0, 1): a stretch of q1 passed over
-            total = best[k - 1] + energy1[low + k] - energy1[low + k - 1]
-            if total < best[k]:
-                best[k] = total
-                row_choice[k] = slope_count + 1
-        for k in range(high - low + 1):
-            cost[i, k] = best[k]
+            for j in range(max(low, lower[pi]), min(high, upper[pi]) + 1):
+                total = cost[pi, j - lower[pi]] + e0
+                if total < best[j - low]:
+                    best[j - low] = total
+                    row_choice[j - low] = slope_count
+            for k in range(1, high - low + 1):  # the step (0, 1): a stretch of q1 passed over
+                total = best[k - 1] + energy1[low + k] - energy1[low + k - 1]
+                if total < best[k]:
+                    best[k] = total
+                    row_choice[k] = slope_count + 1
+            for k in range(high - low + 1):
+                cost[i, k] = best[k]
+        first_row += rows
     return cost, choice
 
 
@@ -339,7 +456,7 @@ def _dp_table(curves: _Curves, max_step, lower, upper):
     """:func:`_dp_cost_table` on prepared curves. Only the Gram entries the band's stencils touch are computed
     (:func:`_gram_columns`); a full band uses one matrix product instead."""
     n1 = len(curves.q1) - 1
-    slope_steps, *stencils = _stencil_tables(max_step)
+    slope_steps, *stencils = _stencil_terms(max_step)
     lower, upper = lower.astype(np.int64), upper.astype(np.int64)
     first, last = _gram_columns(lower, upper, int(slope_steps.max()), n1)
     if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product
@@ -347,7 +464,8 @@ def _dp_table(curves: _Curves, max_step, lower, upper):
     else:
         gram = _gram_band(curves.q0w, curves.q1t, first, last)
     energies = curves.energy0, curves.energy1
-    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, lower, upper)  # type: ignore[call-arg]
+    bounds = lower, upper
+    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds, CHUNK_LANES)  # type: ignore[call-arg]
     return cost, choice, _all_steps(max_step)
 
 
