@@ -38,6 +38,7 @@ from math import gcd
 
 import numpy as np
 from numba import njit
+from threadpoolctl import ThreadpoolController
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -459,14 +460,22 @@ def _dp_table(curves: _Curves, max_step, lower, upper):
     slope_steps, *stencils = _stencil_terms(max_step)
     lower, upper = lower.astype(np.int64), upper.astype(np.int64)
     first, last = _gram_columns(lower, upper, int(slope_steps.max()), n1)
-    if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product
-        gram = curves.q0w @ curves.q1.T
+    if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product, on this thread only
+        with _blas_threads().limit(limits=1, user_api="blas"):
+            gram = curves.q0w @ curves.q1.T
     else:
         gram = _gram_band(curves.q0w, curves.q1t, first, last)
     energies = curves.energy0, curves.energy1
     bounds = lower, upper
     cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds, CHUNK_LANES)  # type: ignore[call-arg]
     return cost, choice, _all_steps(max_step)
+
+
+@cache
+def _blas_threads() -> ThreadpoolController:
+    """The BLAS thread pools, for running the Gram product on the calling thread alone: a DP is one thread's
+    work (batches run one per worker process), and BLAS threads on busy cores only slow it down."""
+    return ThreadpoolController()
 
 
 @njit(cache=True)
