@@ -133,13 +133,28 @@ def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array([k[0] for k in keys]), np.array([k[1] for k in keys]), np.array([weights[k] for k in keys])
 
 
-def _prefix_energy(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+@njit(cache=True)
+def _prefix_energy(q, diagonal):
     """``E[k] = int_0^{t_k} |q|^2`` of node values q (N + 1, d), shape (N + 1,): on an interval of length h,
-    ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly."""
-    squares = np.einsum("nk,k,nk->n", q, diagonal, q)
-    products = np.einsum("nk,k,nk->n", q[:-1], diagonal, q[1:])
-    intervals = (squares[:-1] + products + squares[1:]) / (3 * (len(q) - 1))
-    return np.concatenate(([0.0], np.cumsum(intervals)))
+    ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly, compiled. Each weighted product is summed over the
+    coordinates in order and the intervals are accumulated from the start."""
+    nodes, dimension = q.shape
+    squares = np.empty(nodes)
+    for r in range(nodes):
+        total = 0.0
+        for k in range(dimension):
+            total += q[r, k] * diagonal[k] * q[r, k]
+        squares[r] = total
+    energy = np.empty(nodes)
+    energy[0] = 0.0
+    accumulated = 0.0
+    for r in range(nodes - 1):
+        product = 0.0
+        for k in range(dimension):
+            product += q[r, k] * diagonal[k] * q[r + 1, k]
+        accumulated += (squares[r] + product + squares[r + 1]) / (3 * (nodes - 1))
+        energy[r + 1] = accumulated
+    return energy
 
 
 @cache
@@ -497,12 +512,22 @@ def _backtrack(choice, lower, steps):
     return path_i[count::-1].copy(), path_j[count::-1].copy()
 
 
-def _coarsen(q: np.ndarray) -> np.ndarray:
-    """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes."""
-    n = len(q) - 1
+@njit(cache=True)
+def _coarsen(q):
+    """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes,
+    compiled: node m sits at position m N / M (node units) in the interval k with fraction f, ``(1 - f) Q[k] + f
+    Q[k + 1]``."""
+    n = q.shape[0] - 1
     coarse = (n + 1) // 2
-    node, fraction = _hats(np.arange(coarse + 1) * (n / coarse), n)
-    return (1 - fraction)[:, None] * q[node] + fraction[:, None] * q[node + 1]
+    spacing = n / coarse
+    half = np.empty((coarse + 1, q.shape[1]))
+    for m in range(coarse + 1):
+        position = m * spacing
+        node = min(max(int(np.floor(position)), 0), max(n - 1, 0))
+        fraction = position - node
+        for k in range(q.shape[1]):
+            half[m, k] = (1 - fraction) * q[node, k] + fraction * q[node + 1, k]
+    return half
 
 
 def _band_around(path_t, path_phi, n0, n1, band):
@@ -743,14 +768,19 @@ def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, we
     b0 = np.empty(2)
     a1 = np.empty(2)
     b1 = np.empty(2)
+    nodes = np.empty((2, 2), np.int64)  # per end of a piece: the intervals of q0 and q1 holding it
+    fractions = np.empty((2, 2))
     for p in range(lengths.shape[0]):
+        for end in range(2):
+            x, y = position0[p, end], position1[p, end]
+            nodes[end, 0] = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
+            nodes[end, 1] = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
+            fractions[end, 0], fractions[end, 1] = x - nodes[end, 0], y - nodes[end, 1]
         for m in range(first.shape[0]):
             c, d = first[m], second[m]
             for end in range(2):
-                x, y = position0[p, end], position1[p, end]
-                i = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
-                j = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
-                f, g = x - i, y - j
+                i, j = nodes[end, 0], nodes[end, 1]
+                f, g = fractions[end, 0], fractions[end, 1]
                 a0[end] = (1.0 - f) * q0[i, c] + f * q0[i + 1, c]
                 b0[end] = (1.0 - f) * q0[i, d] + f * q0[i + 1, d]
                 a1[end] = root[p] * ((1.0 - g) * q1[j, c] + g * q1[j + 1, c])

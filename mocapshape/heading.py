@@ -20,6 +20,7 @@ Public names: Heading, rotate, best_angle, anchor_angle.
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .elastic import Warp, turning_sums
 
@@ -41,10 +42,19 @@ def rotate(q: np.ndarray, heading: Heading, angle: float) -> np.ndarray:
     """``q`` (pieces, dimension) with the turning factors rotated by ``angle`` radians about the up axis
     (right-handed: counter-clockwise seen from above)."""
     first, second = heading.planes()
+    return _rotated(np.asarray(q, dtype=float), first, second, float(np.cos(angle)), float(np.sin(angle)))
+
+
+@njit(cache=True)
+def _rotated(q, first, second, cos, sin):
+    """A copy of q with each coordinate pair (first[m], second[m]) (x, y) turned to (cos x - sin y, sin x + cos y),
+    compiled."""
     turned = q.copy()
-    cos, sin = np.cos(angle), np.sin(angle)
-    turned[:, first] = cos * q[:, first] - sin * q[:, second]
-    turned[:, second] = sin * q[:, first] + cos * q[:, second]
+    for r in range(q.shape[0]):
+        for m in range(first.shape[0]):
+            x, y = q[r, first[m]], q[r, second[m]]
+            turned[r, first[m]] = cos * x - sin * y
+            turned[r, second[m]] = sin * x + cos * y
     return turned
 
 

@@ -133,3 +133,31 @@ def test_chunks_of_rows_do_not_change_the_tables(monkeypatch):
         )
         np.testing.assert_array_equal(cost, reference[0])
         np.testing.assert_array_equal(choice, reference[1])
+
+
+def test_prefix_energy_and_coarse_nodes_equal_their_array_formulas():
+    """The compiled prefix energies and half-resolution nodes against the array formulas they replace."""
+    for q, _, diagonal in cases():
+        squares = np.einsum("nk,k,nk->n", q, diagonal, q)
+        products = np.einsum("nk,k,nk->n", q[:-1], diagonal, q[1:])
+        energy = np.concatenate(([0.0], np.cumsum((squares[:-1] + products + squares[1:]) / (3 * (len(q) - 1)))))
+        np.testing.assert_allclose(elastic._prefix_energy(q, diagonal), energy, rtol=1e-13, atol=1e-15)
+        n = len(q) - 1
+        coarse = (n + 1) // 2
+        node, fraction = elastic._hats(np.arange(coarse + 1) * (n / coarse), n)
+        half = (1 - fraction)[:, None] * q[node] + fraction[:, None] * q[node + 1]
+        np.testing.assert_array_equal(elastic._coarsen(q), half)
+
+
+def test_heading_rotation_equals_the_rotation_of_each_coordinate_pair():
+    from mocapshape.heading import Heading, rotate
+
+    rng = np.random.default_rng(2)
+    q = rng.normal(size=(17, 12))
+    heading = Heading(np.array([True, False, True, True]), 1)
+    first, second = heading.planes()
+    cos, sin = np.cos(0.7), np.sin(0.7)
+    expected = q.copy()
+    expected[:, first] = cos * q[:, first] - sin * q[:, second]
+    expected[:, second] = sin * q[:, first] + cos * q[:, second]
+    np.testing.assert_array_equal(rotate(q, heading, 0.7), expected)
