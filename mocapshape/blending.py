@@ -36,6 +36,7 @@ from .comparison import compare_srvs, prepare_pair
 from .configuration import body_root
 from .elastic import Warp
 from .errors import ArgumentError, MotionDataError
+from .limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
 from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
@@ -194,6 +195,12 @@ def blend_series(
     """One blend per fraction (see :func:`blend`), sharing the alignment."""
     if frames is not None and frames < 2:
         raise MotionDataError("a blend needs at least 2 frames")
+    if frames is not None:
+        check_frame_count(frames, "the blend")
+    if frame_time is not None and not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
+        raise ArgumentError(
+            f"a blend's frame time must be {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, got {frame_time!r}"
+        )
     checked = [_checked_fraction(s) for s in fractions]
     plan = plan_blend(as_motion(first), as_motion(second), metric)
     return [_blend_one(plan, s, frames, frame_time) for s in checked]
@@ -208,7 +215,12 @@ def _checked_fraction(s: Fraction) -> Fraction:
 
 def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_time: float | None) -> Motion:
     first = plan.first.motion
-    if isinstance(fraction, float) and fraction == 0.0 and frames is None and frame_time in (None, first.frame_time):
+    if (
+        isinstance(fraction, float)
+        and fraction == 0.0
+        and frames in (None, first.frame_count)
+        and frame_time in (None, first.frame_time)
+    ):
         return first  # the first motion itself, its channel values unchanged
     configuration = plan.first.configuration
     durations = first.duration, plan.second.motion.duration
@@ -228,6 +240,8 @@ def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_ti
     )
     curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
     step = first.frame_time if frame_time is None else frame_time
+    if frames is None:
+        check_frame_count(float(times[-1]) / step + 1, f"the blend at weight {np.max(fraction):g}")
     count = frames if frames is not None else max(round(float(times[-1]) / step) + 1, 2)
     # where both motions' time stands still (one pauses at s = 0 or 1), keep the time line strictly increasing
     lam = np.concatenate([[0.0], np.cumsum(plan.lengths)])

@@ -10,12 +10,18 @@ Policies
 - Anything else malformed raises :class:`BvhSyntaxError` whose message is ``path:line: problem``.
 - Values are kept exactly as read (degrees for angles); writing uses the shortest decimal that reads back to the same
   float, so read -> write -> read is bit-identical. Keywords are written canonically (``End Site``), one tab per
-  level, no trailing spaces, Frame Time at full precision.
+  level up to ``MAX_INDENT`` levels (deeper joints stay at that indentation, so the output grows linearly with the
+  depth; readers go by the braces), no trailing spaces, Frame Time at full precision.
+- Bounds (:mod:`mocapshape.limits`): files of at most 1 GiB (devices are refused), frame times from 1e-6 to 10 s,
+  values and offsets at most 1e9 in magnitude. Old Mac files with CR-only line endings are read.
 
 Public functions: read_bvh, parse_bvh, write_bvh, format_bvh, as_motion.
 """
 
+import errno
+import os
 import re
+import stat
 import warnings as _warnings
 from pathlib import Path
 from typing import NoReturn
@@ -23,6 +29,7 @@ from typing import NoReturn
 import numpy as np
 
 from .errors import ArgumentError, BvhSyntaxError, InputNotFoundError
+from .limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 from .motion import Motion
 from .output import atomic_write
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
@@ -50,14 +57,43 @@ def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | No
     """
     path = Path(path)
     try:
-        data = path.read_bytes()
+        data = _read_bounded(path)
+    except (InputNotFoundError, BvhSyntaxError):
+        raise
     except FileNotFoundError:
         raise InputNotFoundError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise InputNotFoundError(f"{path}: is a directory, not a BVH file") from None
     except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise InputNotFoundError(f"{path}: cannot read, a loop of symbolic links") from None
         raise InputNotFoundError(f"{path}: cannot read ({error.strerror})") from None
     return parse_bvh(data, source=str(path), strict=strict, warnings=warnings)
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of ``path``: at most MAX_FILE_BYTES; devices refused; pipes read in chunks, stopping at a NUL."""
+    with open(path, "rb") as stream:
+        mode = os.fstat(stream.fileno()).st_mode
+        if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+            raise InputNotFoundError(f"{path}: is a device, not a BVH file")
+        limit = f"more than the limit of {MAX_FILE_BYTES >> 30} GiB for a BVH file"
+        if stat.S_ISREG(mode):
+            size = os.fstat(stream.fileno()).st_size
+            if size > MAX_FILE_BYTES:
+                raise BvhSyntaxError(f"{size:,} bytes, {limit}", str(path))
+            return stream.read()
+        chunks: list[bytes] = []
+        total = 0
+        while total <= MAX_FILE_BYTES:
+            chunk = stream.read(1 << 20)
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
+            total += len(chunk)
+            if b"\x00" in chunk:  # binary: the parser names the place; no need to read on
+                return b"".join(chunks)
+        raise BvhSyntaxError(f"{limit} (read from a pipe)", str(path))
 
 
 def parse_bvh(
@@ -70,6 +106,8 @@ def parse_bvh(
     """
     if isinstance(data, str):
         data = data.encode("utf-8")
+    if b"\r" in data and b"\n" not in data:
+        data = data.replace(b"\r", b"\n")  # CR-only line endings (classic Mac OS)
     if not data.strip():
         raise BvhSyntaxError("empty file; a BVH file starts with HIERARCHY", source, 1)
     nul = data.find(b"\x00")
@@ -187,6 +225,8 @@ class _HierarchyParser:
                 self.error(f"OFFSET needs three numbers, found {token[:40]!r}", token_line)
         if not all(np.isfinite(numbers)):
             self.error("OFFSET values must be finite", line)
+        if not all(abs(v) <= MAX_VALUE for v in numbers):
+            self.error(f"OFFSET values must be at most {MAX_VALUE:g} in magnitude", line)
         return numbers[0], numbers[1], numbers[2]
 
     def channel_list(self) -> tuple[str, ...]:
@@ -264,7 +304,7 @@ def _next_line(data: bytes, position: int, number: int):
     while position < len(data):
         end = data.find(b"\n", position)
         end = len(data) if end < 0 else end + 1
-        text = data[position:end].decode("latin-1").strip()
+        text = _text(data[position:end]).strip()
         if text:
             return text, number, end
         position, number = end, number + 1
@@ -301,6 +341,13 @@ def _parse_motion(data, position, motion_line, channel_count, source, strict):
         raise BvhSyntaxError(
             f"'Frame Time:' needs a positive number of seconds, found {time_match.group(1)[:40]!r}", source, time_line
         ) from None
+    if not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
+        raise BvhSyntaxError(
+            f"'Frame Time: {time_match.group(1)[:40]}' is out of bounds: it must be {MIN_FRAME_TIME:g} to "
+            f"{MAX_FRAME_TIME:g} seconds ({1 / MAX_FRAME_TIME:g} to {1 / MIN_FRAME_TIME:,.0f} frames per second)",
+            source,
+            time_line,
+        )
     if channel_count == 0:
         values, row_lines = np.zeros((declared, 0)), np.zeros(declared, int)
     else:
@@ -324,6 +371,15 @@ def _parse_motion(data, position, motion_line, channel_count, source, strict):
             f"non-finite value {float(values[bad[0], column])!r} in channel {column + 1} of frame {bad[0]}",
             source,
             int(row_lines[bad[0]]),
+        )
+    huge = np.flatnonzero(np.any(np.abs(values) > MAX_VALUE, axis=1))
+    if len(huge):
+        column = int(np.flatnonzero(np.abs(values[huge[0]]) > MAX_VALUE)[0])
+        raise BvhSyntaxError(
+            f"value {float(values[huge[0], column])!r} in channel {column + 1} of frame {huge[0]} is beyond the "
+            f"bound of {MAX_VALUE:g} in magnitude",
+            source,
+            int(row_lines[huge[0]]),
         )
     return values, frame_time, notes
 
@@ -367,7 +423,7 @@ def _parse_rows(data: bytes, position: int, channel_count: int, source: str, fir
         except ValueError:
             numbers = np.zeros(0)
         if numbers.size != len(starts):
-            _raise_bad_token(chunk, np.searchsorted(newlines, starts), source, line)
+            _raise_bad_token(chunk, source, line)
         values[rows : rows + len(row_lines)] = numbers.reshape(len(row_lines), channel_count)
         line_numbers[rows : rows + len(row_lines)] = row_lines + line
         rows += len(row_lines)
@@ -376,14 +432,34 @@ def _parse_rows(data: bytes, position: int, channel_count: int, source: str, fir
     return values[:rows], line_numbers[:rows]
 
 
-def _raise_bad_token(chunk: bytes, token_lines, source, first_line):
-    """Find the first token that is not a number (slow path, only on error)."""
-    for token, line in zip(chunk.decode("latin-1").split(), token_lines):
+def _raise_bad_token(chunk: bytes, source, first_line):
+    """Find the first token that is not a number (slow path, only on error); tokens split as the fast path does."""
+    line, counted = first_line, 0
+    for match in re.finditer(rb"[^\x00-\x20]+", chunk):
+        token = match.group()
         try:
+            if b"_" in token:  # float() takes 1_000, the fast path does not
+                raise ValueError
             float(token)
         except ValueError:
-            raise BvhSyntaxError(f"{token[:40]!r} is not a number", source, int(line) + first_line) from None
+            line += chunk.count(b"\n", counted, match.start())
+            raise BvhSyntaxError(f"{_text(token)[:40]!r} is not a number", source, line) from None
+    control = re.search(rb"[\x00-\x08\x0e-\x1f]", chunk)
+    if control:
+        line += chunk.count(b"\n", 0, control.start())
+        raise BvhSyntaxError(f"control character {control.group()!r} in the MOTION block", source, line)
     raise BvhSyntaxError("unreadable number in the MOTION block", source, first_line)
+
+
+def _text(data: bytes) -> str:
+    """Bytes of a file as text for messages and keywords: UTF-8 where they are, else Latin-1."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+MAX_INDENT = 32  # tabs: deeper joints are written at this indentation (the braces carry the tree)
 
 
 def format_bvh(motion: Motion) -> str:
@@ -398,7 +474,7 @@ def format_bvh(motion: Motion) -> str:
     stack = [(int(root), 0, "open") for root in np.flatnonzero(skeleton.parents < 0)][::-1]
     while stack:
         joint, depth, action = stack.pop()
-        indent = "\t" * depth
+        indent = "\t" * min(depth, MAX_INDENT)
         if action == "close":
             for end in ends.get(joint, []):
                 out += [

@@ -4,9 +4,11 @@ The only module that imports click or rich. Data (tables, JSON, CSV) goes to std
 Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
 """
 
-import json
+import errno
+import logging
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -22,15 +24,23 @@ from .blending import blend_series
 from .bvh import read_bvh, write_bvh
 from .closing import ROOT_MODES
 from .closing import close as close_motion
-from .errors import MocapshapeError, NotConvergedError
+from .errors import MocapshapeError, NotConvergedError, OutputError
 from .export import EXPORT_SUFFIXES, describe, export_positions
+from .limits import FPS_RANGE, MAX_FRAMES
 from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
-from .output import atomic_write, check_outputs
+from .output import atomic_write, check_outputs, json_text
 from .version import __version__
 
 EXIT_CODES_HELP = "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output."
 
 stderr = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class _StdoutConsole(Console):
+    """rich on stdout; a closed pipe is the one-line error and exit 73 of every stdout that cannot take data."""
+
+    def on_broken_pipe(self) -> None:
+        raise OutputError("stdout: cannot write (Broken pipe)")
 
 
 class _Failure(click.ClickException):
@@ -49,6 +59,24 @@ class _Group(click.Group):
                 return super().invoke(ctx)
         except MocapshapeError as error:
             raise _Failure(str(error), error.exit_code) from None
+        except OSError as error:
+            # files are written through atomic_write and the pair log, which name them (OutputError); a bare
+            # write error without a file name is what stdout raises when it cannot take the data
+            if error.filename is not None or error.errno not in _WRITE_ERRORS:
+                raise
+            raise _Failure(f"stdout: cannot write ({error.strerror or error})", 73) from None
+
+
+_WRITE_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EBADF}
+
+
+def _stdout_broken() -> bool:
+    """Whether stdout still holds data it cannot take (a full device, a closed pipe): a flush fails."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
 
 
 class FrameRange(click.ParamType):
@@ -96,7 +124,10 @@ class Number(click.ParamType):
 FRAMES = FrameRange()
 FILE_PATH = click.Path(dir_okay=False)
 CORES = os.cpu_count() or 1
-JOBS_HELP = "Local worker processes (or Dask workers with --dask local)."
+MAX_JOBS = 256  # local worker processes (each holds every SRV of the batch)
+MAX_ANALYSIS_RATE = 1000.0  # Hz: above the rate of any capture; frames made by resampling are bounded too
+MAX_ITERATIONS = 1_000_000  # of close's gradient flow (the report keeps one error per iteration)
+JOBS_HELP = f"Local worker processes (or Dask workers with --dask local), at most {MAX_JOBS}."
 strict_option = click.option(
     "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
 )
@@ -137,9 +168,9 @@ def info(files, as_json, strict):
             reports.append({"file": path, "error": str(error)})
             worst = max(worst, error.exit_code)
     if as_json:
-        click.echo(json.dumps(reports, indent=2))
+        click.echo(json_text(reports), nl=False)
     else:
-        console = Console(highlight=False)
+        console = _StdoutConsole(highlight=False)
         for report in reports:
             if "error" not in report:
                 click.echo(
@@ -228,10 +259,11 @@ def analysis_options(function):
         ),
         click.option(
             "--analysis-rate",
-            type=Number(minimum=0),
+            type=Number(minimum=0, maximum=MAX_ANALYSIS_RATE),
             default=60.0,
             show_default=True,
-            help="Hz: distances and warps use each motion resampled to this rate (0: each file's own frames).",
+            help=f"Hz, at most {MAX_ANALYSIS_RATE:g}: distances and warps use each motion resampled to this rate "
+            "(0: each file's own frames).",
         ),
         click.option(
             "--cutoff",
@@ -298,7 +330,7 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @click.option("--jsonl", type=FILE_PATH, help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=CORES, show_default="all cores", help=JOBS_HELP)
+@click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
 @click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
 @click.option(
@@ -346,7 +378,9 @@ def distance(
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
     check_outputs(
-        [output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []), force=force
+        [output, jsonl, plot_path],
+        [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
+        force=force,
     )
     notes: list[str] = []
     with _progress(quiet) as advance:
@@ -383,7 +417,7 @@ def distance(
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
     if as_json or as_csv:
-        text = matrix.to_csv() if as_csv else json.dumps(report, indent=2) + "\n"
+        text = matrix.to_csv() if as_csv else json_text(report)
         atomic_write(output or "-", text)
     else:
         _print_distance_tables(report)
@@ -429,7 +463,7 @@ class _progress:
 
 
 def _print_distance_tables(report: dict) -> None:
-    console = Console(highlight=False)
+    console = _StdoutConsole(highlight=False)
     labels = [_short(f) for f in report["files"]]
     if "reference" in report:
         table = Table(title=f"distances from {report['reference']}", title_justify="left")
@@ -490,7 +524,7 @@ def align(reference, moving, output, warp_path, as_json, force, plot_path, **opt
     """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
-    check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
+    check_outputs([output, warp_path, plot_path], [reference, moving, options["joint_weights"]], force=force)
     first = read_motion(reference, options["strict"], options["frames"])
     second = read_motion(moving, options["strict"], options["frames"])
     alignment = align_motions(first, second, metric_from(options))
@@ -509,13 +543,13 @@ def align(reference, moving, output, warp_path, as_json, force, plot_path, **opt
 def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summary: str) -> None:
     """Write the JSON report and the plot if asked; print the report (--json) or the one-line summary (stderr)."""
     if report_path:
-        atomic_write(report_path, json.dumps(report, indent=2) + "\n")
+        atomic_write(report_path, json_text(report))
     if plot_name:
         from . import plots
 
         getattr(plots, plot_name)(report, plot_path)
     if as_json:
-        click.echo(json.dumps(report, indent=2))
+        click.echo(json_text(report), nl=False)
     else:
         stderr.print(summary)
 
@@ -551,10 +585,14 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 @click.option(
     "--frames",
     "frame_count",
-    type=click.IntRange(min=2),
-    help="Frame count of the blend (default from the interpolated duration).",
+    type=click.IntRange(2, MAX_FRAMES),
+    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration).",
 )
-@click.option("--fps", type=Number(minimum=0, open_minimum=True), help="Frame rate of the blend (default FIRST's).")
+@click.option(
+    "--fps",
+    type=Number(*FPS_RANGE),
+    help=f"Frame rate of the blend, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default FIRST's).",
+)
 @click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
 @strict_option
 @force_option
@@ -577,6 +615,7 @@ def blend(
         raise click.UsageError("with several --weight values, --plot must contain {w}")
     outputs = [output.replace("{w}", f"{w:g}") for w in fractions]
     plots = [plot_path.replace("{w}", f"{w:g}") for w in fractions] if plot_path else []
+    _refuse_colliding_names(outputs, fractions)
     check_outputs(outputs + plots, [first, second], force=force)
     motions = [read_motion(path, strict, frame_range) for path in (first, second)]
     results = blend_series(
@@ -633,7 +672,13 @@ def blend(
     show_default=True,
     help="Stop when every joint's closure gap is at most this many radians.",
 )
-@click.option("--max-iterations", type=click.IntRange(min=0), default=2000, show_default=True)
+@click.option(
+    "--max-iterations",
+    type=click.IntRange(0, MAX_ITERATIONS),
+    default=2000,
+    show_default=True,
+    help=f"At most {MAX_ITERATIONS:,}.",
+)
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
 @click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
@@ -728,8 +773,9 @@ class Size(click.ParamType):
 @click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
 @click.option(
     "--fps",
-    type=Number(minimum=0, open_minimum=True),
-    help="Playback rate (default the motion's; GIFs above 50 fps show every k-th frame).",
+    type=Number(*FPS_RANGE),
+    help=f"Playback rate, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default the motion's; GIFs above 50 fps show "
+    "every k-th frame).",
 )
 @click.option(
     "--size", type=Size(), default="640x480", show_default=True, help="Pixels of each picture (all panels together)."
@@ -749,5 +795,41 @@ def render(source, output, others, frame_range, fps, size, strict, force):
     stderr.print(f"wrote {output}: {result.frames} frames at {result.fps:.4g} fps")
 
 
+def _refuse_colliding_names(outputs: list[str], fractions) -> None:
+    """Two weights whose {w} names are one file (0.1 and 0.1000001 both give 0.1): refuse before any work."""
+    seen: dict[str, float] = {}
+    for name, weight in zip(outputs, fractions):
+        if name in seen and name != "-":
+            raise _Failure(
+                f"{name}: is the output of both -w {seen[name]!r} and -w {weight!r} ({{w}} is written with 6 "
+                "significant digits); give weights that differ there",
+                73,
+            )
+        seen[name] = weight
+
+
+def _terminate(signum, frame):
+    """SIGTERM: leave as Ctrl-C does, through every cleanup (temporary files, worker processes)."""
+    raise SystemExit(128 + signum)
+
+
 def main():
-    cli(prog_name="mocapshape")
+    """The console entry point: SIGTERM cleans up like SIGINT, and a stdout that cannot take the output (a full
+    device, a closed pipe) is one error line and exit 73, with nothing more printed at exit."""
+    signal.signal(signal.SIGTERM, _terminate)
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its notes about an unwritable config folder
+    try:
+        cli(prog_name="mocapshape")
+        code = 0
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
+        if code == 128 + signal.SIGTERM:
+            stderr.print("Error: terminated (SIGTERM); no partial output was left")
+    except KeyboardInterrupt:
+        code = 128 + signal.SIGINT
+    if _stdout_broken():
+        if code == 0:
+            stderr.print("Error: stdout: cannot write the output")
+            code = 73
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to fail at exit
+    sys.exit(code)

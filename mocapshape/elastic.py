@@ -37,8 +37,9 @@ from functools import cache
 from math import gcd
 
 import numpy as np
-from numba import njit
 from numpy.lib.stride_tricks import sliding_window_view
+
+from .jit import cached_njit
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -171,7 +172,7 @@ def _stencil_tables(max_step: int):
     )
 
 
-@njit(cache=True)
+@cached_njit
 def _gram_band(q0w, q1, first, last):
     """Entries ``<Q0_r, Q1_c>`` for columns first[r]..last[r] of each node row r; shape (N0 + 1, max width)."""
     rows, dimension = q0w.shape
@@ -188,7 +189,7 @@ def _gram_band(q0w, q1, first, last):
     return gram
 
 
-@njit(cache=True)
+@cached_njit
 def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, group_offset, weights, lower, upper):
     """The DP table inside the band lower[i] <= j <= upper[i], compiled.
 
@@ -299,7 +300,7 @@ def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
     return cost, choice, _all_steps(max_step)
 
 
-@njit(cache=True)
+@cached_njit
 def _backtrack(choice, lower, steps):
     """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (N0, N1)."""
     i = choice.shape[0] - 1
@@ -529,7 +530,7 @@ def interpolate(q: np.ndarray, position: np.ndarray) -> np.ndarray:
     return (1.0 - fraction)[..., None] * q[node] + fraction[..., None] * q[node + 1]
 
 
-@njit(cache=True)
+@cached_njit
 def _squared_integral(q, starts, stops):
     """``sum_m int_{starts_m}^{stops_m} q^2`` per coordinate of the piecewise-linear node function q (N + 1, d),
     exactly, compiled: over the part [u0, u1] (fractions) of node interval k, with f = q_k and D = q_k+1 - q_k,
@@ -551,7 +552,7 @@ def _squared_integral(q, starts, stops):
     return total
 
 
-@njit(cache=True)
+@cached_njit
 def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, weights):
     """The heading fit's sums ``(sum w int (a0 a1 + b0 b1), sum w int (b0 a1 - a0 b1))`` over the warp's pieces,
     with a, b the coordinates ``first`` and ``second`` of q0 and of ``root`` times q1 o phi, compiled; on each
@@ -598,7 +599,7 @@ def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, we
     return along, across
 
 
-@njit(cache=True)
+@cached_njit
 def _piece_costs(q0, q1, lengths, position0, position1, root):
     """``sum_pieces int (q0 - root q1 o phi)^2`` per coordinate, compiled: each piece's integrand is the square of a
     linear function, ``l / 3 (d_a^2 + d_a d_b + d_b^2)`` from its values d at the piece's ends."""

@@ -6,14 +6,13 @@ Public functions: export_positions, describe, EXPORT_SUFFIXES.
 """
 
 import io
-import json
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ArgumentError
 from .motion import Motion
-from .output import atomic_write
+from .output import atomic_write, json_text
 
 EXPORT_SUFFIXES = (".csv", ".npz", ".json")
 
@@ -43,7 +42,7 @@ def export_positions(motion: Motion, path: str | Path) -> None:
             "units": "file length unit, world frame",
             "positions": positions.tolist(),
         }
-        atomic_write(path, json.dumps(document) + "\n")
+        atomic_write(path, json_text(document, indent=None))
     else:
         raise ArgumentError(f"unknown export format {suffix!r}; use one of {', '.join(EXPORT_SUFFIXES)}")
 

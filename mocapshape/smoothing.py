@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from .limits import check_frame_count
 from .manifold import Curve, ProductSpace
 
 
@@ -68,6 +69,7 @@ def resample(space: ProductSpace, curve: Curve, frame_time: float, rate: float) 
     """The curve at ``round(duration * rate) + 1`` (at least 2) evenly spaced times from its first frame to its last,
     on the geodesics between frames; ``frame_time`` is the curve's seconds per frame."""
     duration = (curve.frame_count - 1) * frame_time
+    check_frame_count(duration * rate + 1, f"resampling to {rate:g} Hz")
     count = max(round(duration * rate) + 1, 2)
     return space.sample(curve, np.linspace(0.0, curve.frame_count - 1, count))
 

@@ -11,8 +11,8 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "mocapshape"
 
 LAYERS = [
-    ("base", {"errors", "version"}),
-    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing", "heading"}),
+    ("base", {"errors", "version", "limits"}),
+    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing", "heading", "jit"}),
     (
         "model",
         {

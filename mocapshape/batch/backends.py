@@ -2,12 +2,21 @@
 
 Every backend runs the same deterministic code on the same arrays (:func:`~mocapshape.comparison.compare_srvs`),
 so results do not depend on the backend or the worker count. Workers are the parallelism: each one limits BLAS to
-one thread (threadpoolctl), so that worker processes do not oversubscribe the cores.
+one thread (threadpoolctl), so that worker processes do not oversubscribe the cores. Local workers die with the
+process that started them (Linux: ``PR_SET_PDEATHSIG``; everywhere: a watchdog thread that polls the parent pid
+every second), leave SIGINT to it, and are stopped at once when it stops early (an error, SIGTERM, Ctrl-C).
 
-Public names: Workload, Row, run_pairs, single_threaded, CONNECT_SECONDS.
+Public names: Workload, Row, run_pairs, single_threaded, worker_pool, CONNECT_SECONDS.
 """
 
-from collections.abc import Callable
+import contextlib
+import ctypes
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
@@ -84,6 +93,53 @@ def _worker_init(work: Workload) -> None:
     _WORKER["work"] = work
 
 
+_PR_SET_PDEATHSIG = 1
+WATCHDOG_SECONDS = 1.0
+
+
+def _die_with_parent() -> None:
+    """In a worker: exit when the parent process dies (even by kill -9), and leave SIGINT/SIGTERM handling to it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent stops the workers
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="mocapshape-watchdog").start()
+
+
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(WATCHDOG_SECONDS)
+        if os.getppid() != parent:
+            os._exit(1)
+
+
+def _pool_init(initializer: Callable[..., None], *arguments: Any) -> None:
+    _die_with_parent()
+    initializer(*arguments)
+
+
+@contextlib.contextmanager
+def worker_pool(jobs: int, initializer: Callable[..., None], *arguments: Any) -> Iterator[ProcessPoolExecutor]:
+    """A process pool whose workers die with this process; on any exception the workers are stopped at once
+    (pending work cancelled, running work killed) instead of being waited for."""
+    pool = ProcessPoolExecutor(jobs, initializer=_pool_init, initargs=(initializer, *arguments))
+    try:
+        yield pool
+    except BaseException:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            with contextlib.suppress(OSError, AttributeError):
+                process.kill()
+        raise
+    else:
+        pool.shutdown()
+
+
 def _worker_chunk(pairs: list[tuple[int, int]]) -> list[Row]:
     return _WORKER["work"].rows(pairs)
 
@@ -115,7 +171,7 @@ def run_pairs(
         for chunk in _chunks(pairs, 1):
             on_result(work.rows(chunk))
     else:
-        with ProcessPoolExecutor(jobs, initializer=_worker_init, initargs=(work,)) as pool:
+        with worker_pool(jobs, _worker_init, work) as pool:
             for future in as_completed([pool.submit(_worker_chunk, c) for c in _chunks(pairs, jobs)]):
                 on_result(future.result())
 

@@ -3,7 +3,10 @@
 Public names: Entry, collect_inputs, BatchInputError.
 """
 
+import collections
+import fnmatch
 import glob
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,13 +21,17 @@ class BatchInputError(MotionDataError):
         self.problems = problems
         # every input missing: 66 (EX_NOINPUT) like a single missing file; otherwise bad data, 65
         self.exit_code = 66 if codes and all(code == 66 for code in codes) else 65
-        lines = "; ".join(message for _, message in problems[:5])
-        more = f" (and {len(problems) - 5} more)" if len(problems) > 5 else ""
-        hint = "; fix them or pass --skip-bad" if len(problems) > 1 else ""
+        counts: dict[str, int] = {}
+        for _, message in problems:  # a file named twice has one problem, said once
+            counts[message] = counts.get(message, 0) + 1
+        messages = [message + (f" (named {n} times)" if n > 1 else "") for message, n in counts.items()]
+        lines = "; ".join(messages[:5])
+        more = f" (and {len(messages) - 5} more)" if len(messages) > 5 else ""
+        hint = "; fix them or pass --skip-bad" if len(messages) > 1 else ""
         super().__init__(
             f"{lines}{more}{hint}"
-            if len(problems) == 1
-            else f"{len(problems)} inputs cannot be used: {lines}{more}{hint}"
+            if len(messages) == 1
+            else f"{len(messages)} inputs cannot be used: {lines}{more}{hint}"
         )
 
 
@@ -42,7 +49,9 @@ def collect_inputs(
     """Expand files, folders (recursively, ``*.bvh``) and glob patterns, plus the lines of ``list_file``.
 
     List lines are ``path`` or ``path<TAB or ,>label``; relative paths are relative to the list file. Files keep
-    the order given; folders and patterns expand sorted, and add a file they have already added only once.
+    the order given; folders and patterns expand sorted, and add a file they have already added only once (the same
+    file by another path, through a symbolic or hard link, included). ``**`` in a pattern follows symbolic links to
+    folders, each folder once, so a link loop ends.
     ``label_pattern`` is a regular expression searched in each file name; its first group (or group ``label``) is
     the label.
     """
@@ -55,14 +64,15 @@ def collect_inputs(
         elif folder.exists() or not glob.has_magic(item):
             matches = [item]
         else:
-            matches = sorted(glob.glob(item, recursive=True))
+            matches = _recursive_glob(item) if "**" in item.split(os.sep) else sorted(glob.glob(item))
             if not matches:
                 raise InputNotFoundError(f"{item}: no file matches this pattern")
         explicit = matches == [item]
         for match in matches:
-            if explicit or match not in expanded:
+            key = _identity(match)
+            if explicit or key not in expanded:
                 found.append((match, None))
-                expanded.add(match)
+                expanded.add(key)
     if list_file:
         position = {path: k for k, (path, _) in enumerate(found)}
         for path, label in _read_list(list_file).items():
@@ -75,6 +85,68 @@ def collect_inputs(
         pattern = re.compile(label_pattern)
         entries = [Entry(e.path, e.label if e.label is not None else _label_from(pattern, e.path)) for e in entries]
     return entries
+
+
+def _identity(path: str) -> tuple:
+    """What makes two paths one file: (device, inode), or the resolved path where it cannot be read."""
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return ("path", os.path.realpath(path))
+    return (info.st_dev, info.st_ino)
+
+
+def _recursive_glob(pattern: str) -> list[str]:
+    """The files matching a pattern with ``**`` (any number of folders), sorted; like ``glob(recursive=True)``
+    (names starting with a dot only where the pattern says so), but every real folder is listed once, so a
+    symbolic-link loop neither repeats files nor runs without end."""
+    parts = pattern.split(os.sep)
+    fixed = 0
+    while fixed < len(parts) and not glob.has_magic(parts[fixed]):
+        fixed += 1
+    base = os.sep.join(parts[:fixed]) or (os.sep if pattern.startswith(os.sep) else "")
+    segments = [part for part in parts[fixed:] if part]
+    results, seen = [], set()
+    pending = collections.deque([base])  # breadth first: a folder reached twice keeps its shortest path
+    while pending:
+        folder = pending.popleft()
+        try:
+            info = os.stat(folder or ".")
+            entries = sorted(os.scandir(folder or "."), key=lambda entry: entry.name)
+        except OSError:
+            continue
+        if (info.st_dev, info.st_ino) in seen:
+            continue
+        seen.add((info.st_dev, info.st_ino))
+        for entry in entries:
+            path = os.path.join(folder, entry.name) if folder else entry.name
+            try:
+                is_folder, is_file = entry.is_dir(), entry.is_file()
+            except OSError:
+                continue
+            if is_folder:
+                pending.append(path)
+            elif is_file:
+                relative = path[len(base) :].lstrip(os.sep) if base else path
+                if _segments_match(relative.split(os.sep), segments):
+                    results.append(path)
+    return sorted(results)
+
+
+def _segments_match(names: list[str], segments: list[str]) -> bool:
+    if not segments:
+        return not names
+    head = segments[0]
+    if head == "**":
+        if _segments_match(names, segments[1:]):
+            return True
+        return bool(names) and not names[0].startswith(".") and _segments_match(names[1:], segments)
+    return (
+        bool(names)
+        and fnmatch.fnmatchcase(names[0], head)
+        and (head.startswith(".") or not names[0].startswith("."))
+        and _segments_match(names[1:], segments[1:])
+    )
 
 
 def _read_list(list_file: str) -> dict[str, str | None]:

@@ -10,9 +10,7 @@ The result depends only on the inputs and the metric, not on the backend or work
 Public names: DistanceMatrix, distance_matrix, prepare_all.
 """
 
-import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,13 +20,13 @@ import numpy as np
 from ..bvh import read_bvh
 from ..comparison import PairResult, compare_srvs, pair_result
 from ..configuration import Configuration
-from ..errors import MocapshapeError, MotionDataError, SkeletonMismatchError
+from ..errors import InputNotFoundError, MocapshapeError, MotionDataError, SkeletonMismatchError
 from ..metric import Metric
 from ..motion import Motion
-from ..output import REPORT_VERSION
+from ..output import REPORT_VERSION, json_text
 from ..prepared import configuration_for, prepare
 from ..version import __version__
-from .backends import Row, Workload, run_pairs, single_threaded
+from .backends import Row, Workload, run_pairs, single_threaded, worker_pool
 from .cache import SrvCache
 from .classification import nearest_lists, nearest_neighbour_summary
 from .inputs import BatchInputError, Entry
@@ -135,7 +133,7 @@ class DistanceMatrix:
 
     def to_json(self, nearest: int = 0) -> str:
         """:meth:`to_dict` as indented JSON text with a final newline."""
-        return json.dumps(self.to_dict(nearest), indent=2) + "\n"
+        return json_text(self.to_dict(nearest))
 
     def to_csv(self, key: str = "distance") -> str:
         """The ``key`` matrix ("distance" or "unaligned") as CSV, file names as header and first column (for a
@@ -192,12 +190,14 @@ def prepare_all(
     strict: bool = False,
     warnings: list | None = None,
     jobs: int = 1,
+    keep_first: bool = False,
 ) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
     """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
 
-    The configuration comes from the first readable input's skeleton; an input whose skeleton differs, or that
-    cannot be read, is a problem: all problems are collected first, then raised together (before any pair work)
-    or, with ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
+    The configuration comes from the skeleton most readable inputs share (ties: the earliest; with
+    ``keep_first``, the first input's, e.g. a reference); an input whose skeleton differs, or that cannot be read,
+    is a problem: all problems are collected first, then raised together (before any pair work) or, with
+    ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
     motions, problems, codes = [], [], []
     for source in sources:
@@ -211,7 +211,7 @@ def prepare_all(
             codes.append(error.exit_code)
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
-    reference = motions[0][1]
+    reference, which = _reference_skeleton([motion for _, motion in motions], keep_first)
     configuration = configuration_for(reference, metric)
     cache = (
         SrvCache(cache_dir, metric.to_json(), __version__, frame_range, configuration.diagonal)
@@ -225,13 +225,12 @@ def prepare_all(
             problems.append(
                 (
                     source.name,
-                    f"{source.name}: its skeleton differs from that of {reference.source} "
-                    f"(the first input): {difference}",
+                    f"{source.name}: its skeleton differs from that of {reference.source} ({which}): {difference}",
                 )
             )
             codes.append(SkeletonMismatchError.exit_code)
             continue
-        cached = cache.load(Path(source.name).read_bytes()) if cache is not None and source.motion is None else None
+        cached = cache.load(_content(source.name), warnings) if cache is not None and source.motion is None else None
         if cached is not None:
             prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count)
         usable.append(k)
@@ -246,12 +245,39 @@ def prepare_all(
         q, anchors = outcome
         prepared[k] = _Prepared(q, anchors, motion.frame_count)
         if cache is not None and source.motion is None:
-            cache.store(Path(source.name).read_bytes(), q, anchors)
+            cache.store(_content(source.name), q, anchors)
     if problems and not skip_bad:
         raise BatchInputError(problems, codes)
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
     return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
+
+
+def _reference_skeleton(motions: list[Motion], keep_first: bool) -> tuple[Motion, str]:
+    """The motion whose skeleton the batch uses, and how it was chosen (for messages): the first with
+    ``keep_first``, else one of the largest group of motions sharing a skeleton (the earliest on a tie)."""
+    if keep_first:
+        return motions[0], "the reference"
+    groups: list[list[int]] = []
+    for k, motion in enumerate(motions):
+        for group in groups:
+            if motions[group[0]].skeleton.first_difference(motion.skeleton) is None:
+                group.append(k)
+                break
+        else:
+            groups.append([k])
+    largest = max(groups, key=len)  # max keeps the first of equal lengths: the earliest group
+    if largest[0] == 0:
+        return motions[0], "the first input"
+    return motions[largest[0]], f"the skeleton of {len(largest)} of the {len(motions)} inputs read"
+
+
+def _content(path: str) -> bytes:
+    """A file's bytes again, for its cache key."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise InputNotFoundError(f"{path}: cannot read ({error.strerror or error})") from None
 
 
 def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:
@@ -267,7 +293,7 @@ def _transform_all(configuration: Configuration, motions: list[Motion], jobs: in
     """:func:`_transform` of every motion, in ``jobs`` worker processes when there are several."""
     if jobs <= 1 or len(motions) < 4:
         return [_transform(configuration, motion) for motion in motions]
-    with ProcessPoolExecutor(jobs, initializer=single_threaded) as pool:
+    with worker_pool(jobs, single_threaded) as pool:
         chunk = max(1, len(motions) // (4 * jobs))
         return list(pool.map(_transform, [configuration] * len(motions), motions, chunksize=chunk))
 
@@ -333,6 +359,7 @@ def distance_matrix(
         strict=strict,
         warnings=warnings,
         jobs=jobs if scheduler is None else 1,
+        keep_first=reference is not None,
     )
     if reference is not None and (not kept or kept[0] is not everything[0]):
         raise MotionDataError(f"{everything[0].name}: the reference cannot be used")

@@ -6,6 +6,8 @@ Public names: PairLog.
 """
 
 import json
+import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -29,36 +31,64 @@ class PairLog:
             self._write(header)
 
     def _read(self) -> dict[tuple[int, int], Values]:
+        """The pairs of the log, every line checked: its header must be this run's, each row a pair of this run
+        with finite, non-negative distances. Only the last line may be cut short (an interrupted write); any other
+        bad line refuses the resume (MotionDataError, exit 65) naming its line."""
         try:
-            lines = self.path.read_text(encoding="utf-8").split("\n")
+            lines = self.path.read_bytes().split(b"\n")
         except OSError:
             raise InputNotFoundError(f"{self.path}: cannot resume, no such JSON Lines file") from None
         try:
-            header = json.loads(lines[0])
-        except json.JSONDecodeError:
+            header = _strict_json(lines[0])
+        except ValueError:
             raise MotionDataError(f"{self.path}:1: not a mocapshape pair log") from None
         if header != self.header:
             raise MotionDataError(f"{self.path}: was written for other inputs or settings; cannot resume from it")
+        files = list(self.header.get("files", []))
+        reference = bool(self.header.get("reference"))
         done = {}
-        for line in lines[1:]:
+        last = max((k for k, line in enumerate(lines) if line.strip()), default=0)
+        offset, partial_at = len(lines[0]) + 1, None
+        for number, line in enumerate(lines[1:], 2):
+            start, offset = offset, offset + len(line) + 1
+            if not line.strip():
+                continue
             try:
-                row = json.loads(line)
-                done[(row["i"], row["j"])] = (
-                    float(row["distance"]),
-                    float(row["unaligned"]),
-                    float(row["angle"]),
-                    bool(row["fallback"]),
-                )
-            except (json.JSONDecodeError, KeyError, TypeError):
-                continue  # a partial last line of an interrupted run
-        if lines[-1].strip():
-            with open(self.path, "a", encoding="utf-8") as stream:
-                stream.write("\n")  # so appended rows start on a line of their own
+                row = _strict_json(line)
+            except ValueError as error:
+                if number - 1 == last and not line.rstrip().endswith(b"}"):
+                    partial_at = start  # the partial last line of an interrupted run: dropped below
+                    continue
+                raise MotionDataError(
+                    f"{self.path}:{number}: not a pair row ({error}); delete the line, or the log to start again"
+                ) from None
+            problem = _row_problem(row, files, reference)
+            if problem:
+                raise MotionDataError(f"{self.path}:{number}: {problem}; delete the line, or the log to start again")
+            done[(row["i"], row["j"])] = (
+                float(row["distance"]),
+                float(row["unaligned"]),
+                float(row["angle"]),
+                row["fallback"],
+            )
+        try:
+            if partial_at is not None:
+                os.truncate(self.path, partial_at)  # so the log stays valid when appended to
+            elif lines[-1].strip():
+                with open(self.path, "a", encoding="utf-8") as stream:
+                    stream.write("\n")  # so appended rows start on a line of their own
+        except OSError as error:
+            raise OutputError(f"{self.path}: cannot write the pair log ({error.strerror or error})") from None
         return done
 
     def _write(self, row: dict[str, Any]) -> None:
-        self.stream.write(json.dumps(row) + "\n")
-        self.stream.flush()
+        try:
+            self.stream.write(json.dumps(row, allow_nan=False) + "\n")
+            self.stream.flush()
+        except OSError as error:
+            raise OutputError(f"{self.path}: cannot write the pair log ({error.strerror or error})") from None
+        except ValueError:
+            raise MotionDataError(f"{self.path}: a pair's distance is not a finite number; not logged") from None
 
     def add(self, rows: list[Row], files: list[str]) -> None:
         """Log finished rows ``(i, j, distance, unaligned, angle, fallback, ...)`` of the batch over ``files``."""
@@ -78,4 +108,50 @@ class PairLog:
 
     def close(self) -> None:
         """Close the log file."""
-        self.stream.close()
+        try:
+            self.stream.close()
+        except OSError as error:
+            raise OutputError(f"{self.path}: cannot write the pair log ({error.strerror or error})") from None
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+def _strict_json(line: bytes) -> Any:
+    """One line of strict JSON (UTF-8, no NaN or Infinity); ValueError otherwise."""
+    try:
+        return json.loads(line.decode("utf-8"), parse_constant=_refuse_constant)
+    except UnicodeDecodeError:
+        raise ValueError("not UTF-8 text") from None
+    except json.JSONDecodeError as error:
+        raise ValueError(error.msg) from None
+
+
+_NUMBER_KEYS = ("distance", "unaligned", "angle")
+
+
+def _row_problem(row: Any, files: list[str], reference: bool) -> str | None:
+    """What is wrong with a logged pair row of a run over ``files``, or None."""
+    if not isinstance(row, dict):
+        return "not a pair row (a JSON object)"
+    missing = [key for key in ("i", "j", *_NUMBER_KEYS, "fallback") if key not in row]
+    if missing:
+        return f"a pair row without {', '.join(missing)}"
+    i, j = row["i"], row["j"]
+    if not all(isinstance(k, int) and not isinstance(k, bool) for k in (i, j)):
+        return f"pair indices must be whole numbers, found {i!r} and {j!r}"
+    valid = (i == 0 and 1 <= j < len(files)) if reference else (0 <= i < j < len(files))
+    if not valid:
+        return f"pair ({i}, {j}) is not a pair of this run's {len(files)} files"
+    if ("a" in row and row["a"] != files[i]) or ("b" in row and row["b"] != files[j]):
+        return f"pair ({i}, {j}) names other files than this run's"
+    for key in _NUMBER_KEYS:
+        value = row[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return f"{key} must be a finite number, found {value!r}"
+    if row["distance"] < 0 or row["unaligned"] < 0:
+        return f"distances cannot be negative, found {row['distance']!r} and {row['unaligned']!r}"
+    if not isinstance(row["fallback"], bool):
+        return f"fallback must be true or false, found {row['fallback']!r}"
+    return None
