@@ -107,3 +107,23 @@ def test_blender_reads_blend_and_loop_on_bone_directions(tmp_path):
     out = tmp_path / "dir_loop.bvh"
     run("close", shared("bandai1/dataset-1_walk_normal_001.bvh"), "--geometry", "directions", "-o", out)
     assert_blender_agrees(out, tmp_path)
+
+
+def test_blender_reads_a_deep_chain_written_with_capped_indentation(tmp_path):
+    """Deeper than MAX_INDENT: joints below it share one indentation and the braces carry the tree."""
+    from mocapshape.bvh import MAX_INDENT
+
+    depth = MAX_INDENT + 28
+    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
+             "Xrotation Yrotation"]  # fmt: skip
+    for k in range(1, depth):
+        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * depth
+    channels = 6 + 3 * (depth - 1)
+    lines += ["MOTION", "Frames: 2", "Frame Time: 0.0333333", " ".join(["0"] * channels), " ".join(["2"] * channels)]
+    source, out = tmp_path / "deep.bvh", tmp_path / "deep_out.bvh"
+    source.write_text("\n".join(lines) + "\n")
+    run("convert", source, "-o", out)
+    indents = [len(line) - len(line.lstrip("\t")) for line in out.read_text().splitlines()]
+    assert max(indents) == MAX_INDENT + 2  # capped: the End Site's OFFSET of the deepest joint
+    assert_blender_agrees(out, tmp_path)
