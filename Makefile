@@ -6,7 +6,7 @@ BLENDER_VENV ?= .venv-blender
 OUT ?= out
 FIX := data/fixtures
 
-.PHONY: install demo test lint test-blender bench clean
+.PHONY: install demo test lint test-blender bench fuzz clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,11 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q
+
+# seeded mutation fuzzer of every command (tests/fuzz/); CI runs 200 cases of each within make test
+N ?= 1000
+fuzz: install
+	$(PY) tests/fuzz/run.py --cases $(N)
 
 $(VENV)/.installed-dev: $(VENV)/.installed
 	$(PY) -m pip install --quiet -e '.[test,dask,dev]'

@@ -1,0 +1,26 @@
+"""CI's share of the mutation fuzzer (tests/fuzz/fuzzer.py): 200 seeded cases of each command, in-process.
+
+The claim: no traceback, no hang, exit codes only in {0, 2, 65, 66, 73}, sound outputs where a command succeeds.
+``make fuzz N=5000`` runs more cases and prints the table.
+"""
+
+import pytest
+
+import fuzzer
+
+CASES = 200
+
+
+@pytest.fixture(scope="module", autouse=True)
+def warm_kernels():
+    """Load the compiled kernels once, so no case pays for it against its alarm."""
+    fuzzer.run_cases("distance", 1, seed=0)
+
+
+@pytest.mark.parametrize("command", fuzzer.COMMANDS)
+def test_fuzz_cases_give_no_traceback_no_hang_and_only_documented_exit_codes(command):
+    summary = fuzzer.run_cases(command, CASES)
+    assert summary.cases == CASES
+    assert summary.ok, "\n".join(summary.failures)
+    # a fuzzer that never gets past the reader, or never trips it, tests little
+    assert summary.codes[0] >= CASES // 20 and summary.codes[65] >= CASES // 4, dict(summary.codes)
