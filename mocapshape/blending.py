@@ -93,13 +93,22 @@ def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.n
         return along[k] + np.clip(fraction, 0.0, 1.0) * (along[k + 1] - along[k])
 
     nodes = np.unique(np.concatenate([along, crossings(t, grid0), crossings(phi, grid1)]))
+    # crossings that land on a knot up to rounding (held frames) would make intervals of zero length: merge them
+    tolerance, kept = 1e-12 * max(float(along[-1]), 1.0), [float(nodes[0])]
+    for node in nodes[1:-1]:
+        if node - kept[-1] > tolerance:
+            kept.append(float(node))
+    if len(kept) > 1 and nodes[-1] - kept[-1] <= tolerance:
+        kept.pop()
+    nodes = np.array(kept + [float(nodes[-1])])
     return np.interp(nodes, along, t), np.interp(nodes, along, phi)
 
 
 def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
     with np.errstate(all="ignore"):
-        velocity = space.increments(curve) / lengths[:, None]
+        increments = space.increments(curve)
+        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
         speed = weighted_norm(velocity, diagonal)
         scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
     return velocity * scale[:, None]

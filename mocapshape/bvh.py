@@ -28,7 +28,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from .errors import ArgumentError, BvhSyntaxError, InputNotFoundError
+from .errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MotionDataError
 from .limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 from .motion import Motion
 from .output import atomic_write
@@ -513,8 +513,30 @@ def _numbers(values) -> str:
 
 
 def write_bvh(motion: Motion, path: str | Path) -> None:
-    """Write ``motion`` to ``path`` atomically (temp file, then rename); ``"-"`` writes to stdout."""
+    """Write ``motion`` to ``path`` atomically (temp file, then rename); ``"-"`` writes to stdout.
+
+    Only what mocapshape reads back is written: a motion with a value that is not finite or beyond 1e9 in magnitude,
+    or a frame time outside 1e-6 to 10 s (as an operation on data near those bounds can make), is refused
+    (MotionDataError, exit 65) and nothing is written.
+    """
+    problem = _unwritable(motion)
+    if problem:
+        raise MotionDataError(f"{'stdout' if str(path) == '-' else path}: cannot write the result: {problem}")
     atomic_write(path, format_bvh(motion))
+
+
+def _unwritable(motion: Motion) -> str | None:
+    values = motion.channel_values
+    bad = np.flatnonzero(~np.all(np.abs(values) <= MAX_VALUE, axis=1))
+    if len(bad):
+        column = int(np.flatnonzero(~(np.abs(values[bad[0]]) <= MAX_VALUE))[0])
+        return (
+            f"value {float(values[bad[0], column])!r} in channel {column + 1} of frame {bad[0]} is not a finite "
+            f"number of at most {MAX_VALUE:g} in magnitude"
+        )
+    if not MIN_FRAME_TIME <= motion.frame_time <= MAX_FRAME_TIME:
+        return f"frame time {motion.frame_time!r} s is outside {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s"
+    return None
 
 
 def as_motion(motion_or_path: Motion | str | Path) -> Motion:

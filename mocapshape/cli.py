@@ -26,12 +26,16 @@ from .closing import ROOT_MODES
 from .closing import close as close_motion
 from .errors import MocapshapeError, NotConvergedError, OutputError
 from .export import EXPORT_SUFFIXES, describe, export_positions
-from .limits import FPS_RANGE, MAX_FRAMES
+from .limits import FPS_RANGE, MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_FRAMES, MAX_VALUE, MIN_FRAME_TIME
 from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
 from .output import atomic_write, check_outputs, json_text
 from .version import __version__
 
-EXIT_CODES_HELP = "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output."
+EXIT_CODES_HELP = (
+    "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output. "
+    f"Inputs: BVH files of at most {MAX_FILE_BYTES >> 30} GiB, Frame Time {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, "
+    f"values at most {MAX_VALUE:g} in magnitude."
+)
 
 stderr = Console(stderr=True, highlight=False, soft_wrap=True)
 

@@ -8,9 +8,13 @@
   centimetres, or 2.8 million turns in degrees; with the frame-time bound, speeds, their squares and their sums
   over any file stay far from overflow.
 - Frames made by an operation (``blend --frames``, the frames a blend's timing or ``--analysis-rate`` asks for):
-  at most ``MAX_FRAMES`` (1,000,000: about 2.3 hours at 120 fps).
+  at most ``MAX_FRAMES`` (100,000: about 14 minutes at 120 fps). A blend of 100,000 frames of a 31-joint
+  skeleton takes about a minute and 2 GB; the bound keeps every request within that.
 - Input size: a BVH file of at most ``MAX_FILE_BYTES`` (1 GiB; reading costs about twice the file size in
   memory). Devices (``/dev/zero``) are refused; pipes are read up to the same size.
+
+What mocapshape writes obeys the same bounds (an operation whose result would not is refused), so every file it
+writes, it reads back.
 
 Public names: the constants above, FPS_RANGE, check_frame_count.
 """
@@ -21,7 +25,7 @@ MIN_FRAME_TIME = 1e-6
 MAX_FRAME_TIME = 10.0
 FPS_RANGE = (1.0 / MAX_FRAME_TIME, 1.0 / MIN_FRAME_TIME)  # frames per second: 0.1 to 1e6
 MAX_VALUE = 1e9
-MAX_FRAMES = 1_000_000
+MAX_FRAMES = 100_000
 MAX_FILE_BYTES = 1 << 30
 
 

@@ -474,6 +474,7 @@ def test_row11_batch_workers_die_with_a_killed_parent(tmp_path):
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
+    workers: list[int] = []
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and process.poll() is None:  # until pairs are done: the pair workers
@@ -490,8 +491,9 @@ def test_row11_batch_workers_die_with_a_killed_parent(tmp_path):
     finally:
         if process.poll() is None:
             process.kill()
-        for pid in children_of(process.pid):
-            os.kill(pid, signal.SIGKILL)
+        for pid in [*workers, *children_of(process.pid)]:  # no orphans left behind, even when the test fails
+            if alive(pid):
+                os.kill(pid, signal.SIGKILL)
 
 
 # 12 --------------------------------------------------------------------------------------------------------------
@@ -674,3 +676,6 @@ def test_help_texts_state_the_bounds():
     assert "Playback rate, 0.1 to 1,000,000" in run_cli("render", "--help").stdout
     assert "Hz, at most 1000" in run_cli("distance", "--help").stdout
     assert "at most 256" in run_cli("distance", "--help").stdout
+    for command in ("info", "convert", "render"):
+        text = " ".join(run_cli(command, "--help").stdout.split())
+        assert "BVH files of at most 1 GiB, Frame Time 1e-06 to 10 s, values at most 1e+09 in magnitude" in text

@@ -10,7 +10,7 @@ The claim checked: no traceback (the result's exception is None or SystemExit), 
 {0, 2, 65, 66, 73}; and where a command succeeds, what it wrote is sound: strict JSON (no NaN or Infinity), CSV
 without non-finite numbers, BVH that mocapshape reads back (``convert``: to the same values).
 
-Public names: COMMANDS, ALLOWED, base_files, run_cases, Summary.
+Public names: COMMANDS, ALLOWED, base_files, make_case, run_cases, Summary.
 """
 
 import json
@@ -201,7 +201,7 @@ def _mutate(data: bytes, rng: random.Random) -> tuple[bytes, str]:
     return data[: match.end()] + chain + data[match.end() :], f"deep chain of {depth}"
 
 
-_NASTY_OPTIONS = ["nan", "inf", "-1", "1e309", "0", "x", "1e6"]
+_NASTY_OPTIONS = ["nan", "inf", "-1", "1e309", "0", "x", "1e7"]  # all out of range (a valid but huge --fps only costs)
 
 
 def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random) -> list[str]:
@@ -296,8 +296,38 @@ def _check_outputs(command: str, args: list[str], stdout: str, source: Path) -> 
     return None
 
 
-def run_cases(command: str, cases: int, seed: int = 13, progress=None) -> Summary:
-    """Run ``cases`` fuzz cases of ``command``, seeded (the same seed gives the same cases)."""
+def make_case(command: str, case: int, seed: int, bases: list[_Base], folder: Path) -> tuple[list[str], Path, str]:
+    """Write case ``case`` of ``command`` into ``folder`` (emptied first): its arguments, the mutated file, and a
+    description that names the seed, the base file and the mutations."""
+    rng = random.Random(f"{seed}/{command}/{case}")
+    base = rng.choice(bases)
+    count = rng.randrange(8, 33)
+    start = rng.randrange(max(1, len(base.rows) - count))
+    data, mutations = base.cut(start, count), []
+    rows_only = rng.random() < 0.4  # often only the MOTION block: the skeleton survives, the maths runs
+    for _ in range(rng.choice([1, 1, 2, 3])):
+        if rows_only:
+            cut = len(base.head)
+            rows, what = _mutate(data[cut:], rng)
+            data, what = data[:cut] + rows, f"{what} (in MOTION)"
+        else:
+            data, what = _mutate(data, rng)
+        mutations.append(what)
+    for stale in folder.iterdir():
+        stale.unlink()
+    mutated = folder / "mutated.bvh"
+    mutated.write_bytes(data)
+    partner = folder / "partner.bvh"
+    partner.write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
+    pair = command in ("distance", "blend")
+    files = [mutated, partner] if not pair or rng.random() < 0.7 else [partner, mutated]
+    args = _arguments(command, files, folder, rng)
+    return args, mutated, f"{command} case {case} (seed {seed}, {base.name}, {'; '.join(mutations)}): {' '.join(args)}"
+
+
+def run_cases(command: str, cases: int, seed: int = 13, progress=None, first: int = 0) -> Summary:
+    """Run ``cases`` fuzz cases of ``command`` from case number ``first``, seeded (the same seed gives the same
+    cases)."""
     bases = [_split(path) for path in base_files()]
     summary = Summary(command)
     runner = CliRunner()
@@ -305,31 +335,8 @@ def run_cases(command: str, cases: int, seed: int = 13, progress=None) -> Summar
     previous = signal.signal(signal.SIGALRM, _alarm)
     started = time.perf_counter()
     try:
-        for case in range(cases):
-            rng = random.Random(f"{seed}/{command}/{case}")
-            base = rng.choice(bases)
-            count = rng.randrange(8, 33)
-            start = rng.randrange(max(1, len(base.rows) - count))
-            data, mutations = base.cut(start, count), []
-            rows_only = rng.random() < 0.4  # often only the MOTION block: the skeleton survives, the maths runs
-            for _ in range(rng.choice([1, 1, 2, 3])):
-                if rows_only:
-                    cut = len(base.head)
-                    rows, what = _mutate(data[cut:], rng)
-                    data, what = data[:cut] + rows, f"{what} (in MOTION)"
-                else:
-                    data, what = _mutate(data, rng)
-                mutations.append(what)
-            for stale in folder.iterdir():
-                stale.unlink()
-            mutated = folder / "mutated.bvh"
-            mutated.write_bytes(data)
-            partner = folder / "partner.bvh"
-            partner.write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
-            pair = command in ("distance", "blend")
-            files = [mutated, partner] if not pair or rng.random() < 0.7 else [partner, mutated]
-            args = _arguments(command, files, folder, rng)
-            where = f"{command} case {case} (seed {seed}, {base.name}, {'; '.join(mutations)}): {' '.join(args)}"
+        for case in range(first, first + cases):
+            args, mutated, where = make_case(command, case, seed, bases, folder)
             signal.alarm(CASE_SECONDS)
             try:
                 result = runner.invoke(cli, args)

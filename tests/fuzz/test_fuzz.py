@@ -24,3 +24,16 @@ def test_fuzz_cases_give_no_traceback_no_hang_and_only_documented_exit_codes(com
     assert summary.ok, "\n".join(summary.failures)
     # a fuzzer that never gets past the reader, or never trips it, tests little
     assert summary.codes[0] >= CASES // 20 and summary.codes[65] >= CASES // 4, dict(summary.codes)
+
+
+# Cases of `make fuzz N=5000` (seed 13, over the shared corpus) that found bugs, replayed: a blend over a held frame
+# wrote NaN (zero-length intervals on the warp path), a close near the value bound wrote a file it could not read.
+REGRESSIONS = [("blend", 1955), ("close", 1800)]
+
+
+@pytest.mark.parametrize("command, case", REGRESSIONS)
+def test_fuzz_cases_that_found_bugs_stay_fixed(command, case):
+    if fuzzer.base_files()[0].parent.parent != fuzzer.SHARED_BVH:
+        pytest.skip(f"replays cases over the real-file corpus {fuzzer.SHARED_BVH}, not present")
+    summary = fuzzer.run_cases(command, 1, first=case)
+    assert summary.cases == 1 and summary.ok, "\n".join(summary.failures)
