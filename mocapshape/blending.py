@@ -37,6 +37,7 @@ from .configuration import body_root
 from .correspondence import in_layout
 from .elastic import Warp
 from .errors import ArgumentError, MotionDataError
+from .limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
 from .manifold import Curve, ProductSpace
 from .metric import Metric
 from .motion import Motion
@@ -93,13 +94,22 @@ def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.n
         return along[k] + np.clip(fraction, 0.0, 1.0) * (along[k + 1] - along[k])
 
     nodes = np.unique(np.concatenate([along, crossings(t, grid0), crossings(phi, grid1)]))
+    # crossings that land on a knot up to rounding (held frames) would make intervals of zero length: merge them
+    tolerance, kept = 1e-12 * max(float(along[-1]), 1.0), [float(nodes[0])]
+    for node in nodes[1:-1]:
+        if node - kept[-1] > tolerance:
+            kept.append(float(node))
+    if len(kept) > 1 and nodes[-1] - kept[-1] <= tolerance:
+        kept.pop()
+    nodes = np.array(kept + [float(nodes[-1])])
     return np.interp(nodes, along, t), np.interp(nodes, along, phi)
 
 
 def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
     with np.errstate(all="ignore"):
-        velocity = space.increments(curve) / lengths[:, None]
+        increments = space.increments(curve)
+        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
         speed = weighted_norm(velocity, diagonal)
         scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
     return velocity * scale[:, None]
@@ -204,6 +214,12 @@ def blend_series(
     """One blend per fraction (see :func:`blend`), sharing the alignment."""
     if frames is not None and frames < 2:
         raise MotionDataError("a blend needs at least 2 frames")
+    if frames is not None:
+        check_frame_count(frames, "the blend")
+    if frame_time is not None and not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
+        raise ArgumentError(
+            f"a blend's frame time must be {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, got {frame_time!r}"
+        )
     checked = [_checked_fraction(s) for s in fractions]
     plan = plan_blend(as_motion(first), as_motion(second), metric, joint_map=joint_map)
     return [_blend_one(plan, s, frames, frame_time) for s in checked]
@@ -218,7 +234,12 @@ def _checked_fraction(s: Fraction) -> Fraction:
 
 def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_time: float | None) -> Motion:
     first = plan.first.motion
-    if isinstance(fraction, float) and fraction == 0.0 and frames is None and frame_time in (None, first.frame_time):
+    if (
+        isinstance(fraction, float)
+        and fraction == 0.0
+        and frames in (None, first.frame_count)
+        and frame_time in (None, first.frame_time)
+    ):
         return first  # the first motion itself, its channel values unchanged
     configuration = plan.first.configuration
     durations = first.duration, plan.second.motion.duration
@@ -238,6 +259,8 @@ def _blend_one(plan: BlendPlan, fraction: Fraction, frames: int | None, frame_ti
     )
     curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
     step = first.frame_time if frame_time is None else frame_time
+    if frames is None:
+        check_frame_count(float(times[-1]) / step + 1, f"the blend at weight {np.max(fraction):g}")
     count = frames if frames is not None else max(round(float(times[-1]) / step) + 1, 2)
     # where both motions' time stands still (one pauses at s = 0 or 1), keep the time line strictly increasing
     lam = np.concatenate([[0.0], np.cumsum(plan.lengths)])

@@ -19,11 +19,11 @@ import numpy as np
 from . import so3
 from .correspondence import in_layout, match_joints, reordered, same_layout
 from .errors import ArgumentError, MotionDataError
+from .limits import FPS_RANGE, check_frame_count
 from .motion import Motion
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
 
 INTERPOLATIONS = ("cubic", "linear")
-MAX_FPS = 10000.0
 
 
 def _hermite(start, end, tangent_start, tangent_end, t):
@@ -68,14 +68,16 @@ def resample(motion: Motion, fps: float, *, interpolation: str = "cubic") -> Mot
     most 16, as 120 to 30 fps with a file's rounded frame time 0.0083333), it is taken exactly, so whole source
     frames are kept as they are. Interpolation: ``"cubic"`` (:func:`sample_cubic`) or ``"linear"`` (slerp and
     linear translations); the root path is interpolated like every other translation channel."""
-    if not (np.isfinite(fps) and 0 < fps <= MAX_FPS):
-        raise ArgumentError(f"a frame rate must be a number in (0, {MAX_FPS:g}] frames per second, got {fps!r}")
+    if not (np.isfinite(fps) and FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
+        low, high = FPS_RANGE
+        raise ArgumentError(f"a frame rate must be {low:g} to {high:,.0f} frames per second, got {fps!r}")
     if interpolation not in INTERPOLATIONS:
         raise ArgumentError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
     step = 1.0 / (fps * motion.frame_time)  # source frames per new frame
     simple = Fraction(step).limit_denominator(16)
     if abs(float(simple) - step) <= 1e-4 * step:  # 120 -> 30 fps with a frame time of 0.0083333: every 4th frame
         step = float(simple)
+    check_frame_count((motion.frame_count - 1) / step + 1, f"resampling to {fps:g} fps")
     count = int(np.floor((motion.frame_count - 1) / step + 1e-6)) + 1
     where = np.arange(count) * step
     sample = sample_cubic if interpolation == "cubic" else Motion.sample

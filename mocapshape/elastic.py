@@ -37,10 +37,10 @@ from functools import cache
 from math import gcd
 
 import numpy as np
-from numba import njit
 from threadpoolctl import ThreadpoolController
 
 from .errors import ArgumentError
+from .jit import cached_njit
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -135,7 +135,7 @@ def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array([k[0] for k in keys]), np.array([k[1] for k in keys]), np.array([weights[k] for k in keys])
 
 
-@njit(cache=True)
+@cached_njit
 def _prefix_energy(q, diagonal):
     """``E[k] = int_0^{t_k} |q|^2`` of node values q (N + 1, d), shape (N + 1,): on an interval of length h,
     ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly, compiled. Each weighted product is summed over the
@@ -182,7 +182,7 @@ def _stencil_terms(max_step: int):
     )
 
 
-@njit(cache=True)
+@cached_njit
 def _gram_columns(lower, upper, reach, n1):
     """For each node row r of q0, the columns first[r]..last[r] of the Gram matrix that the band's stencils read:
     row r is read by steps ending at rows r .. r + reach, at columns down to ``reach`` before their band."""
@@ -198,7 +198,7 @@ def _gram_columns(lower, upper, reach, n1):
     return first, last
 
 
-@njit(cache=True)
+@cached_njit
 def _gram_band(q0w, q1t, first, last):
     """Entries ``<Q0_r, Q1_c>`` (q0w = Q0 W, q1t = Q1^T) for columns first[r]..last[r] of each node row r, at
     gram[r, c - first[r]]; shape (N0 + 1, max width).
@@ -236,7 +236,7 @@ def _gram_band(q0w, q1t, first, last):
 CHUNK_LANES = 2048  # lanes (cells plus margins) of the rows whose cross terms the kernel computes at once
 
 
-@njit(cache=True)
+@cached_njit
 def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
     """``out[L] = (out[L], or 0 when fresh) + weights[t] windows[offsets[t] + L] + ...`` for L < lanes, with the
     ``count`` (8, 4, 2 or 1) terms from t added one after another in that order, in one pass over the lanes."""
@@ -301,7 +301,7 @@ def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
                 out[k] = out[k] + w0 * e0[k]
 
 
-@njit(cache=True)
+@cached_njit
 def _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_start, rows, reach):
     """Gram rows laid out along the band rows first_row .. first_row + rows - 1: plane d (d = 0..reach), window of
     row i (lanes window_start[i - first_row] + k) holds ``G[i - d, lower[i] - reach + k]``, 0 outside the Gram
@@ -325,7 +325,7 @@ def _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_sta
             windows[begin + high - column0 + 1 : end] = 0.0
 
 
-@njit(cache=True)
+@cached_njit
 def _dp_kernel(
     gram, gram_first, energy0, energy1, steps, term_start, term_row, term_column, term_weight, lower, upper, chunk_lanes
 ):
@@ -495,7 +495,7 @@ def _blas_threads() -> ThreadpoolController:
     return ThreadpoolController()
 
 
-@njit(cache=True)
+@cached_njit
 def _backtrack(choice, lower, steps):
     """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (N0, N1)."""
     i = choice.shape[0] - 1
@@ -514,7 +514,7 @@ def _backtrack(choice, lower, steps):
     return path_i[count::-1].copy(), path_j[count::-1].copy()
 
 
-@njit(cache=True)
+@cached_njit
 def _coarsen(q):
     """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes,
     compiled: node m sits at position m N / M (node units) in the interval k with fraction f, ``(1 - f) Q[k] + f
@@ -737,7 +737,7 @@ def interpolate(q: np.ndarray, position: np.ndarray) -> np.ndarray:
     return (1.0 - fraction)[..., None] * q[node] + fraction[..., None] * q[node + 1]
 
 
-@njit(cache=True)
+@cached_njit
 def _squared_integral(q, starts, stops):
     """``sum_m int_{starts_m}^{stops_m} q^2`` per coordinate of the piecewise-linear node function q (N + 1, d),
     exactly, compiled: over the part [u0, u1] (fractions) of node interval k, with f = q_k and D = q_k+1 - q_k,
@@ -759,7 +759,7 @@ def _squared_integral(q, starts, stops):
     return total
 
 
-@njit(cache=True)
+@cached_njit
 def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, weights):
     """The heading fit's sums ``(sum w int (a0 a1 + b0 b1), sum w int (b0 a1 - a0 b1))`` over the warp's pieces,
     with a, b the coordinates ``first`` and ``second`` of q0 and of ``root`` times q1 o phi, compiled; on each
@@ -811,7 +811,7 @@ def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, we
     return along, across
 
 
-@njit(cache=True)
+@cached_njit
 def _piece_costs(q0, q1, lengths, position0, position1, root):
     """``sum_pieces int (q0 - root q1 o phi)^2`` per coordinate, compiled: each piece's integrand is the square of a
     linear function, ``l / 3 (d_a^2 + d_a d_b + d_b^2)`` from its values d at the piece's ends."""

@@ -20,9 +20,9 @@ Public names: Heading, rotate, best_angle, anchor_angle.
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from .elastic import Warp, turning_sums
+from .jit import cached_njit
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +45,7 @@ def rotate(q: np.ndarray, heading: Heading, angle: float) -> np.ndarray:
     return _rotated(np.asarray(q, dtype=float), first, second, float(np.cos(angle)), float(np.sin(angle)))
 
 
-@njit(cache=True)
+@cached_njit
 def _rotated(q, first, second, cos, sin):
     """A copy of q with each coordinate pair (first[m], second[m]) (x, y) turned to (cos x - sin y, sin x + cos y),
     compiled."""

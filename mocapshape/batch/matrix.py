@@ -12,7 +12,6 @@ Public names: DistanceMatrix, distance_matrix, prepare_all.
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,14 +22,14 @@ from ..bvh import read_bvh
 from ..comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
 from ..configuration import Configuration
 from ..correspondence import Matching, restricted
-from ..errors import MocapshapeError, MotionDataError
+from ..errors import InputNotFoundError, MocapshapeError, MotionDataError
 from ..joint_maps import resolve_joint_map
 from ..metric import Metric
 from ..motion import Motion
-from ..output import REPORT_VERSION
+from ..output import REPORT_VERSION, json_text
 from ..prepared import configuration_for, prepare
 from ..version import __version__
-from .backends import Row, Workload, run_pairs, single_threaded
+from .backends import Row, Workload, run_pairs, single_threaded, worker_pool
 from .cache import SrvCache
 from .classification import nearest_lists, nearest_neighbour_summary
 from .inputs import BatchInputError, Entry
@@ -150,7 +149,7 @@ class DistanceMatrix:
 
     def to_json(self, nearest: int = 0) -> str:
         """:meth:`to_dict` as indented JSON text with a final newline."""
-        return json.dumps(self.to_dict(nearest), indent=2) + "\n"
+        return json_text(self.to_dict(nearest))
 
     def to_csv(self, key: str = "distance") -> str:
         """The ``key`` matrix ("distance" or "unaligned") as CSV, file names as header and first column (for a
@@ -211,12 +210,14 @@ def prepare_all(
     jobs: int = 1,
     joint_map: JointMap = None,
     common_joints: bool = False,
+    keep_first: bool = False,
 ) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
     """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
 
-    The configuration comes from the first readable input's skeleton; an input whose skeleton differs, or that
-    cannot be read, is a problem: all problems are collected first, then raised together (before any pair work)
-    or, with ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
+    The configuration comes from the skeleton most readable inputs share (ties: the earliest; with
+    ``keep_first``, the first input's, e.g. a reference); an input whose skeleton differs, or that cannot be read,
+    is a problem: all problems are collected first, then raised together (before any pair work) or, with
+    ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
     motions, problems, codes = [], [], []
     for source in sources:
@@ -230,10 +231,12 @@ def prepare_all(
             codes.append(error.exit_code)
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
-    reference = whole = motions[0][1]
+    whole, which = _reference_skeleton([motion for _, motion in motions], joint_map, common_joints, keep_first)
+    first = next(k for k, (_, motion) in enumerate(motions) if motion is whole)
+    reference = whole
     if common_joints:
-        reference = _on_shared_joints(reference, [m for _, m in motions[1:]], joint_map)
-        motions[0] = (motions[0][0], reference)
+        reference = _on_shared_joints(whole, [m for k, (_, m) in enumerate(motions) if k != first], joint_map)
+        motions[first] = (motions[first][0], reference)
     configuration = configuration_for(reference, metric)
     layout = json.dumps([reference.skeleton.joint_names, str(joint_map), common_joints])
     cache = (
@@ -243,24 +246,24 @@ def prepare_all(
     )
     usable, prepared, matchings = [], {}, {}
     for k, (source, motion) in enumerate(motions):
-        if k == 0:  # the reference: what --common-joints left out of it (as the "second" of no pair)
+        if k == first:  # the reference: what --common-joints left out of it (as the "second" of no pair)
             dropped = tuple(n for n in whole.skeleton.joint_names if n not in reference.skeleton.joint_names)
             matchings[k] = Matching(dropped_second=dropped)
         try:
-            if k > 0:
+            if k != first:
                 _, motion, matchings[k] = corresponding(reference, motion, joint_map, common_joints)
         except MocapshapeError as error:
             problems.append(
                 (
                     source.name,
-                    f"{source.name}: its joints do not match those of {reference.source} (the first input): "
+                    f"{source.name}: its joints do not match those of {reference.source} ({which}): "
                     + str(error).split("do not share a skeleton: ", 1)[-1],
                 )
             )
             codes.append(error.exit_code)
             continue
         motions[k] = (source, motion)
-        cached = cache.load(Path(source.name).read_bytes()) if cache is not None and source.motion is None else None
+        cached = cache.load(_content(source.name), warnings) if cache is not None and source.motion is None else None
         if cached is not None:
             prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k])
         usable.append(k)
@@ -275,7 +278,7 @@ def prepare_all(
         q, anchors = outcome
         prepared[k] = _Prepared(q, anchors, motion.frame_count, motion.body_height(), matchings[k])
         if cache is not None and source.motion is None:
-            cache.store(Path(source.name).read_bytes(), q, anchors)
+            cache.store(_content(source.name), q, anchors)
     if problems and not skip_bad:
         raise BatchInputError(problems, codes)
     order = [k for k in usable if k in prepared]
@@ -295,6 +298,47 @@ def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointM
     return restricted(reference, [n for n in reference.skeleton.joint_names if n in shared])
 
 
+def _reference_skeleton(
+    motions: list[Motion], joint_map: JointMap, common_joints: bool, keep_first: bool
+) -> tuple[Motion, str]:
+    """The motion whose skeleton the batch uses, and how it was chosen (for messages): the first with
+    ``keep_first``, else one of the largest group of motions whose joints correspond (after ``joint_map``), the
+    earliest on a tie."""
+    if keep_first:
+        return motions[0], "the reference"
+    groups: list[list[int]] = []
+    for k, motion in enumerate(motions):
+        for group in groups:
+            if _correspond(motions[group[0]], motion, joint_map, common_joints):
+                group.append(k)
+                break
+        else:
+            groups.append([k])
+    largest = max(groups, key=len)  # max keeps the first of equal lengths: the earliest group
+    if largest[0] == 0:
+        return motions[0], "the first input"
+    return motions[largest[0]], f"the skeleton of {len(largest)} of the {len(motions)} inputs read"
+
+
+def _correspond(first: Motion, second: Motion, joint_map: JointMap, common_joints: bool) -> bool:
+    """Whether ``second``'s joints correspond to ``first``'s (the same skeleton is the quick case)."""
+    if first.skeleton.first_difference(second.skeleton) is None:
+        return True
+    try:
+        corresponding(first, second, joint_map, common_joints)
+    except MocapshapeError:
+        return False
+    return True
+
+
+def _content(path: str) -> bytes:
+    """A file's bytes again, for its cache key."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise InputNotFoundError(f"{path}: cannot read ({error.strerror or error})") from None
+
+
 def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:
     """One motion's node SRV and heading anchors, or the error that stops it (returned, so a pool can carry it)."""
     try:
@@ -308,7 +352,7 @@ def _transform_all(configuration: Configuration, motions: list[Motion], jobs: in
     """:func:`_transform` of every motion, in ``jobs`` worker processes when there are several."""
     if jobs <= 1 or len(motions) < 4:
         return [_transform(configuration, motion) for motion in motions]
-    with ProcessPoolExecutor(jobs, initializer=single_threaded) as pool:
+    with worker_pool(jobs, single_threaded) as pool:
         chunk = max(1, len(motions) // (4 * jobs))
         return list(pool.map(_transform, [configuration] * len(motions), motions, chunksize=chunk))
 
@@ -383,6 +427,7 @@ def distance_matrix(
         jobs=jobs if scheduler is None else 1,
         joint_map=joint_map,
         common_joints=common_joints,
+        keep_first=reference is not None,
     )
     if reference is not None and (not kept or kept[0] is not everything[0]):
         raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
