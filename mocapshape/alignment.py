@@ -3,16 +3,17 @@
 Public names: Alignment, align.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .bvh import as_motion
-from .comparison import compare_srvs, prepare_pair
+from .comparison import JointMap, compare_prepared, prepare_pair
 from .configuration import Configuration
 from .contacts import detect_contacts
+from .correspondence import Matching, in_layout
 from .elastic import Warp
 from .errors import MotionDataError
 from .footplant import Footplants, enforce_footplants
@@ -29,9 +30,10 @@ class Alignment:
     Attributes
     ----------
     motion : Motion
-        The moving motion on the reference's frames and frame time, with the moving motion's own skeleton and
-        channel orders: its own raw channels resampled at the warp (rotations on the geodesic between frames),
-        whatever the geometry the warp was found in.
+        The moving motion on the reference's frames and frame time: its own raw channels resampled at the warp
+        (rotations on the geodesic between frames), whatever the geometry the warp was found in, written in the
+        reference's layout (:func:`~mocapshape.correspondence.in_layout`; unchanged when both share a skeleton),
+        or in its own with ``common_joints``. It is not turned by the heading angle.
     frames_of_moving : ndarray, shape (reference frames,)
         For each reference frame, the fractional frame of the moving motion shown there.
     warp : Warp
@@ -41,6 +43,13 @@ class Alignment:
     reference, moving : Motion
         The inputs.
     configuration : Configuration
+    angle : float
+        With a free heading, the rotation (radians, about the up axis) that turns the moving motion onto the
+        reference.
+    fallback : bool
+        The identity warp was cheaper than every grid path.
+    matching : Matching
+        How the moving motion's joints were matched to the reference's.
     landmarks : tuple of Landmark
         The frame pairs (reference, moving) the warp passes through.
     residuals : tuple of float
@@ -57,6 +66,9 @@ class Alignment:
     reference: Motion
     moving: Motion
     configuration: Configuration
+    angle: float = 0.0
+    fallback: bool = False
+    matching: Matching = field(default_factory=Matching)
     landmarks: tuple[Landmark, ...] = ()
     residuals: tuple[float, ...] = ()
     footplants: Footplants | None = None
@@ -72,6 +84,9 @@ class Alignment:
             "frames_of_moving": self.frames_of_moving.tolist(),
             "distance_before": self.before,
             "distance_after": self.after,
+            "heading_angle_degrees": float(np.degrees(self.angle)),
+            "fallback": self.fallback,
+            "joints": self.matching.report(),
             "settings": self.configuration.describe(),
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
@@ -84,16 +99,19 @@ def align(
     moving: Motion | str | Path,
     metric: Metric | None = None,
     *,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
     landmarks: LandmarkSpec = None,
     footplants: bool = False,
 ) -> Alignment:
     """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal elastic warp.
 
     ``reference`` and ``moving`` are Motions or BVH paths; ``metric`` (default ``Metric()``) says how the warp
-    is found. ``landmarks`` ("contacts", or (reference frame, moving frame) pairs) pin the warp
-    (:mod:`mocapshape.landmarks`). ``footplants`` holds the moving motion's planted feet still in the retimed
-    motion (:mod:`mocapshape.footplant`), its plants carried through the warp. Returns an :class:`Alignment`: the
-    retimed motion, the warp and the distance before and after.
+    is found; ``joint_map`` and ``common_joints`` say how their joints correspond (see :func:`distance`).
+    ``landmarks`` ("contacts", or (reference frame, moving frame) pairs) pin the warp (:mod:`mocapshape.landmarks`).
+    ``footplants`` holds the moving motion's planted feet still in the retimed motion (:mod:`mocapshape.footplant`),
+    its plants carried through the warp. Returns an :class:`Alignment`: the retimed motion, the warp and the
+    distance before and after.
 
     Examples
     --------
@@ -104,24 +122,19 @@ def align(
     True
     """
     reference, moving = as_motion(reference), as_motion(moving)
-    first, second = prepare_pair(reference, moving, metric)
+    first, second, matching = prepare_pair(reference, moving, metric, joint_map=joint_map, common_joints=common_joints)
     configuration = first.configuration
     frames = reference.frame_count, moving.frame_count
     marks = resolve_landmarks(landmarks, reference, moving)
-    comparison = compare_srvs(
-        first.q,
-        second.q,
-        configuration.diagonal,
-        configuration.metric,
-        heading=configuration.heading,
-        anchors=(first.anchors, second.anchors),
-        both_directions=False,
-        landmarks=landmark_parameters(marks, *frames),
-    )
+    comparison = compare_prepared(first, second, landmarks=landmark_parameters(marks, *frames))
     warp = comparison.forward.warp
     frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
-    aligned = moving.sample(frames_of_moving, frame_time=reference.frame_time)
-    enforced = _retimed_footplants(aligned, moving, frames_of_moving) if footplants else None
+    if common_joints:  # the moving motion keeps its own skeleton (the reference's has joints it lacks)
+        shown = moving
+    else:  # in the reference's layout, read through the correspondence
+        shown = in_layout(second.motion, reference)
+    aligned = shown.sample(frames_of_moving, frame_time=reference.frame_time)
+    enforced = _retimed_footplants(aligned, shown, frames_of_moving) if footplants else None
     return Alignment(
         enforced.motion if enforced is not None else aligned,
         frames_of_moving,
@@ -131,6 +144,9 @@ def align(
         reference,
         moving,
         configuration,
+        comparison.angle,
+        comparison.forward.fallback,
+        matching,
         tuple(marks),
         tuple(residuals(warp, marks, *frames)),
         enforced,

@@ -58,19 +58,21 @@ import numpy as np
 
 from . import so3
 from .bvh import as_motion
-from .comparison import compare_srvs, prepare_pair
+from .comparison import JointMap, compare_prepared, corresponding
 from .configuration import body_root
 from .contacts import Contacts, detect_contacts
+from .correspondence import in_layout
 from .elastic import Warp
 from .errors import ArgumentError, InputNotFoundError, MotionDataError
 from .footplant import RAMP_SECONDS, Footplants, enforce_footplants
 from .footskate import measure_feet
 from .landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from .limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
 from .manifold import Curve, Directions, ProductSpace
 from .metric import Metric
 from .motion import Motion
 from .output import REPORT_VERSION
-from .prepared import PreparedMotion
+from .prepared import PreparedMotion, configuration_for, prepare
 from .srv import weighted_norm
 
 
@@ -238,13 +240,20 @@ def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.n
         return along[k] + np.clip(fraction, 0.0, 1.0) * (along[k + 1] - along[k])
 
     nodes = np.unique(np.concatenate([along, crossings(t, grid0), crossings(phi, grid1)]))
+    # crossings that land on a knot up to rounding (held frames) would make intervals of zero length: merge them
+    tolerance = 1e-12 * max(float(along[-1]), 1.0)
+    keep = np.concatenate([[True], np.diff(nodes) > tolerance])
+    keep[-1] = True  # the path's end, in place of an interior node within the tolerance of it
+    keep[1:-1] &= nodes[-1] - nodes[1:-1] > tolerance
+    nodes = nodes[keep]
     return np.interp(nodes, along, t), np.interp(nodes, along, phi)
 
 
 def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
     with np.errstate(all="ignore"):
-        velocity = space.increments(curve) / lengths[:, None]
+        increments = space.increments(curve)
+        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
         speed = weighted_norm(velocity, diagonal)
         scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
     return velocity * scale[:, None]
@@ -277,28 +286,30 @@ def _contacts_or_none(motion: Motion) -> Contacts | None:
 
 
 def plan_blend(
-    first: Motion, second: Motion, metric: Metric | None = None, *, landmarks: LandmarkSpec = "auto"
+    first: Motion,
+    second: Motion,
+    metric: Metric | None = None,
+    *,
+    joint_map: JointMap = None,
+    landmarks: LandmarkSpec = "auto",
 ) -> BlendPlan:
-    """Prepare blends of ``first`` and ``second``: both motions' contacts, the optimal warp of the second onto the
-    first (found on their analysis curves, through the landmarks: by default both motions' footstrikes when both
-    show some), and both raw curves and their SRVs on the warp path's lambda grid."""
-    a, b = prepare_pair(first, second, metric or BLEND_METRIC)
-    configuration = a.configuration
+    """Prepare blends of ``first`` and ``second``: the second read through the joint correspondence into the
+    first's layout (its rotations by name, translations scaled by the ratio of leg lengths), both motions' contacts,
+    the optimal warp of the second onto the first (found on their analysis curves, through the landmarks: by
+    default both motions' footstrikes when both show some), and both raw curves and their SRVs on the warp path's
+    lambda grid."""
+    first, second, _ = corresponding(first, second, joint_map)
+    second = in_layout(second, first)
+    configuration = configuration_for(first, metric or BLEND_METRIC)
+    a = prepare(first, configuration=configuration)
+    b = prepare(second, configuration=configuration)
     space, diagonal = configuration.space, configuration.diagonal
     contacts = _contacts_or_none(first), _contacts_or_none(second)
     if not configuration.metric.align and landmarks == "auto":
         landmarks = None
     marks = resolve_landmarks(landmarks, first, second, contacts=contacts)
     frames = first.frame_count, second.frame_count
-    comparison = compare_srvs(
-        a.q,
-        b.q,
-        diagonal,
-        configuration.metric,
-        heading=configuration.heading,
-        anchors=(a.anchors, b.anchors),
-        landmarks=landmark_parameters(marks, *frames),
-    )
+    comparison = compare_prepared(a, b, landmarks=landmark_parameters(marks, *frames))
     warp = comparison.forward.warp
     if configuration.metric.heading == "free":
         b = _registered(a, b, comparison.angle)
@@ -333,6 +344,7 @@ def blend(
     *,
     frames: int | None = None,
     frame_time: float | None = None,
+    joint_map: JointMap = None,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
 ) -> Motion:
@@ -341,7 +353,7 @@ def blend(
     Parameters
     ----------
     first, second : Motion or path
-        Motions of one skeleton; the result has the first one's skeleton, channel orders and frame time.
+        Motions whose joints correspond; the result has the first one's skeleton, channel orders and frame time.
     s : float, ndarray of shape (samples,), Transition or WeightCurve
         The fraction in [0, 1] (0 gives ``first``, 1 ``second`` retimed); or fractions sampled uniformly over the
         blend's time line from its first frame to its last (interpolated linearly in between); or a function of
@@ -353,6 +365,11 @@ def blend(
         Frame count of the result (default from the interpolated duration).
     frame_time : float, optional
         Seconds per frame of the result (default ``first``'s).
+    joint_map : dict, str or path, optional
+        Renames the second motion's joints into the first's names (see :func:`mocapshape.distance`). Joints
+        correspond by name and parent in any file order; the second is written with the first's skeleton, its
+        root translation scaled by the ratio of leg lengths so that strides fit
+        (:func:`~mocapshape.correspondence.in_layout`).
     landmarks : "auto", "contacts", sequence of (frame of first, frame of second), or None
         Frame pairs the warp passes through (:mod:`mocapshape.landmarks`); "auto" pairs both motions' footstrikes
         when both show some (else none); None pins nothing.
@@ -376,6 +393,7 @@ def blend(
         metric,
         frames=frames,
         frame_time=frame_time,
+        joint_map=joint_map,
         landmarks=landmarks,
         footplants=footplants,
     )[0]
@@ -389,14 +407,14 @@ def blend_series(
     *,
     frames: int | None = None,
     frame_time: float | None = None,
+    joint_map: JointMap = None,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
 ) -> list[Motion]:
     """One blend per fraction (see :func:`blend`), sharing the alignment."""
-    if frames is not None and frames < 2:
-        raise MotionDataError("a blend needs at least 2 frames")
+    _check_timing(frames, frame_time)
     checked = [_checked_fraction(s) for s in fractions]
-    plan = plan_blend(as_motion(first), as_motion(second), metric, landmarks=landmarks)
+    plan = plan_blend(as_motion(first), as_motion(second), metric, joint_map=joint_map, landmarks=landmarks)
     return [
         blend_with_plan(plan, s, frames=frames, frame_time=frame_time, footplants=footplants).motion for s in checked
     ]
@@ -425,6 +443,18 @@ class BlendResult:
     fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
+def _check_timing(frames: int | None, frame_time: float | None) -> None:
+    """Refuse a frame count below 2 or above the limit, and a frame time outside the read bounds."""
+    if frames is not None and frames < 2:
+        raise MotionDataError("a blend needs at least 2 frames")
+    if frames is not None:
+        check_frame_count(frames, "the blend")
+    if frame_time is not None and not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
+        raise ArgumentError(
+            f"a blend's frame time must be {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, got {frame_time!r}"
+        )
+
+
 def _checked_fraction(s: Fraction) -> Fraction:
     if isinstance(s, (Transition, WeightCurve)):
         return s
@@ -444,11 +474,15 @@ def blend_with_plan(
 ) -> BlendResult:
     """The blend at ``fraction`` of a plan (see :func:`blend`), with what footplant enforcement did."""
     fraction = _checked_fraction(fraction)
-    if frames is not None and frames < 2:
-        raise MotionDataError("a blend needs at least 2 frames")
+    _check_timing(frames, frame_time)
     first = plan.first.motion
     floors = [c.floor if c is not None else 0.0 for c in plan.contacts]
-    if isinstance(fraction, float) and fraction == 0.0 and frames is None and frame_time in (None, first.frame_time):
+    if (
+        isinstance(fraction, float)
+        and fraction == 0.0
+        and frames in (None, first.frame_count)
+        and frame_time in (None, first.frame_time)
+    ):
         count = first.frame_count  # the first motion itself, its channel values unchanged
         return BlendResult(first, fraction, None, np.full(count, floors[0]), np.zeros(count))
     configuration = plan.first.configuration
@@ -478,6 +512,8 @@ def blend_with_plan(
     curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
     if window is not None:
         curve = _exact_ends(plan, curve, nodes, window)
+    if frames is None:
+        check_frame_count(float(times[-1]) / step + 1, f"the blend at weight {np.max(nodes):g}")
     count = frames if frames is not None else max(round(float(times[-1]) / step) + 1, 2)
     # where both motions' time stands still (one pauses at s = 0 or 1), keep the time line strictly increasing
     lam = np.concatenate([[0.0], np.cumsum(plan.lengths)])

@@ -4,9 +4,11 @@ The only module that imports click or rich. Data (tables, JSON, CSV) goes to std
 Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
 """
 
-import json
+import errno
+import logging
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -21,15 +23,31 @@ from .batch import Entry, collect_inputs, distance_matrix
 from .bvh import read_bvh, write_bvh
 from .closing import ROOT_MODES
 from .closing import close as close_motion
-from .errors import MocapshapeError, NotConvergedError
+from .comparison import corresponding
+from .editing import INTERPOLATIONS, concatenate, renamed, resample, with_euler_order
+from .editing import mirror as mirror_motion
+from .errors import MocapshapeError, MotionDataError, NotConvergedError, OutputError
 from .export import EXPORT_SUFFIXES, describe, export_positions
+from .joint_maps import PRESETS, parse_joint_map, preset_map
+from .limits import FPS_RANGE, MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_FRAMES, MAX_VALUE, MIN_FRAME_TIME
 from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
-from .output import atomic_write, check_outputs
+from .output import atomic_write, check_outputs, json_text
 from .version import __version__
 
-EXIT_CODES_HELP = "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output."
+EXIT_CODES_HELP = (
+    "Exit codes: 0 ok, 1 error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output. "
+    f"Inputs: BVH files of at most {MAX_FILE_BYTES >> 30} GiB, Frame Time {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, "
+    f"values at most {MAX_VALUE:g} in magnitude."
+)
 
 stderr = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class _StdoutConsole(Console):
+    """rich on stdout; a closed pipe is the one-line error and exit 73 of every stdout that cannot take data."""
+
+    def on_broken_pipe(self) -> None:
+        raise OutputError("stdout: cannot write (Broken pipe)")
 
 
 class _Failure(click.ClickException):
@@ -48,6 +66,24 @@ class _Group(click.Group):
                 return super().invoke(ctx)
         except MocapshapeError as error:
             raise _Failure(str(error), error.exit_code) from None
+        except OSError as error:
+            # files are written through atomic_write and the pair log, which name them (OutputError); a bare
+            # write error without a file name is what stdout raises when it cannot take the data
+            if error.filename is not None or error.errno not in _WRITE_ERRORS:
+                raise
+            raise _Failure(f"stdout: cannot write ({error.strerror or error})", 73) from None
+
+
+_WRITE_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EBADF}
+
+
+def _stdout_broken() -> bool:
+    """Whether stdout still holds data it cannot take (a full device, a closed pipe): a flush fails."""
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        return True
+    return False
 
 
 class FrameRange(click.ParamType):
@@ -92,10 +128,26 @@ class Number(click.ParamType):
         return number
 
 
+class EulerOrder(click.ParamType):
+    """A permutation of XYZ (any case), e.g. ``ZXY``."""
+
+    name = "ORDER"
+
+    def convert(self, value, param, ctx):
+        order = str(value).upper()
+        if len(order) != 3 or set(order) != set("XYZ"):
+            self.fail(f"{value!r} is not an Euler order like ZXY (a permutation of X, Y, Z)", param, ctx)
+        return order
+
+
 FRAMES = FrameRange()
+EULER_ORDER = EulerOrder()
 FILE_PATH = click.Path(dir_okay=False)
 CORES = os.cpu_count() or 1
-JOBS_HELP = "Local worker processes (or Dask workers with --dask local)."
+MAX_JOBS = 256  # local worker processes (each holds every SRV of the batch)
+MAX_ANALYSIS_RATE = 1000.0  # Hz: above the rate of any capture; frames made by resampling are bounded too
+MAX_ITERATIONS = 1_000_000  # of close's gradient flow (the report keeps one error per iteration)
+JOBS_HELP = f"Local worker processes (or Dask workers with --dask local), at most {MAX_JOBS}."
 strict_option = click.option(
     "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
 )
@@ -103,6 +155,38 @@ force_option = click.option("--force", is_flag=True, help="Allow writing over an
 plot_option = click.option(
     "--plot", "plot_path", type=click.Path(dir_okay=False), help="Also draw what was computed to this PNG."
 )
+
+
+class JointMapOption(click.ParamType):
+    """A joint map: a preset's name, 'auto', or a JSON/CSV file (loaded here, so a bad one stops before any work)."""
+
+    name = "FILE|PRESET|auto"
+
+    def convert(self, value, param, ctx):
+        return parse_joint_map(value)
+
+
+map_option = click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET|auto",
+    help="Rename the second motion's joints into the first's names: a JSON {theirs: ours} or CSV theirs,ours file, "
+    f"a preset ({', '.join(PRESETS)}), or 'auto' (the one preset that makes the trees match).",
+)
+common_joints_option = click.option(
+    "--common-joints", is_flag=True, help="Compare on the joints both motions have (the others are named on stderr)."
+)
+
+
+def _note_matching(name: str, matching, first: str | None = None) -> None:
+    """Say on stderr which preset a joint map used for file ``name`` and which joints ``--common-joints`` left out
+    of it (and of the ``first`` file, for a pair)."""
+    if matching.preset:
+        stderr.print(f"{name}: joints renamed by the {matching.preset!r} joint map")
+    for path, dropped in ((first, matching.dropped_first), (name, matching.dropped_second)):
+        if dropped and path:
+            stderr.print(f"warning: {path}: --common-joints leaves out {', '.join(dropped)}")
 
 
 def read_motion(path, strict: bool = False, frames=None):
@@ -221,7 +305,7 @@ def _landmark_spec(value, offsets, default):
     return [Landmark(mark.first - offsets[0], mark.second - offsets[1], mark.label) for mark in read_landmarks(value)]
 
 
-def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outputs, feet):
+def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outputs, feet, joint_map=None):
     """The blends and their report (landmarks, foot quality of inputs and outputs, footplants)."""
     from .blending import Transition, blend_report, blend_with_plan, plan_blend
 
@@ -229,7 +313,7 @@ def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outp
     if feet["no_landmarks"] and feet["landmarks"]:
         raise click.UsageError("choose one of --landmarks and --no-landmarks")
     frame_time = 1 / fps if fps else motions[0].frame_time
-    plan = plan_blend(motions[0], motions[1], metric, landmarks=spec)
+    plan = plan_blend(motions[0], motions[1], metric, joint_map=joint_map, landmarks=spec)
     chosen = []
     for fraction in fractions:
         if isinstance(fraction, tuple):  # a transition window, frames converted with the blend's frame time
@@ -271,9 +355,9 @@ def _blend_report_out(report, feet, outputs) -> None:
     if feet["as_json"] and "-" in outputs:
         raise click.UsageError("--json and -o - would both use stdout")
     if feet["report_path"]:
-        atomic_write(feet["report_path"], json.dumps(report, indent=2) + "\n")
+        atomic_write(feet["report_path"], json_text(report))
     if feet["as_json"]:
-        click.echo(json.dumps(report, indent=2))
+        click.echo(json_text(report), nl=False)
 
 
 def _loop_feet_summary(feet) -> str:
@@ -316,7 +400,7 @@ def _distance_with_landmarks(
         "per_joint": result.per_joint,
     }
     if as_json or output:
-        atomic_write(output or "-", json.dumps(report, indent=2) + "\n")
+        atomic_write(output or "-", json_text(report))
         return
     click.echo(
         f"elastic distance {result.distance:.4f} through {len(result.landmarks)} landmarks "
@@ -353,9 +437,9 @@ def info(files, as_json, strict):
             reports.append({"file": path, "error": str(error)})
             worst = max(worst, error.exit_code)
     if as_json:
-        click.echo(json.dumps(reports, indent=2))
+        click.echo(json_text(reports), nl=False)
     else:
-        console = Console(highlight=False)
+        console = _StdoutConsole(highlight=False)
         for report in reports:
             if "error" not in report:
                 click.echo(
@@ -398,16 +482,115 @@ def _info_table(report: dict) -> Table:
     type=FRAMES,
     help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.",
 )
+@click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET",
+    help=f"Rename joints: a JSON {{old: new}} or CSV old,new file, or a preset ({', '.join(PRESETS)}) to rename into.",
+)
+@click.option(
+    "--euler-order", type=EULER_ORDER, help="Write every three-axis joint's rotations in this order, e.g. ZXY."
+)
+@click.option(
+    "--mirror",
+    type=click.Choice(["auto", "X", "Y", "Z"], case_sensitive=False),
+    is_flag=False,
+    flag_value="auto",
+    help="Swap left and right (by name: Left/Right, _L/_R, .L/.R, LHip/RHip) and reflect through the world plane "
+    "normal to this axis (default: the horizontal axis the body's left and right lie along).",
+)
+@click.option(
+    "--fps",
+    type=Number(*FPS_RANGE),
+    help=f"Resample to this frame rate, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (on the group; see --interpolation).",
+)
+@click.option(
+    "--interpolation",
+    type=click.Choice(INTERPOLATIONS),
+    default="cubic",
+    show_default=True,
+    help="For --fps: cubic Hermite on the group (through every frame) or linear (slerp).",
+)
 @strict_option
 @force_option
-def convert(source, output, frames, strict, force):
-    """Rewrite SOURCE through mocapshape's reader and writer, or export world joint positions."""
+def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpolation, strict, force):
+    """Rewrite SOURCE through mocapshape's reader and writer (optionally renamed, reordered, mirrored, resampled,
+    in that order), or export world joint positions."""
+    if joint_map == "auto":
+        raise click.UsageError("--map auto needs two motions; give a file or a preset to convert")
     check_outputs([output], [source], force=force)
     motion = read_motion(source, strict, frames)
+    if joint_map:
+        mapping = preset_map(joint_map, motion.skeleton.joint_names) if isinstance(joint_map, str) else joint_map
+        missing = [name for name in mapping if name not in motion.skeleton.joint_names]
+        if missing:
+            raise MotionDataError(f"{joint_map}: names joints {source} does not have: {', '.join(missing)}")
+        motion = renamed(motion, mapping)
+    if euler_order:
+        motion = with_euler_order(motion, euler_order)
+    if mirror:
+        motion = mirror_motion(motion, None if mirror == "auto" else "XYZ".index(mirror.upper()))
+    if fps:
+        motion = resample(motion, fps, interpolation=interpolation)
     if output.lower().endswith(EXPORT_SUFFIXES):
         export_positions(motion, output)
     else:
         write_bvh(motion, output)
+
+
+@cli.command(epilog=EXIT_CODES_HELP)
+@click.argument("sources", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-o", "--output", required=True, help="The concatenated BVH ('-' for stdout).")
+@click.option(
+    "--root",
+    type=click.Choice(["continue", "keep"]),
+    default="continue",
+    show_default=True,
+    help="continue: move each clip along the floor to start where the previous one ends; keep: as captured.",
+)
+@click.option(
+    "--map",
+    "joint_map",
+    type=JointMapOption(),
+    metavar="FILE|PRESET|auto",
+    help="Rename the later clips' joints into the first's.",
+)
+@strict_option
+@force_option
+def concat(sources, output, root, joint_map, strict, force):
+    """Play SOURCES one after another, in the first one's skeleton and frame rate.
+
+    Joints correspond by name and parent (--map renames them); a clip of another layout is read through the
+    correspondence (its translations scaled by the ratio of leg lengths), one of another frame rate is resampled.
+    """
+    if len(sources) < 2:
+        raise click.UsageError("concat needs at least two clips")
+    check_outputs([output], list(sources), force=force)
+    motions = [read_motion(path, strict) for path in sources]
+    motions = [motions[0]] + [corresponding(motions[0], m, joint_map)[1] for m in motions[1:]]
+    joined = concatenate(motions, root=root)
+    write_bvh(joined, output)
+    if output != "-":
+        stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")
+
+
+def _rebuilt_geometry_option(verb: str):
+    """``--geometry`` of the commands that write new rotations (blend, close): rotations by default."""
+    return click.option(
+        "--geometry",
+        type=click.Choice(GEOMETRIES),
+        default="rotations",
+        show_default=True,
+        help=f"{verb} joint rotations, or bone directions in the world (rotations rebuilt from them).",
+    )
+
+
+def _non_negative(flag: str, default: float, help_text: str, maximum: float | None = None):
+    """A finite, non-negative number option (at most ``maximum``) with its default shown."""
+    return click.option(
+        flag, type=Number(minimum=0, maximum=maximum), default=default, show_default=True, help=help_text
+    )
 
 
 def analysis_options(function):
@@ -442,26 +625,20 @@ def analysis_options(function):
             show_default=True,
             help="free: minimize over a turn of the second motion about the up axis (facing directions differ).",
         ),
-        click.option(
+        _non_negative(
             "--analysis-rate",
-            type=Number(minimum=0),
-            default=60.0,
-            show_default=True,
-            help="Hz: distances and warps use each motion resampled to this rate (0: each file's own frames).",
+            60.0,
+            f"Hz, at most {MAX_ANALYSIS_RATE:g}: distances and warps use each motion resampled to this rate "
+            "(0: each file's own frames).",
+            maximum=MAX_ANALYSIS_RATE,
         ),
-        click.option(
-            "--cutoff",
-            type=Number(minimum=0),
-            default=6.0,
-            show_default=True,
-            help="Hz: low-pass filter on the group before resampling (-3 dB point; 0: no filter).",
+        _non_negative(
+            "--cutoff", 6.0, "Hz: low-pass filter on the group before resampling (-3 dB point; 0: no filter)."
         ),
-        click.option(
+        _non_negative(
             "--translation-weight",
-            type=Number(minimum=0),
-            default=1.0,
-            show_default=True,
-            help="Weight of the root path, in body heights (1 body height counts like 1 radian; 0 ignores it).",
+            1.0,
+            "Weight of the root path, in body heights (1 body height counts like 1 radian; 0 ignores it).",
         ),
         click.option(
             "--max-step",
@@ -514,7 +691,7 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @click.option("--jsonl", type=FILE_PATH, help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
-@click.option("-j", "--jobs", type=click.IntRange(min=1), default=CORES, show_default="all cores", help=JOBS_HELP)
+@click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
 @click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
 @click.option(
@@ -523,6 +700,8 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @plot_option
 @force_option
+@map_option
+@common_joints_option
 @analysis_options
 @landmarks_option
 def distance(
@@ -546,13 +725,15 @@ def distance(
     quiet,
     plot_path,
     force,
+    joint_map,
+    common_joints,
     **options,
 ):
-    """Elastic (reparametrization-invariant) distances between motions of one skeleton.
+    """Elastic (reparametrization-invariant) distances between motions whose joints correspond.
 
-    INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Reports the symmetric elastic distance
-    (mean of both warp directions), the unaligned SRV distance, for a pair each joint's share, and with labels the
-    leave-one-out 1-nearest-neighbour accuracy and confusion matrix.
+    INPUTS are BVH files, folders (searched for *.bvh) or glob patterns. Joints correspond by name and parent, in
+    any file order (--map renames them first). Reports the elastic distance, the unaligned SRV distance, for a pair
+    each joint's share, and with labels the leave-one-out 1-nearest-neighbour accuracy and confusion matrix.
     """
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
@@ -569,7 +750,9 @@ def distance(
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
     check_outputs(
-        [output, jsonl, plot_path], [e.path for e in entries] + ([reference] if reference else []), force=force
+        [output, jsonl, plot_path],
+        [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
+        force=force,
     )
     notes: list[str] = []
     with _progress(quiet) as advance:
@@ -587,8 +770,12 @@ def distance(
             strict=options["strict"],
             warnings=notes,
             on_progress=advance,
+            joint_map=joint_map,
+            common_joints=common_joints,
         )
     report = matrix.to_dict(nearest=nearest)
+    for name, matching in zip(matrix.names, matrix.matchings):
+        _note_matching(name, matching)
     for note in notes:
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
@@ -606,7 +793,7 @@ def distance(
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
     if as_json or as_csv:
-        text = matrix.to_csv() if as_csv else json.dumps(report, indent=2) + "\n"
+        text = matrix.to_csv() if as_csv else json_text(report)
         atomic_write(output or "-", text)
     else:
         _print_distance_tables(report)
@@ -652,7 +839,7 @@ class _progress:
 
 
 def _print_distance_tables(report: dict) -> None:
-    console = Console(highlight=False)
+    console = _StdoutConsole(highlight=False)
     labels = [_short(f) for f in report["files"]]
     if "reference" in report:
         table = Table(title=f"distances from {report['reference']}", title_justify="left")
@@ -708,23 +895,35 @@ def _short(path) -> str:
 @click.option("--json", "as_json", is_flag=True, help="Print the warp report as JSON on stdout.")
 @force_option
 @plot_option
+@map_option
+@common_joints_option
 @analysis_options
 @landmarks_option
 @click.option("--footplants", is_flag=True, help="Hold MOVING's planted feet still in the retimed motion.")
-def align(reference, moving, output, warp_path, as_json, force, plot_path, landmarks, footplants, **options):
-    """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp."""
+def align(
+    reference, moving, output, warp_path, as_json, force, plot_path, joint_map, common_joints, landmarks, footplants,
+    **options,
+):  # fmt: skip
+    """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp.
+
+    The output is written in REFERENCE's layout (joint order, channels, offsets), MOVING read through the joint
+    correspondence; with --common-joints, in MOVING's own.
+    """
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
-    check_outputs([output, warp_path, plot_path], [reference, moving], force=force)
+    check_outputs([output, warp_path, plot_path], [reference, moving, options["joint_weights"]], force=force)
     first, first_offset = _read_with_offset(reference, options["strict"], options["frames"])
     second, second_offset = _read_with_offset(moving, options["strict"], options["frames"])
     alignment = align_motions(
         first,
         second,
         metric_from(options),
+        joint_map=joint_map,
+        common_joints=common_joints,
         landmarks=_landmark_spec(landmarks, (first_offset, second_offset), None),
         footplants=footplants,
     )
+    _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
     _finish(
         alignment.report(),
@@ -740,13 +939,13 @@ def align(reference, moving, output, warp_path, as_json, force, plot_path, landm
 def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summary: str) -> None:
     """Write the JSON report and the plot if asked; print the report (--json) or the one-line summary (stderr)."""
     if report_path:
-        atomic_write(report_path, json.dumps(report, indent=2) + "\n")
+        atomic_write(report_path, json_text(report))
     if plot_name:
         from . import plots
 
         getattr(plots, plot_name)(report, plot_path)
     if as_json:
-        click.echo(json.dumps(report, indent=2))
+        click.echo(json_text(report), nl=False)
     else:
         stderr.print(summary)
 
@@ -772,20 +971,18 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     help="Output BVH; with several weights it must contain {w}, e.g. out_{w}.bvh ('-' for one weight).",
 )
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
-@click.option(
-    "--geometry",
-    type=click.Choice(GEOMETRIES),
-    default="rotations",
-    show_default=True,
-    help="Interpolate joint rotations, or bone directions in the world (rotations rebuilt from them).",
-)
+@_rebuilt_geometry_option("Interpolate")
 @click.option(
     "--frames",
     "frame_count",
-    type=click.IntRange(min=2),
-    help="Frame count of the blend (default from the interpolated duration).",
+    type=click.IntRange(2, MAX_FRAMES),
+    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration).",
 )
-@click.option("--fps", type=Number(minimum=0, open_minimum=True), help="Frame rate of the blend (default FIRST's).")
+@click.option(
+    "--fps",
+    type=Number(*FPS_RANGE),
+    help=f"Frame rate of the blend, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default FIRST's).",
+)
 @click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
 @strict_option
 @force_option
@@ -797,6 +994,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     "it must contain {w}).",
 )
 @blend_footplant_options
+@map_option
 def blend(
     first,
     second,
@@ -810,12 +1008,15 @@ def blend(
     strict,
     force,
     plot_path,
+    joint_map,
     **feet,
 ):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first).
 
     By default the warp passes through both motions' contact events (footstrikes and toe-offs of each foot,
-    paired in order) when both show some, and planted feet are held still and on the floor afterwards.
+    paired in order) when both show some, and planted feet are held still and on the floor afterwards. The blend
+    has FIRST's skeleton; SECOND is read through the joint correspondence (by name and parent, --map to rename),
+    its root translation scaled by the ratio of leg lengths so that strides fit.
     """
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
@@ -826,17 +1027,32 @@ def blend(
         raise click.UsageError("with several --weight values, --plot must contain {w}")
     outputs = [output.replace("{w}", _weight_name(w)) for w in fractions]
     plots = [plot_path.replace("{w}", _weight_name(w)) for w in fractions] if plot_path else []
+    _refuse_colliding_names(outputs, fractions)
     check_outputs(outputs + plots + [feet["report_path"]], [first, second], force=force)
     motions, offsets = zip(*(_read_with_offset(path, strict, frame_range) for path in (first, second)))
     results, report = _blend_with_feet(
-        motions, offsets, fractions, Metric(geometry=geometry, align=not no_align), frame_count, fps, outputs, feet
+        motions,
+        offsets,
+        fractions,
+        Metric(geometry=geometry, align=not no_align),
+        frame_count,
+        fps,
+        outputs,
+        feet,
+        joint_map,
     )
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
             from .plots import plot_blend
 
-            plot_blend(motion, *motions, plots[k], fraction=w if isinstance(w, float) else None)
+            plot_blend(
+                motion,
+                motions[0],
+                corresponding(*motions, joint_map)[1],
+                plots[k],
+                fraction=w if isinstance(w, float) else None,
+            )
         if path != "-":
             stderr.print(
                 f"wrote {path}: weight {_weight_name(w)}, {motion.frame_count} frames at {motion.fps:.6g} fps"
@@ -863,13 +1079,7 @@ def blend(
     show_default=True,
     help="Up axis for --root travel (auto: from the motion, centroid to head).",
 )
-@click.option(
-    "--geometry",
-    type=click.Choice(GEOMETRIES),
-    default="rotations",
-    show_default=True,
-    help="Close joint rotations, or bone directions in the world (rotations rebuilt from them).",
-)
+@_rebuilt_geometry_option("Close")
 @click.option(
     "--keep-last",
     is_flag=True,
@@ -882,7 +1092,13 @@ def blend(
     show_default=True,
     help="Stop when every joint's closure gap is at most this many radians.",
 )
-@click.option("--max-iterations", type=click.IntRange(min=0), default=2000, show_default=True)
+@click.option(
+    "--max-iterations",
+    type=click.IntRange(0, MAX_ITERATIONS),
+    default=2000,
+    show_default=True,
+    help=f"At most {MAX_ITERATIONS:,}.",
+)
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
 @click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
@@ -981,8 +1197,9 @@ class Size(click.ParamType):
 @click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
 @click.option(
     "--fps",
-    type=Number(minimum=0, open_minimum=True),
-    help="Playback rate (default the motion's; GIFs above 50 fps show every k-th frame).",
+    type=Number(*FPS_RANGE),
+    help=f"Playback rate, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default the motion's; GIFs above 50 fps show "
+    "every k-th frame).",
 )
 @click.option(
     "--size", type=Size(), default="640x480", show_default=True, help="Pixels of each picture (all panels together)."
@@ -1052,7 +1269,7 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
         as_csv = output.lower().endswith(".csv")
         as_json = not as_csv
     if as_json or as_csv:
-        text = found.to_csv(first) if as_csv else json.dumps(found.to_dict(first), indent=2) + "\n"
+        text = found.to_csv(first) if as_csv else json_text(found.to_dict(first))
         atomic_write(output or "-", text)
         return
     report = found.to_dict(first)
@@ -1069,5 +1286,44 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
     click.echo("  airborne: " + (", ".join(f"{a}:{b}" for a, b in report["airborne"]) or "never"))
 
 
+# --- shared by the commands ---------------------------------------------------------------------------------------
+
+
+def _refuse_colliding_names(outputs: list[str], fractions) -> None:
+    """Two weights whose {w} names are one file (0.1 and 0.1000001 both give 0.1): refuse before any work."""
+    seen: dict[str, float] = {}
+    for name, weight in zip(outputs, fractions):
+        if name in seen and name != "-":
+            raise _Failure(
+                f"{name}: is the output of both -w {seen[name]!r} and -w {weight!r} ({{w}} is written with 6 "
+                "significant digits); give weights that differ there",
+                73,
+            )
+        seen[name] = weight
+
+
+def _terminate(signum, frame):
+    """SIGTERM: leave as Ctrl-C does, through every cleanup (temporary files, worker processes)."""
+    raise SystemExit(128 + signum)
+
+
 def main():
-    cli(prog_name="mocapshape")
+    """The console entry point: SIGTERM cleans up like SIGINT, and a stdout that cannot take the output (a full
+    device, a closed pipe) is one error line and exit 73, with nothing more printed at exit."""
+    signal.signal(signal.SIGTERM, _terminate)
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its notes about an unwritable config folder
+    try:
+        cli(prog_name="mocapshape")
+        code = 0
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
+        if code == 128 + signal.SIGTERM:
+            stderr.print("Error: terminated (SIGTERM); no partial output was left")
+    except KeyboardInterrupt:
+        code = 128 + signal.SIGINT
+    if _stdout_broken():
+        if code == 0:
+            stderr.print("Error: stdout: cannot write the output")
+            code = 73
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to fail at exit
+    sys.exit(code)

@@ -37,8 +37,10 @@ from functools import cache
 from math import gcd
 
 import numpy as np
-from numba import njit
-from numpy.lib.stride_tricks import sliding_window_view
+from threadpoolctl import ThreadpoolController
+
+from .errors import ArgumentError
+from .jit import cached_njit
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -133,73 +135,218 @@ def _stencil(a: int, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array([k[0] for k in keys]), np.array([k[1] for k in keys]), np.array([weights[k] for k in keys])
 
 
-def _prefix_energy(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+@cached_njit
+def _prefix_energy(q, diagonal):
     """``E[k] = int_0^{t_k} |q|^2`` of node values q (N + 1, d), shape (N + 1,): on an interval of length h,
-    ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly."""
-    squares = np.einsum("nk,k,nk->n", q, diagonal, q)
-    products = np.einsum("nk,k,nk->n", q[:-1], diagonal, q[1:])
-    intervals = (squares[:-1] + products + squares[1:]) / (3 * (len(q) - 1))
-    return np.concatenate(([0.0], np.cumsum(intervals)))
+    ``h / 3 (|Q_k|^2 + <Q_k, Q_k+1> + |Q_k+1|^2)``, exactly, compiled. Each weighted product is summed over the
+    coordinates in order and the intervals are accumulated from the start."""
+    nodes, dimension = q.shape
+    squares = np.empty(nodes)
+    for r in range(nodes):
+        total = 0.0
+        for k in range(dimension):
+            total += q[r, k] * diagonal[k] * q[r, k]
+        squares[r] = total
+    energy = np.empty(nodes)
+    energy[0] = 0.0
+    accumulated = 0.0
+    for r in range(nodes - 1):
+        product = 0.0
+        for k in range(dimension):
+            product += q[r, k] * diagonal[k] * q[r + 1, k]
+        accumulated += (squares[r] + product + squares[r + 1]) / (3 * (nodes - 1))
+        energy[r + 1] = accumulated
+    return energy
 
 
 @cache
-def _stencil_tables(max_step: int):
-    """Slopes and their stencils for the kernel, grouped by Gram row: slope s has groups start[s]:start[s + 1];
-    group g reads node row ``pi + row[g]`` at consecutive columns from ``column[g]``, with weights
-    ``weights[offset[g]:offset[g + 1]]`` (zero where the stencil skips a column)."""
+def _stencil_terms(max_step: int):
+    """Slopes and their stencils as flat term lists for the kernel: (steps (S, 2), start (S + 1,), row, column,
+    weight). Slope s has the terms start[s]:start[s + 1]; term t adds ``weight[t] <Q0[pi + row[t]], Q1[pj +
+    column[t]]>`` to the cross term of the step from (pi, pj), in the order of :func:`_stencil` (by row, then
+    column), which is the order the kernel sums them in."""
     steps = slopes(max_step)
-    start, row, column, offset, weights = [0], [], [], [0], []
+    start, rows, columns, weights = [0], [], [], []
     for a, b in steps:
         dk, dl, weight = _stencil(a, b)
-        for node in np.unique(dk):
-            chosen = dk == node
-            columns, values = dl[chosen], weight[chosen]
-            dense = np.zeros(columns.max() - columns.min() + 1)
-            dense[columns - columns.min()] = values
-            row.append(node)
-            column.append(columns.min())
-            weights += list(dense)
-            offset.append(len(weights))
-        start.append(len(row))
+        rows += list(dk)
+        columns += list(dl)
+        weights += list(weight)
+        start.append(len(rows))
     return (
         np.array(steps, dtype=np.int64),
         np.array(start, dtype=np.int64),
-        np.array(row, dtype=np.int64),
-        np.array(column, dtype=np.int64),
-        np.array(offset, dtype=np.int64),
+        np.array(rows, dtype=np.int64),
+        np.array(columns, dtype=np.int64),
         np.array(weights, dtype=float),
     )
 
 
-@njit(cache=True)
-def _gram_band(q0w, q1, first, last):
-    """Entries ``<Q0_r, Q1_c>`` for columns first[r]..last[r] of each node row r; shape (N0 + 1, max width)."""
+@cached_njit
+def _gram_columns(lower, upper, reach, n1):
+    """For each node row r of q0, the columns first[r]..last[r] of the Gram matrix that the band's stencils read:
+    row r is read by steps ending at rows r .. r + reach, at columns down to ``reach`` before their band."""
+    rows = lower.shape[0]
+    first = np.empty(rows, np.int64)
+    last = np.empty(rows, np.int64)
+    for r in range(rows):
+        low, high = lower[r], upper[r]
+        for ahead in range(r + 1, min(r + reach, rows - 1) + 1):
+            low, high = min(low, lower[ahead]), max(high, upper[ahead])
+        first[r] = min(max(low - reach, 0), n1)
+        last[r] = min(max(high, 0), n1)
+    return first, last
+
+
+@cached_njit
+def _gram_band(q0w, q1t, first, last):
+    """Entries ``<Q0_r, Q1_c>`` (q0w = Q0 W, q1t = Q1^T) for columns first[r]..last[r] of each node row r, at
+    gram[r, c - first[r]]; shape (N0 + 1, max width).
+
+    Each entry is the sum over coordinates k = 0, 1, ... in order from 0.0, as in a plain dot product; the
+    coordinates are taken four at a time over the row's columns (vectorized), which keeps that order.
+    """
     rows, dimension = q0w.shape
     width = 1
     for r in range(rows):
         width = max(width, last[r] - first[r] + 1)
     gram = np.zeros((rows, width))
     for r in range(rows):
-        for c in range(first[r], last[r] + 1):
-            total = 0.0
-            for k in range(dimension):
-                total += q0w[r, k] * q1[c, k]
-            gram[r, c - first[r]] = total
+        count = last[r] - first[r] + 1
+        out = gram[r, :count]
+        k = 0
+        while k + 4 <= dimension:
+            x0, x1, x2, x3 = q0w[r, k], q0w[r, k + 1], q0w[r, k + 2], q0w[r, k + 3]
+            y0 = q1t[k, first[r] : first[r] + count]
+            y1 = q1t[k + 1, first[r] : first[r] + count]
+            y2 = q1t[k + 2, first[r] : first[r] + count]
+            y3 = q1t[k + 3, first[r] : first[r] + count]
+            for c in range(count):
+                out[c] = (((out[c] + x0 * y0[c]) + x1 * y1[c]) + x2 * y2[c]) + x3 * y3[c]
+            k += 4
+        while k < dimension:
+            x0 = q0w[r, k]
+            y0 = q1t[k, first[r] : first[r] + count]
+            for c in range(count):
+                out[c] = out[c] + x0 * y0[c]
+            k += 1
     return gram
 
 
-@njit(cache=True)
-def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, group_offset, weights, lower, upper):
+CHUNK_LANES = 2048  # lanes (cells plus margins) of the rows whose cross terms the kernel computes at once
+
+
+@cached_njit
+def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
+    """``out[L] = (out[L], or 0 when fresh) + weights[t] windows[offsets[t] + L] + ...`` for L < lanes, with the
+    ``count`` (8, 4, 2 or 1) terms from t added one after another in that order, in one pass over the lanes."""
+    if count == 8:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5, e6, e7 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+            windows[offsets[t + 6] :],
+            windows[offsets[t + 7] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (
+                    ((((((0.0 + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
+                    + w6 * e6[k]
+                ) + w7 * e7[k]
+        else:
+            for k in range(lanes):
+                out[k] = (
+                    ((((((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
+                    + w6 * e6[k]
+                ) + w7 * e7[k]
+    elif count == 4:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (((0.0 + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]
+        else:
+            for k in range(lanes):
+                out[k] = (((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]
+    elif count == 2:
+        w0, w1 = weights[t], weights[t + 1]
+        e0, e1 = windows[offsets[t] :], windows[offsets[t + 1] :]
+        if fresh:
+            for k in range(lanes):
+                out[k] = (0.0 + w0 * e0[k]) + w1 * e1[k]
+        else:
+            for k in range(lanes):
+                out[k] = (out[k] + w0 * e0[k]) + w1 * e1[k]
+    else:
+        w0 = weights[t]
+        e0 = windows[offsets[t] :]
+        if fresh:
+            for k in range(lanes):
+                out[k] = 0.0 + w0 * e0[k]
+        else:
+            for k in range(lanes):
+                out[k] = out[k] + w0 * e0[k]
+
+
+@cached_njit
+def _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_start, rows, reach):
+    """Gram rows laid out along the band rows first_row .. first_row + rows - 1: plane d (d = 0..reach), window of
+    row i (lanes window_start[i - first_row] + k) holds ``G[i - d, lower[i] - reach + k]``, 0 outside the Gram
+    band. A stencil term of slope (a, b) then reads plane a - row at one fixed lane offset for every cell."""
+    for d in range(reach + 1):
+        for row in range(rows):
+            i = first_row + row
+            begin, end = d * plane + window_start[row], d * plane + window_start[row + 1]
+            r = i - d
+            column0 = lower[i] - reach  # the window's first column
+            low, high = column0, column0 + end - begin - 1  # the columns held, clipped to the Gram band's
+            if r >= 0:
+                low, high = max(low, gram_first[r]), min(high, gram_first[r] + gram.shape[1] - 1)
+            if r < 0 or low > high:
+                windows[begin:end] = 0.0
+                continue
+            windows[begin : begin + low - column0] = 0.0
+            windows[begin + low - column0 : begin + high - column0 + 1] = gram[
+                r, low - gram_first[r] : high - gram_first[r] + 1
+            ]
+            windows[begin + high - column0 + 1 : end] = 0.0
+
+
+@cached_njit
+def _dp_kernel(
+    gram, gram_first, energy0, energy1, steps, term_start, term_row, term_column, term_weight, lower, upper, chunk_lanes
+):
     """The DP table inside the band lower[i] <= j <= upper[i], compiled.
 
     cost[i, j - lower[i]] is the least cost of a path from (0, 0) to (i, j); choice holds its last step: s < S is
     slope s, S the flat step (1, 0), S + 1 the step (0, 1). Row by row (a row depends on earlier rows and, through
-    (0, 1), on itself from left to right); within a row, slope by slope, the stencil's cross terms are accumulated
-    over all the row's columns at once on contiguous slices (which the compiler vectorizes).
+    (0, 1), on itself from left to right); within a row, slope by slope in order, a step's cost is
+    ``cost[pi, pj] + E0 + E1 - scale * cross`` and replaces the best so far only when strictly lower.
+
+    The cross terms do not depend on the table, so they are computed ahead for chunks of rows: the Gram rows are
+    copied into windows along the band rows (:func:`_fill_windows`), which makes every stencil term one fixed
+    offset for all cells of a chunk, so each pass runs over all of the chunk's lanes (:func:`_add_terms`). Each
+    cross term is the sum of its stencil's terms in stencil order from 0.0, as a plain loop would add them.
     O(cells * stencil terms).
     """
     n0, n1 = energy0.shape[0] - 1, energy1.shape[0] - 1
     slope_count = steps.shape[0]
+    reach = 1
+    for s in range(slope_count):
+        reach = max(reach, steps[s, 0], steps[s, 1])
     width = 1
     for i in range(n0 + 1):
         width = max(width, upper[i] - lower[i] + 1)
@@ -209,59 +356,80 @@ def _dp_kernel(gram, gram_first, energy0, energy1, steps, start, row, column, gr
     for k in range(1, upper[0] + 1):  # row 0 (lower[0] == 0): passing over the start of q1
         cost[0, k] = cost[0, k - 1] + energy1[k] - energy1[k - 1]
         choice[0, k] = slope_count + 1
+    scales = np.empty(slope_count)
+    for s in range(slope_count):
+        a, b = steps[s, 0], steps[s, 1]
+        scales[s] = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
+    plane = max(chunk_lanes, width + reach) + reach + 1
+    windows = np.empty((reach + 1) * plane)
+    cross = np.empty((slope_count, plane))
+    window_start = np.empty(n0 + 2, np.int64)
+    offsets = np.empty(term_row.shape[0], np.int64)
     best = np.empty(width)
-    cross = np.empty(width)
-    for i in range(1, n0 + 1):
-        low, high = lower[i], upper[i]
-        best[:] = np.inf
-        row_choice = choice[i]
+    first_row = 1
+    while first_row <= n0:
+        rows, lanes = 0, 0  # the chunk: rows first_row .. first_row + rows - 1, a window of width + reach each
+        while first_row + rows <= n0:
+            span = upper[first_row + rows] - lower[first_row + rows] + 1 + reach
+            if rows > 0 and lanes + span > chunk_lanes:
+                break
+            window_start[rows] = lanes
+            lanes += span
+            rows += 1
+        window_start[rows] = lanes
+        _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_start, rows, reach)
         for s in range(slope_count):
             a, b = steps[s, 0], steps[s, 1]
-            pi = i - a
-            if pi < 0:
-                continue
-            j_low = max(low, lower[pi] + b)
-            j_high = min(high, upper[pi] + b)
-            if j_low > j_high:
-                continue
-            count = j_high - j_low + 1
-            accumulated = cross[:count]
-            accumulated[:] = 0.0
-            for g in range(start[s], start[s + 1]):
-                r = pi + row[g]
-                shift = j_low - b + column[g] - gram_first[r]
-                w_first, w_last = group_offset[g], group_offset[g + 1]
-                entries = gram[r, shift : shift + count + w_last - w_first - 1]
-                for m in range(w_last - w_first):
-                    weight = weights[w_first + m]
-                    for k in range(count):
-                        accumulated[k] += weight * entries[k + m]
-            scale = 2.0 * np.sqrt(b * n0 / (a * n1)) * a / n0
+            t, last = term_start[s], term_start[s + 1]
+            for term in range(t, last):
+                offsets[term] = (a - term_row[term]) * plane + reach - b + term_column[term]
+            while t < last:
+                count = 8 if last - t >= 8 else 4 if last - t >= 4 else 2 if last - t >= 2 else 1
+                _add_terms(cross[s], windows, offsets, term_weight, t, count, lanes, t == term_start[s])
+                t += count
+        for i in range(first_row, first_row + rows):
+            low, high = lower[i], upper[i]
+            best[:] = np.inf
+            row_choice = choice[i]
+            window = window_start[i - first_row]
+            for s in range(slope_count):
+                a, b = steps[s, 0], steps[s, 1]
+                pi = i - a
+                if pi < 0:
+                    continue
+                j_low = max(low, lower[pi] + b)
+                j_high = min(high, upper[pi] + b)
+                if j_low > j_high:
+                    continue
+                count = j_high - j_low + 1
+                accumulated = cross[s, window + j_low - low : window + j_low - low + count]
+                scale = scales[s]
+                e0 = energy0[i] - energy0[pi]
+                offset = j_low - b - lower[pi]
+                previous = cost[pi, offset : offset + count]
+                ends, starts = energy1[j_low : j_low + count], energy1[j_low - b : j_low - b + count]
+                target = best[j_low - low : j_low - low + count]
+                picks = row_choice[j_low - low : j_low - low + count]
+                for k in range(count):
+                    total = previous[k] + e0 + ends[k] - starts[k] - scale * accumulated[k]
+                    if total < target[k]:
+                        target[k] = total
+                        picks[k] = s
+            pi = i - 1  # the flat step (1, 0): q1 pauses while q0 moves on
             e0 = energy0[i] - energy0[pi]
-            offset = j_low - b - lower[pi]
-            previous = cost[pi, offset : offset + count]
-            ends, starts = energy1[j_low : j_low + count], energy1[j_low - b : j_low - b + count]
-            target = best[j_low - low : j_low - low + count]
-            picks = row_choice[j_low - low : j_low - low + count]
-            for k in range(count):
-                total = previous[k] + e0 + ends[k] - starts[k] - scale * accumulated[k]
-                if total < target[k]:
-                    target[k] = total
-                    picks[k] = s
-        pi = i - 1  # the flat step (1, 0): q1 pauses while q0 moves on
-        e0 = energy0[i] - energy0[pi]
-        for j in range(max(low, lower[pi]), min(high, upper[pi]) + 1):
-            total = cost[pi, j - lower[pi]] + e0
-            if total < best[j - low]:
-                best[j - low] = total
-                row_choice[j - low] = slope_count
-        for k in range(1, high - low + 1):  # the step (0, 1): a stretch of q1 passed over
-            total = best[k - 1] + energy1[low + k] - energy1[low + k - 1]
-            if total < best[k]:
-                best[k] = total
-                row_choice[k] = slope_count + 1
-        for k in range(high - low + 1):
-            cost[i, k] = best[k]
+            for j in range(max(low, lower[pi]), min(high, upper[pi]) + 1):
+                total = cost[pi, j - lower[pi]] + e0
+                if total < best[j - low]:
+                    best[j - low] = total
+                    row_choice[j - low] = slope_count
+            for k in range(1, high - low + 1):  # the step (0, 1): a stretch of q1 passed over
+                total = best[k - 1] + energy1[low + k] - energy1[low + k - 1]
+                if total < best[k]:
+                    best[k] = total
+                    row_choice[k] = slope_count + 1
+            for k in range(high - low + 1):
+                cost[i, k] = best[k]
+        first_row += rows
     return cost, choice
 
 
@@ -271,35 +439,63 @@ def _all_steps(max_step: int) -> np.ndarray:
     return np.array(slopes(max_step) + ((1, 0), (0, 1)), dtype=np.int64)
 
 
+@dataclass(frozen=True, eq=False)
+class _Curves:
+    """What the DP tables of one pair of node SRVs share: q0 weighted by the inner product (N0 + 1, d), q1
+    (N1 + 1, d) and its transpose, and both prefix energies (:func:`_prefix_energy`)."""
+
+    q0w: np.ndarray
+    q1: np.ndarray
+    q1t: np.ndarray
+    energy0: np.ndarray
+    energy1: np.ndarray
+
+    @classmethod
+    def of(cls, q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray) -> "_Curves":
+        contiguous = np.ascontiguousarray(q1)
+        return cls(
+            np.ascontiguousarray(q0 * diagonal),
+            contiguous,
+            np.ascontiguousarray(contiguous.T),
+            _prefix_energy(q0, diagonal),
+            _prefix_energy(q1, diagonal),
+        )
+
+
 def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
     """Cost and choice tables of the DP in the band (see :func:`_dp_kernel`), with the steps in choice order.
 
-    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d). Only the Gram entries the band's stencils touch are
-    computed: node row r is used by steps ending at rows r .. r + max_step, at columns down to max_step before
-    their band. A full band uses one matrix product instead.
+    ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d).
     """
-    n0, n1 = len(q0) - 1, len(q1) - 1
-    slope_steps, *stencils = _stencil_tables(max_step)
-    reach = int(slope_steps.max())
-    # window over rows r .. r + reach (padded past the last row with its own values)
-    padded_lower = np.concatenate([lower, np.full(reach, lower[-1])])
-    padded_upper = np.concatenate([upper, np.full(reach, upper[-1])])
-    ahead_lower = sliding_window_view(padded_lower, reach + 1)[: n0 + 1].min(axis=1)
-    ahead_upper = sliding_window_view(padded_upper, reach + 1)[: n0 + 1].max(axis=1)
-    first = np.clip(ahead_lower - reach, 0, n1).astype(np.int64)
-    last = np.clip(ahead_upper, 0, n1).astype(np.int64)
-    q0w = np.ascontiguousarray(q0 * diagonal)
-    if np.all(first == 0) and np.all(last == n1):  # the whole matrix: one BLAS product
-        gram = q0w @ np.ascontiguousarray(q1).T
+    return _dp_table(_Curves.of(q0, q1, diagonal), max_step, lower, upper)
+
+
+def _dp_table(curves: _Curves, max_step, lower, upper):
+    """:func:`_dp_cost_table` on prepared curves. Only the Gram entries the band's stencils touch are computed
+    (:func:`_gram_columns`); a full band uses one matrix product instead."""
+    n1 = len(curves.q1) - 1
+    slope_steps, *stencils = _stencil_terms(max_step)
+    lower, upper = lower.astype(np.int64), upper.astype(np.int64)
+    first, last = _gram_columns(lower, upper, int(slope_steps.max()), n1)
+    if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product, on this thread only
+        with _blas_threads().limit(limits=1, user_api="blas"):
+            gram = curves.q0w @ curves.q1.T
     else:
-        gram = _gram_band(q0w, np.ascontiguousarray(q1), first, last)
-    energies = _prefix_energy(q0, diagonal), _prefix_energy(q1, diagonal)
-    bounds = lower.astype(np.int64), upper.astype(np.int64)
-    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds)
+        gram = _gram_band(curves.q0w, curves.q1t, first, last)
+    energies = curves.energy0, curves.energy1
+    bounds = lower, upper
+    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds, CHUNK_LANES)  # type: ignore[call-arg]
     return cost, choice, _all_steps(max_step)
 
 
-@njit(cache=True)
+@cache
+def _blas_threads() -> ThreadpoolController:
+    """The BLAS thread pools, for running the Gram product on the calling thread alone: a DP is one thread's
+    work (batches run one per worker process), and BLAS threads on busy cores only slow it down."""
+    return ThreadpoolController()
+
+
+@cached_njit
 def _backtrack(choice, lower, steps):
     """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (N0, N1)."""
     i = choice.shape[0] - 1
@@ -318,12 +514,22 @@ def _backtrack(choice, lower, steps):
     return path_i[count::-1].copy(), path_j[count::-1].copy()
 
 
-def _coarsen(q: np.ndarray) -> np.ndarray:
-    """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes."""
-    n = len(q) - 1
+@cached_njit
+def _coarsen(q):
+    """Node values (ceil(N / 2) + 1, d) of the piecewise-linear q (N + 1, d) at half as many evenly spaced nodes,
+    compiled: node m sits at position m N / M (node units) in the interval k with fraction f, ``(1 - f) Q[k] + f
+    Q[k + 1]``."""
+    n = q.shape[0] - 1
     coarse = (n + 1) // 2
-    node, fraction = _hats(np.arange(coarse + 1) * (n / coarse), n)
-    return (1 - fraction)[:, None] * q[node] + fraction[:, None] * q[node + 1]
+    spacing = n / coarse
+    half = np.empty((coarse + 1, q.shape[1]))
+    for m in range(coarse + 1):
+        position = m * spacing
+        node = min(max(int(np.floor(position)), 0), max(n - 1, 0))
+        fraction = position - node
+        for k in range(q.shape[1]):
+            half[m, k] = (1 - fraction) * q[node, k] + fraction * q[node + 1, k]
+    return half
 
 
 def _band_around(path_t, path_phi, n0, n1, band):
@@ -357,34 +563,36 @@ def _guides(q0, q1, diagonal, band):
     basin when either finds it (on 511 real pairs, the worst excess over the full table fell from 0.86 % with the
     first guide alone to 0.53 %)."""
     half0, half1 = _coarsen(q0), _coarsen(q1)
-    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True)
+    curves = _Curves.of(half0, half1, diagonal)
+    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves)
     m0, m1 = len(half0) - 1, len(half1) - 1
     guides = [(coarse_i / m0, coarse_j / m1)]
     if (m0 + 1) * (m1 + 1) <= GUIDE_TABLE_CELLS:
         full = np.zeros(m0 + 1, np.int64), np.full(m0 + 1, m1, np.int64)
-        _, choice, steps = _dp_cost_table(half0, half1, diagonal, GUIDE_MAX_STEP, *full)
+        _, choice, steps = _dp_table(curves, GUIDE_MAX_STEP, *full)
         guide_i, guide_j = _backtrack(choice, full[0], steps)
         guides.append((guide_i / m0, guide_j / m1))
     return guides
 
 
-def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
+def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine, curves=None):
     """Grid path (i, j) of the optimal warp and the number of band refinements.
 
     Small tables (or ``coarse_to_fine`` off) are solved whole. Large ones: guide paths (:func:`_guides`), then the
     full problem in the band around them; where the optimum touches the band's edge, the band is widened around it (its
-    half-width doubled) and solved again.
+    half-width doubled) and solved again. ``curves``: the pair's :class:`_Curves`, if already made.
     """
     n0, n1 = len(q0) - 1, len(q1) - 1
+    curves = curves or _Curves.of(q0, q1, diagonal)
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
     if not coarse_to_fine or (n0 + 1) * (n1 + 1) <= FULL_TABLE_CELLS or min(n0, n1) <= 4 * max_step:
-        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+        _, choice, steps = _dp_table(curves, max_step, *full)
         return (*_backtrack(choice, full[0], steps), 0)
     bands = [_band_around(t, phi, n0, n1, band) for t, phi in _guides(q0, q1, diagonal, band)]
     lower, upper = np.min([b[0] for b in bands], axis=0), np.max([b[1] for b in bands], axis=0)
     width = band
     for refinements in range(MAX_REFINEMENTS + 1):
-        _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, lower, upper)
+        _, choice, steps = _dp_table(curves, max_step, lower, upper)
         path_i, path_j = _backtrack(choice, lower, steps)
         whole = np.all(lower == 0) and np.all(upper == n1)
         if whole or not _touches_edge(path_i, path_j, lower, upper, n1):
@@ -392,7 +600,7 @@ def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine):
         width *= 2
         wider = _band_around(path_i / n0, path_j / n1, n0, n1, width)
         lower, upper = np.minimum(lower, wider[0]), np.maximum(upper, wider[1])
-    _, choice, steps = _dp_cost_table(q0, q1, diagonal, max_step, *full)
+    _, choice, steps = _dp_table(curves, max_step, *full)
     return (*_backtrack(choice, full[0], steps), MAX_REFINEMENTS + 1)
 
 
@@ -402,7 +610,7 @@ def _pins(landmarks, n0: int, n1: int) -> list[tuple[int, int]]:
     pins = [(0, 0)] + [p for p in points if p not in ((0, 0), (n0, n1))] + [(n0, n1)]
     for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
         if not (0 <= ia <= ib <= n0 and 0 <= ja <= jb <= n1):
-            raise ValueError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
+            raise ArgumentError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
     return pins
 
 
@@ -568,7 +776,7 @@ def interpolate(q: np.ndarray, position: np.ndarray) -> np.ndarray:
     return (1.0 - fraction)[..., None] * q[node] + fraction[..., None] * q[node + 1]
 
 
-@njit(cache=True)
+@cached_njit
 def _squared_integral(q, starts, stops):
     """``sum_m int_{starts_m}^{stops_m} q^2`` per coordinate of the piecewise-linear node function q (N + 1, d),
     exactly, compiled: over the part [u0, u1] (fractions) of node interval k, with f = q_k and D = q_k+1 - q_k,
@@ -590,7 +798,7 @@ def _squared_integral(q, starts, stops):
     return total
 
 
-@njit(cache=True)
+@cached_njit
 def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, weights):
     """The heading fit's sums ``(sum w int (a0 a1 + b0 b1), sum w int (b0 a1 - a0 b1))`` over the warp's pieces,
     with a, b the coordinates ``first`` and ``second`` of q0 and of ``root`` times q1 o phi, compiled; on each
@@ -601,14 +809,19 @@ def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, we
     b0 = np.empty(2)
     a1 = np.empty(2)
     b1 = np.empty(2)
+    nodes = np.empty((2, 2), np.int64)  # per end of a piece: the intervals of q0 and q1 holding it
+    fractions = np.empty((2, 2))
     for p in range(lengths.shape[0]):
+        for end in range(2):
+            x, y = position0[p, end], position1[p, end]
+            nodes[end, 0] = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
+            nodes[end, 1] = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
+            fractions[end, 0], fractions[end, 1] = x - nodes[end, 0], y - nodes[end, 1]
         for m in range(first.shape[0]):
             c, d = first[m], second[m]
             for end in range(2):
-                x, y = position0[p, end], position1[p, end]
-                i = min(max(int(np.floor(x)), 0), max(n0 - 1, 0))
-                j = min(max(int(np.floor(y)), 0), max(n1 - 1, 0))
-                f, g = x - i, y - j
+                i, j = nodes[end, 0], nodes[end, 1]
+                f, g = fractions[end, 0], fractions[end, 1]
                 a0[end] = (1.0 - f) * q0[i, c] + f * q0[i + 1, c]
                 b0[end] = (1.0 - f) * q0[i, d] + f * q0[i + 1, d]
                 a1[end] = root[p] * ((1.0 - g) * q1[j, c] + g * q1[j + 1, c])
@@ -637,7 +850,7 @@ def _turning_sums(q0, q1, lengths, position0, position1, root, first, second, we
     return along, across
 
 
-@njit(cache=True)
+@cached_njit
 def _piece_costs(q0, q1, lengths, position0, position1, root):
     """``sum_pieces int (q0 - root q1 o phi)^2`` per coordinate, compiled: each piece's integrand is the square of a
     linear function, ``l / 3 (d_a^2 + d_a d_b + d_b^2)`` from its values d at the piece's ends."""

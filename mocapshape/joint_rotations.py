@@ -27,8 +27,11 @@ class RotationConfiguration(Configuration):
     """Translations of the position joints (body heights), then local rotations of the rotation joints."""
 
     def curve(self, motion: Motion) -> Curve:
-        """Translations (frames, P, 3) in the motion's body heights and rotations (frames, J, 3, 3)."""
-        return Curve((motion.positions() / motion.body_height(), motion.rotations()))
+        """Translations (frames, P, 3) in the motion's body heights and rotations (frames, J, 3, 3) of this
+        layout's position and rotation joints (for a motion listed in this layout's joint order whose channels
+        differ, a joint without position channels gives its OFFSET, one without rotation channels the identity)."""
+        translations = motion.local_translations()[:, self.skeleton.position_joints]
+        return Curve((translations / motion.body_height(), motion.local_rotations()[:, self.skeleton.rotation_joints]))
 
     def anchors(self, curve: Curve) -> np.ndarray:
         """The mean axes (3, 3) of the joint carrying the body (rows: its x, y, z axes in the world)."""
@@ -37,21 +40,13 @@ class RotationConfiguration(Configuration):
             return np.zeros((0, 3))
         return np.swapaxes(curve.points[1][:, turning[-1]].mean(axis=0), 0, 1)
 
-    def to_motion(
-        self,
-        curve: Curve,
-        template: Motion,
-        *,
-        frame_time: float | None = None,
-        reference_frames: np.ndarray | None = None,
-        reference_rotations: np.ndarray | None = None,
-    ) -> Motion:
-        """The template's skeleton with the curve's translations (scaled by the template's body height) and
-        rotations (``reference_rotations`` are not needed: the curve has every rotation)."""
+    def pose(
+        self, curve: Curve, template: Motion, reference_frames: np.ndarray, reference_rotations: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The curve's translations (scaled by the template's body height) and rotations; the references are not
+        needed (the curve has every rotation)."""
         positions, rotations = curve.points
-        return template.with_pose(
-            positions * template.body_height(), rotations, frame_time=frame_time, reference_frames=reference_frames
-        )
+        return positions * template.body_height(), rotations
 
 
 def rotation_configuration(reference: Motion, metric: Metric) -> RotationConfiguration:

@@ -12,23 +12,24 @@ Public names: DistanceMatrix, distance_matrix, prepare_all.
 
 import json
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..bvh import read_bvh
-from ..comparison import PairResult, compare_srvs, pair_result
+from ..comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
 from ..configuration import Configuration
-from ..errors import MocapshapeError, MotionDataError, SkeletonMismatchError
+from ..correspondence import Matching, restricted
+from ..errors import InputNotFoundError, MocapshapeError, MotionDataError
+from ..joint_maps import resolve_joint_map
 from ..metric import Metric
 from ..motion import Motion
-from ..output import REPORT_VERSION
+from ..output import REPORT_VERSION, json_text
 from ..prepared import configuration_for, prepare
 from ..version import __version__
-from .backends import Row, Workload, run_pairs, single_threaded
+from .backends import Row, Workload, run_pairs, single_threaded, worker_pool
 from .cache import SrvCache
 from .classification import nearest_lists, nearest_neighbour_summary
 from .inputs import BatchInputError, Entry
@@ -64,6 +65,10 @@ class DistanceMatrix:
         With a free heading, the rotation (radians, about the up axis) that turns motion j onto motion i.
     fallbacks : tuple of (int, int)
         Pairs (i, j) for which the identity warp was cheaper than every grid path (reported, never silent).
+    body_heights : tuple of float, (files,)
+        Each motion's body height (file units): its translations are measured in it.
+    matchings : tuple of Matching, (files,)
+        How each motion's joints were matched to the first input's (renamed, reordered, left out).
 
     Examples
     --------
@@ -86,6 +91,8 @@ class DistanceMatrix:
     pair: PairResult | None = None
     angle: np.ndarray | None = None
     fallbacks: tuple[tuple[int, int], ...] = ()
+    body_heights: tuple[float, ...] = ()
+    matchings: tuple[Matching, ...] = ()
 
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.distance, dtype=dtype)
@@ -107,7 +114,14 @@ class DistanceMatrix:
             "frames": self.frames,
             "settings": self.configuration.describe(),
             "skipped": list(self.skipped),
+            "translations": {
+                "unit": "body heights of each motion (its own head-to-toe chain length, file units)",
+                "body_heights": dict(zip(self.names, self.body_heights)),
+            },
         }
+        matched = {name: m.report() for name, m in zip(self.names, self.matchings) if m != Matching()}
+        if matched:
+            report["joints"] = matched
         if self.reference is not None:
             report["reference"] = self.reference
         report.update(distance=self.distance.tolist(), unaligned=self.unaligned.tolist())
@@ -135,7 +149,7 @@ class DistanceMatrix:
 
     def to_json(self, nearest: int = 0) -> str:
         """:meth:`to_dict` as indented JSON text with a final newline."""
-        return json.dumps(self.to_dict(nearest), indent=2) + "\n"
+        return json_text(self.to_dict(nearest))
 
     def to_csv(self, key: str = "distance") -> str:
         """The ``key`` matrix ("distance" or "unaligned") as CSV, file names as header and first column (for a
@@ -158,6 +172,8 @@ class _Prepared:
     q: np.ndarray
     anchors: np.ndarray
     frames: int
+    body_height: float = 1.0
+    matching: Matching = field(default_factory=Matching)
 
 
 @dataclass(frozen=True)
@@ -192,12 +208,16 @@ def prepare_all(
     strict: bool = False,
     warnings: list | None = None,
     jobs: int = 1,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
+    keep_first: bool = False,
 ) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
     """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
 
-    The configuration comes from the first readable input's skeleton; an input whose skeleton differs, or that
-    cannot be read, is a problem: all problems are collected first, then raised together (before any pair work)
-    or, with ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
+    The configuration comes from the skeleton most readable inputs share (ties: the earliest; with
+    ``keep_first``, the first input's, e.g. a reference); an input whose skeleton differs, or that cannot be read,
+    is a problem: all problems are collected first, then raised together (before any pair work) or, with
+    ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
     motions, problems, codes = [], [], []
     for source in sources:
@@ -211,29 +231,41 @@ def prepare_all(
             codes.append(error.exit_code)
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
-    reference = motions[0][1]
+    whole, which = _reference_skeleton([motion for _, motion in motions], joint_map, common_joints, keep_first)
+    first = next(k for k, (_, motion) in enumerate(motions) if motion is whole)
+    reference = whole
+    if common_joints:
+        reference = _on_shared_joints(whole, [m for k, (_, m) in enumerate(motions) if k != first], joint_map)
+        motions[first] = (motions[first][0], reference)
     configuration = configuration_for(reference, metric)
+    layout = json.dumps([reference.skeleton.joint_names, str(joint_map), common_joints])
     cache = (
-        SrvCache(cache_dir, metric.to_json(), __version__, frame_range, configuration.diagonal)
+        SrvCache(cache_dir, metric.to_json() + layout, __version__, frame_range, configuration.diagonal)
         if cache_dir is not None
         else None
     )
-    usable, prepared = [], {}
+    usable, prepared, matchings = [], {}, {}
     for k, (source, motion) in enumerate(motions):
-        difference = reference.skeleton.first_difference(motion.skeleton)
-        if difference:
+        if k == first:  # the reference: what --common-joints left out of it (as the "second" of no pair)
+            dropped = tuple(n for n in whole.skeleton.joint_names if n not in reference.skeleton.joint_names)
+            matchings[k] = Matching(dropped_second=dropped)
+        try:
+            if k != first:
+                _, motion, matchings[k] = corresponding(reference, motion, joint_map, common_joints)
+        except MocapshapeError as error:
             problems.append(
                 (
                     source.name,
-                    f"{source.name}: its skeleton differs from that of {reference.source} "
-                    f"(the first input): {difference}",
+                    f"{source.name}: its joints do not match those of {reference.source} ({which}): "
+                    + str(error).split("do not share a skeleton: ", 1)[-1],
                 )
             )
-            codes.append(SkeletonMismatchError.exit_code)
+            codes.append(error.exit_code)
             continue
-        cached = cache.load(Path(source.name).read_bytes()) if cache is not None and source.motion is None else None
+        motions[k] = (source, motion)
+        cached = cache.load(_content(source.name), warnings) if cache is not None and source.motion is None else None
         if cached is not None:
-            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count)
+            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k])
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
     transformed = _transform_all(configuration, [motions[k][1] for k in todo], jobs)
@@ -244,14 +276,67 @@ def prepare_all(
             codes.append(outcome.exit_code)
             continue
         q, anchors = outcome
-        prepared[k] = _Prepared(q, anchors, motion.frame_count)
+        prepared[k] = _Prepared(q, anchors, motion.frame_count, motion.body_height(), matchings[k])
         if cache is not None and source.motion is None:
-            cache.store(Path(source.name).read_bytes(), q, anchors)
+            cache.store(_content(source.name), q, anchors)
     if problems and not skip_bad:
         raise BatchInputError(problems, codes)
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
     return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
+
+
+def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointMap) -> Motion:
+    """The reference restricted to the joints that every other motion also has (after the joint map)."""
+    shared = set(reference.skeleton.joint_names)
+    for motion in others:
+        try:
+            mapping, _ = resolve_joint_map(joint_map, reference.skeleton, motion.skeleton, common_joints=True)
+        except MocapshapeError:
+            continue  # reported with the motion
+        shared &= {mapping.get(n, n) for n in motion.skeleton.joint_names}
+    return restricted(reference, [n for n in reference.skeleton.joint_names if n in shared])
+
+
+def _reference_skeleton(
+    motions: list[Motion], joint_map: JointMap, common_joints: bool, keep_first: bool
+) -> tuple[Motion, str]:
+    """The motion whose skeleton the batch uses, and how it was chosen (for messages): the first with
+    ``keep_first``, else one of the largest group of motions whose joints correspond (after ``joint_map``), the
+    earliest on a tie."""
+    if keep_first:
+        return motions[0], "the reference"
+    groups: list[list[int]] = []
+    for k, motion in enumerate(motions):
+        for group in groups:
+            if _correspond(motions[group[0]], motion, joint_map, common_joints):
+                group.append(k)
+                break
+        else:
+            groups.append([k])
+    largest = max(groups, key=len)  # max keeps the first of equal lengths: the earliest group
+    if largest[0] == 0:
+        return motions[0], "the first input"
+    return motions[largest[0]], f"the skeleton of {len(largest)} of the {len(motions)} inputs read"
+
+
+def _correspond(first: Motion, second: Motion, joint_map: JointMap, common_joints: bool) -> bool:
+    """Whether ``second``'s joints correspond to ``first``'s (the same skeleton is the quick case)."""
+    if first.skeleton.first_difference(second.skeleton) is None:
+        return True
+    try:
+        corresponding(first, second, joint_map, common_joints)
+    except MocapshapeError:
+        return False
+    return True
+
+
+def _content(path: str) -> bytes:
+    """A file's bytes again, for its cache key."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise InputNotFoundError(f"{path}: cannot read ({error.strerror or error})") from None
 
 
 def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:
@@ -267,7 +352,7 @@ def _transform_all(configuration: Configuration, motions: list[Motion], jobs: in
     """:func:`_transform` of every motion, in ``jobs`` worker processes when there are several."""
     if jobs <= 1 or len(motions) < 4:
         return [_transform(configuration, motion) for motion in motions]
-    with ProcessPoolExecutor(jobs, initializer=single_threaded) as pool:
+    with worker_pool(jobs, single_threaded) as pool:
         chunk = max(1, len(motions) // (4 * jobs))
         return list(pool.map(_transform, [configuration] * len(motions), motions, chunksize=chunk))
 
@@ -288,6 +373,8 @@ def distance_matrix(
     strict: bool = False,
     warnings: list | None = None,
     on_progress: Callable[[int, int], None] | None = None,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
 ) -> DistanceMatrix:
     """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
 
@@ -318,6 +405,11 @@ def distance_matrix(
         Reading warnings are appended here.
     on_progress : callable, optional
         ``on_progress(done, total)`` as pairs finish.
+    joint_map : dict, str or path, optional
+        Renames every motion's joints into the first's names (:func:`mocapshape.distance`); joints correspond by
+        name and parent in any file order.
+    common_joints : bool
+        Compare on the joints every motion has (the first's restricted to them); the report lists what each drops.
     """
     metric = metric or Metric()
     everything = _sources(
@@ -333,6 +425,9 @@ def distance_matrix(
         strict=strict,
         warnings=warnings,
         jobs=jobs if scheduler is None else 1,
+        joint_map=joint_map,
+        common_joints=common_joints,
+        keep_first=reference is not None,
     )
     if reference is not None and (not kept or kept[0] is not everything[0]):
         raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
@@ -351,6 +446,7 @@ def distance_matrix(
         "metric": metric.to_json(),
         "frame_range": list(frame_range) if frame_range else None,
         "reference": reference is not None,
+        "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
     }
     log = PairLog(jsonl, header, resume) if jsonl else None
     results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
@@ -403,6 +499,7 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             fallbacks.append((i - 1, j - 1) if has_reference else (i, j))
     frames = [p.frames for p in prepared]
     labels = [source.label for source in kept]
+    heights, matchings = tuple(p.body_height for p in prepared), tuple(p.matching for p in prepared)
     if has_reference:
         return DistanceMatrix(
             names[1:],
@@ -415,6 +512,8 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
             tuple(skipped),
             angle=angle[0, 1:],
             fallbacks=tuple(fallbacks),
+            body_heights=heights[1:],
+            matchings=matchings[1:],
         )
     pair = None
     if detail is not None:
@@ -427,7 +526,21 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
                 heading=configuration.heading,
                 anchors=(prepared[0].anchors, prepared[1].anchors),
             ).forward
-        pair = pair_result(detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1])
+        pair = pair_result(
+            detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1], prepared[1].matching
+        )
     return DistanceMatrix(
-        names, labels, frames, distance, unaligned, configuration, None, tuple(skipped), pair, angle, tuple(fallbacks)
+        names,
+        labels,
+        frames,
+        distance,
+        unaligned,
+        configuration,
+        None,
+        tuple(skipped),
+        pair,
+        angle,
+        tuple(fallbacks),
+        heights,
+        matchings,
     )
