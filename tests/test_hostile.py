@@ -632,10 +632,12 @@ def test_row16_skip_bad_keeps_the_skeleton_most_files_share(tmp_path):
     report = strict_json(result.stdout)
     assert report["files"] == [str(p) for p in good]
     assert [s["file"] for s in report["skipped"]] == [str(odd)]
-    assert f"skipped: {odd}: its skeleton differs from that of {good[0]} (the skeleton of 3 of the 4 inputs read)" in (
+    assert f"skipped: {odd}: its joints do not match those of {good[0]} (the skeleton of 3 of the 4 inputs read)" in (
         result.stderr
     )
-    one_error_line(run_cli("distance", odd, *good), 65, f"{odd}: its skeleton differs", "the skeleton of 3 of the 4")
+    one_error_line(
+        run_cli("distance", odd, *good), 65, f"{odd}: its joints do not match those of", "the skeleton of 3 of the 4"
+    )
 
 
 # 17 --------------------------------------------------------------------------------------------------------------

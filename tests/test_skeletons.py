@@ -105,10 +105,15 @@ def test_the_cli_distance_of_a_relisted_skeleton_is_zero(walk_relisted, tmp_path
 
 @pytest.mark.parametrize("weight", [0.25, 0.5, 0.75, 1.0])
 def test_a_blend_with_a_relisted_skeleton_reproduces_the_original(walk, walk_relisted, weight):
-    blended = mocapshape.blend(walk, walk_relisted, weight)
+    """The SRV blend of a motion with itself relisted is the motion; with footplants (which hold the feet still over
+    their contacts, so they change even a self-blend) it is the self-blend in the original order."""
+    blended = mocapshape.blend(walk, walk_relisted, weight, footplants=False)
     assert blended.skeleton is walk.skeleton and blended.frame_count == walk.frame_count
     assert rotation_gaps_degrees(blended.rotations(), walk.rotations()).max() < 1e-6
     assert np.abs(blended.positions() - walk.positions()).max() < 1e-9 * walk.body_height()
+    planted, same_order = mocapshape.blend(walk, walk_relisted, weight), mocapshape.blend(walk, walk, weight)
+    assert planted.skeleton is walk.skeleton
+    assert rotation_gaps_degrees(planted.rotations(), same_order.rotations()).max() < 1e-6
 
 
 def test_align_onto_a_relisted_skeleton_writes_the_reference_layout(walk, walk_relisted):
