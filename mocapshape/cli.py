@@ -558,18 +558,27 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 )
 @strict_option
 @force_option
-def concat(sources, output, root, joint_map, strict, force):
+@click.option(
+    "--transition",
+    type=Number(minimum=0, maximum=MAX_FRAME_TIME * MAX_FRAMES),
+    default=0.0,
+    show_default=True,
+    help="Seconds over which each clip's start overlaps the previous clip's end, played as the elastic transition "
+    "from one into the other (0: a cut).",
+)
+def concat(sources, output, root, joint_map, strict, force, transition):
     """Play SOURCES one after another, in the first one's skeleton and frame rate.
 
     Joints correspond by name and parent (--map renames them); a clip of another layout is read through the
     correspondence (its translations scaled by the ratio of leg lengths), one of another frame rate is resampled.
+    With --transition the seams are blended (see blend --transition) and the result is shorter by the overlaps.
     """
     if len(sources) < 2:
         raise click.UsageError("concat needs at least two clips")
     check_outputs([output], list(sources), force=force)
     motions = [read_motion(path, strict) for path in sources]
     motions = [motions[0]] + [corresponding(motions[0], m, joint_map)[1] for m in motions[1:]]
-    joined = concatenate(motions, root=root)
+    joined = concatenate(motions, root=root, transition=transition)
     write_bvh(joined, output)
     if output != "-":
         stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")

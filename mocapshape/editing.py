@@ -17,6 +17,7 @@ from fractions import Fraction
 import numpy as np
 
 from . import so3
+from .blending import BLEND_METRIC, Transition, blend
 from .correspondence import in_layout, match_joints, reordered, same_layout
 from .errors import ArgumentError, MotionDataError
 from .limits import FPS_RANGE, check_frame_count
@@ -271,20 +272,32 @@ def _root_shifted(motion: Motion, root: int, shift: np.ndarray) -> Motion:
     return replace(motion, channel_values=values)
 
 
-def concatenate(motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic") -> Motion:
+def concatenate(
+    motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic", transition: float = 0.0
+) -> Motion:
     """The clips one after another, in the first one's skeleton and frame rate.
 
     Joints correspond by name and parent (:mod:`mocapshape.correspondence`; a clip of another layout is read
     through it, a clip of another frame rate is resampled to the first's). ``root="continue"`` moves each clip along
     the floor so its root starts one step (the previous clip's last root step) past where the previous clip ends;
     ``"keep"`` leaves every root where it was captured.
+
+    ``transition`` (seconds T, 0 for a cut) overlaps each clip's first 2 T seconds with the previous clip's last
+    2 T and plays the overlap as the elastic transition of the two (:class:`~mocapshape.blending.Transition` on
+    the SRV geodesic, time-aligned, joint rotations, fixed heading, the default landmarks and footplants): over its
+    first T the weight eases from 0 to 1, then the next clip plays on its own timing, so the seam begins as the
+    previous clip's frame and ends as the next clip's exactly. With ``root="continue"`` the next clip is moved to
+    start where the overlap starts. The result is shorter by about the overlaps.
     """
     if not motions:
         raise ArgumentError("nothing to concatenate")
     if root not in ("continue", "keep"):
         raise ArgumentError(f"root must be 'continue' or 'keep', got {root!r}")
+    if not (np.isfinite(transition) and transition >= 0):
+        raise ArgumentError(f"a transition must be a number of seconds >= 0, got {transition!r}")
     first = motions[0]
-    parts = [first]
+    overlap = round(2 * transition / first.frame_time) + 1 if transition > 0 else 0  # frames shared by two clips
+    joined = first
     up = first.up_axis()
     root_joint = int(np.flatnonzero(first.skeleton.parents < 0)[0])
     for motion in motions[1:]:
@@ -293,13 +306,40 @@ def concatenate(motions: Sequence[Motion], *, root: str = "continue", interpolat
             motion = in_layout(reordered(motion, first.skeleton, order), first)
         if abs(motion.frame_time - first.frame_time) > 1e-9 * first.frame_time:
             motion = resample(motion, 1.0 / first.frame_time, interpolation=interpolation)
+        if overlap and not 2 <= overlap <= min(joined.frame_count, motion.frame_count) - 1:
+            raise MotionDataError(
+                f"{motion.source}: a transition of {transition:g} s ({overlap} frames) needs clips longer than it "
+                f"(they have {joined.frame_count} and {motion.frame_count} frames)"
+            )
         if root == "continue" and root_joint in first.skeleton.position_joints:
-            previous = parts[-1].world_transforms()[0][:, root_joint]
+            previous = joined.world_transforms()[0][:, root_joint]
             step = previous[-1] - previous[-2] if len(previous) > 1 else np.zeros(3)
             start = motion.world_transforms()[0][0, root_joint]
-            shift = previous[-1] + step - start
+            shift = (previous[-overlap] if overlap else previous[-1] + step) - start
             shift[up] = 0.0
             motion = _root_shifted(motion, root_joint, shift)
-        parts.append(motion)
-    values = np.concatenate([p.channel_values for p in parts])
-    return Motion(first.skeleton, values, first.frame_time, first.source)
+        if overlap:
+            joined = _with_transition(joined, motion, overlap)
+        else:
+            joined = Motion(
+                first.skeleton, np.concatenate([joined.channel_values, motion.channel_values]), first.frame_time
+            )
+    return Motion(first.skeleton, joined.channel_values, first.frame_time, first.source)
+
+
+def _with_transition(previous: Motion, following: Motion, overlap: int) -> Motion:
+    """``previous`` then ``following``, their last and first ``overlap`` frames played as one elastic transition
+    (eased over its first half)."""
+    seam = blend(
+        previous[previous.frame_count - overlap :],
+        following[:overlap],
+        Transition(0.0, 0.5 * (overlap - 1) * previous.frame_time),
+        replace(BLEND_METRIC, heading="fixed"),
+    )
+    after = following[overlap:]
+    root = int(np.flatnonzero(previous.skeleton.parents < 0)[0])
+    if root in previous.skeleton.position_joints:  # the rest of the clip goes on from where the seam puts it
+        shift = seam.world_transforms()[0][-1, root] - following.world_transforms()[0][overlap - 1, root]
+        after = _root_shifted(after, root, shift)
+    values = [previous.channel_values[:-overlap], seam.channel_values, after.channel_values]
+    return Motion(previous.skeleton, np.concatenate(values), previous.frame_time)

@@ -229,10 +229,14 @@ class Motion:
     def body_height(self) -> float:
         """The performer's body height (file units): the length of the skeleton's head-to-toe chain.
 
-        It is the sum of the bone lengths on the tree path between the leaf that is highest on average over the
-        frames (the top of the head) and the lowest (a toe tip), so it is the same for every clip of a skeleton,
-        whatever the pose; it is that of the performer standing straight, about 1.1 to 1.2 times the height a
-        capture usually shows. Without two leaves, the rest-pose span.
+        It is the sum of the bone lengths on the tree path between the top of the head and a toe tip, so it is the
+        same for every clip of a skeleton, whatever the pose; it is that of the performer standing straight, about
+        1.1 to 1.2 times the height a capture usually shows. The top of the head is, of the leaves that are on
+        average at least half as high above the body's centroid (all its points) as the highest one, the nearest to
+        the root along the tree (raised hands, as in a wave, are as high as the head or higher, but farther from the
+        root by a whole arm); the toe tip is, of the leaves at least half as low below the centroid as the lowest,
+        the farthest from the root.
+        Without two leaves, the rest-pose span.
         """
         return self._body_height
 
@@ -242,12 +246,16 @@ class Motion:
         leaves = skeleton.leaves()
         if len(leaves) < 2:
             return skeleton.characteristic_length()
-        heights = self.world_positions()[:, leaves, self.up_axis()].mean(axis=0)
-        # mirror-image leaves (two feet) tie within 1 % of the span: the first in file order, whichever is lower
-        # in this clip, so that every clip of a skeleton gets the same chain
-        tie = 0.01 * max(float(np.ptp(heights)), 1e-300)
-        top = int(np.flatnonzero(heights >= heights.max() - tie)[0])
-        bottom = int(np.flatnonzero(heights <= heights.min() + tie)[0])
+        points = self.world_positions()[..., self.up_axis()]
+        root = int(np.flatnonzero(skeleton.parents < 0)[0])
+        heights = (points[:, leaves] - points.mean(axis=1, keepdims=True)).mean(axis=0)  # above the body's centroid
+        # the pose decides only which leaves are high and which low; the tree then picks one of each, so that every
+        # clip of a skeleton gets the same chain (mirror-image feet: the farther from the root, the first on a tie)
+        reach = np.array([skeleton.path_length(root, leaf) for leaf in leaves])
+        high = np.flatnonzero(heights >= 0.5 * heights.max()) if heights.max() > 0 else np.array([np.argmax(heights)])
+        low = np.flatnonzero(heights <= 0.5 * heights.min()) if heights.min() < 0 else np.array([np.argmin(heights)])
+        top = int(high[np.flatnonzero(reach[high] <= reach[high].min() * (1 + 1e-6))[0]])  # ties: first in file order
+        bottom = int(low[np.flatnonzero(reach[low] >= reach[low].max() * (1 - 1e-6))[0]])
         length = skeleton.path_length(leaves[top], leaves[bottom])
         return length if length > 0 else skeleton.characteristic_length()
 

@@ -148,6 +148,9 @@ def test_blender_reads_convert_utilities_and_concat(tmp_path):
     out = tmp_path / "joined.bvh"
     run("concat", tmp_path / "at30.bvh", FIXTURES / "cmu_131_01_walk.bvh", "--map", "cmu-mb", "-o", out)
     assert_blender_agrees(out, tmp_path)
+    out = tmp_path / "seamed.bvh"
+    run("concat", FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh", "--transition", "0.5", "-o", out)
+    assert_blender_agrees(out, tmp_path)
 
 
 def test_blender_reads_a_blend_across_namings(tmp_path):

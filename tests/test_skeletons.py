@@ -379,6 +379,45 @@ def test_convert_options_chain_and_write_what_they_say(tmp_path):
         assert result.exit_code == 2
 
 
+def test_concat_with_a_transition_blends_the_seam_and_keeps_both_clips_outside_it(tmp_path):
+    """A walk into a hop, --transition 0.5: the walk's own frames up to the overlap (2 x 0.5 s), the hop's own
+    rotations after it, and no joint or root step in the seam above the larger input's 99th percentile (measured:
+    0.92 and 0.57 of it), where the cut jumps by 38 times it."""
+    walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh")[1:400]
+    hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh")[1:400]
+    a, b, out = tmp_path / "walk.bvh", tmp_path / "hop.bvh", tmp_path / "seam.bvh"
+    write_bvh(walk, a)
+    write_bvh(relisted(hop), b)
+    result = run_cli("concat", a, b, "--transition", "0.5", "-o", out)
+    assert result.exit_code == 0, result.stderr
+    joined, cut = read_bvh(out), editing.concatenate([read_bvh(a), read_bvh(b)])
+    overlap = round(2 * 0.5 / walk.frame_time) + 1
+    kept = walk.frame_count - overlap
+    assert joined.frame_count < cut.frame_count and joined.skeleton.joint_names == walk.skeleton.joint_names
+    assert np.abs(joined.channel_values[:kept] - read_bvh(a).channel_values[:kept]).max() < 1e-9
+    after = hop.frame_count - overlap
+    assert rotation_gaps_degrees(joined.rotations()[-after:], hop.rotations()[-after:]).max() < 1e-6
+    bound = np.maximum(np.percentile(rotation_steps(walk), 99, axis=0), np.percentile(rotation_steps(hop), 99, axis=0))
+    seam = slice(kept - 1, joined.frame_count - after + 1)
+    assert np.all(rotation_steps(joined)[seam] <= np.maximum(bound, 1e-4))
+    assert (rotation_steps(cut)[walk.frame_count - 1] / np.maximum(bound, 1e-4)).max() > 10
+    root_bound = max(np.percentile(root_steps(m), 99) for m in (walk, hop))
+    assert root_steps(joined)[seam].max() <= 1.05 * root_bound
+    too_long = run_cli("concat", a, b, "--transition", "5", "-o", tmp_path / "x.bvh")
+    assert too_long.exit_code == 65 and "needs clips longer than it" in too_long.stderr
+
+
+def rotation_steps(motion) -> np.ndarray:
+    """Per-frame rotation change of every joint, radians, shape (frames - 1, joints)."""
+    rotations = motion.rotations()
+    return np.linalg.norm(so3.log(rotations[1:] @ np.swapaxes(rotations[:-1], -1, -2)), axis=-1)
+
+
+def root_steps(motion) -> np.ndarray:
+    """Per-frame root displacement, file units, shape (frames - 1,)."""
+    return np.linalg.norm(np.diff(motion.world_positions()[:, 0], axis=0), axis=1)
+
+
 def test_concat_plays_clips_one_after_another_and_continues_the_root(tmp_path):
     walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh")[1:]
     a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
