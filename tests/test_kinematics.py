@@ -7,7 +7,7 @@ import pytest
 
 from mocapshape.bvh import parse_bvh, read_bvh
 
-from conftest import BLENDER_REFERENCES, TINY_BVH, shared
+from conftest import BLENDER_REFERENCES, SHARED_FILES, TINY_BVH, shared
 
 REFERENCES = sorted(BLENDER_REFERENCES.glob("*.json"))
 
@@ -58,3 +58,20 @@ def test_with_pose_round_trips_angles_in_each_joints_order():
     rebuilt = motion.with_pose(motion.positions(), motion.rotations())
     np.testing.assert_allclose(rebuilt.rotations(), motion.rotations(), atol=1e-12)
     np.testing.assert_allclose(rebuilt.channel_values, motion.channel_values, atol=1e-9)
+
+
+def test_body_height_is_one_value_per_skeleton_whatever_the_clip_does():
+    """Every clip of one skeleton (same joints and offsets) in the real-file corpus gets one body height, waves
+    with raised hands included (Bandai-Namco: 146.215 for walks and waves alike; hand-to-toe would be 189.3)."""
+    if not SHARED_FILES:
+        pytest.skip("real-file corpus ../shared/bvh not present; it exists beside the repo in CI")
+    heights: dict = {}
+    for path in SHARED_FILES:
+        motion = read_bvh(path, warnings=[])
+        key = (motion.skeleton.joint_names, motion.skeleton.offsets.tobytes())
+        heights.setdefault(key, set()).add(round(motion.body_height(), 9))
+    assert all(len(values) == 1 for values in heights.values()), [v for v in heights.values() if len(v) > 1]
+    wave = read_bvh(shared("bandai2_classes/dataset-2_wave-left-hand_normal_007.bvh"))
+    walk = read_bvh(shared("bandai2_classes/dataset-2_walk_normal_022.bvh"))
+    assert wave.body_height() == pytest.approx(walk.body_height(), rel=1e-12)
+    assert wave.body_height() == pytest.approx(146.215, abs=1e-3)
