@@ -573,8 +573,11 @@ def _blend_footplants(
     node_index = np.arange(len(plan.theta), dtype=float)
     plants, lifts, pitches, clearances = [], [], [], []
     weight = float(np.mean(fraction))
-    for foot_a in contacts_a.feet:
-        foot_b = next(f for f in contacts_b.feet if f.leg.ankle == foot_a.leg.ankle)
+    partners = [next((f for f in contacts_b.feet if f.leg.ankle == foot.leg.ankle), None) for foot in contacts_a.feet]
+    if any(partner is None for partner in partners):  # the legs found differ (extreme poses): nothing to pair
+        return None
+    for foot_a, foot_b in zip(contacts_a.feet, partners):
+        assert foot_b is not None
         seconds_a = np.interp(
             plan.theta * (frames_a - 1), np.arange(frames_a), _signed_seconds(foot_a.planted, motion_a.frame_time)
         )

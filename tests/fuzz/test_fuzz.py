@@ -27,8 +27,9 @@ def test_fuzz_cases_give_no_traceback_no_hang_and_only_documented_exit_codes(com
 
 
 # Cases of `make fuzz N=5000` (seed 13, over the shared corpus) that found bugs, replayed: a blend over a held frame
-# wrote NaN (zero-length intervals on the warp path), a close near the value bound wrote a file it could not read.
-REGRESSIONS = [("blend", 1955), ("close", 1800)]
+# wrote NaN (zero-length intervals on the warp path), a close near the value bound wrote a file it could not read,
+# blends of motions whose extreme values gave the two inputs different legs tried to pair their feet (StopIteration).
+REGRESSIONS = [("blend", 1955), ("close", 1800), ("blend", 1109), ("blend", 1221), ("blend", 3341)]
 
 
 @pytest.mark.parametrize("command, case", REGRESSIONS)
