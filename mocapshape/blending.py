@@ -45,9 +45,6 @@ Public names: blend, blend_series, BlendPlan, plan_blend, blend_with_plan, Blend
 WeightCurve, read_weight_curve, BLEND_METRIC.
 """
 
-import csv
-import io
-import json
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
@@ -63,7 +60,7 @@ from .configuration import body_root
 from .contacts import Contacts, detect_contacts
 from .correspondence import in_layout
 from .elastic import Warp
-from .errors import ArgumentError, InputNotFoundError, MotionDataError
+from .errors import ArgumentError, MotionDataError
 from .footplant import RAMP_SECONDS, Footplants, enforce_footplants
 from .footskate import measure_feet
 from .landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
@@ -74,6 +71,7 @@ from .motion import Motion
 from .output import REPORT_VERSION
 from .prepared import PreparedMotion, configuration_for, prepare
 from .srv import weighted_norm
+from .tables import read_number_pairs
 
 
 @dataclass(frozen=True)
@@ -135,48 +133,9 @@ class WeightCurve:
 def read_weight_curve(path: str | Path) -> WeightCurve:
     """A :class:`WeightCurve` from JSON ``[[seconds, weight], ...]`` or CSV lines ``seconds,weight`` (a header
     line and ``#`` comments allowed); bad files raise :class:`MotionDataError` naming the line."""
-    where = str(path)
-    if not Path(path).is_file():
-        raise InputNotFoundError(f"{where}: no such weight-curve file")
+    knots = read_number_pairs(path, what="weight curve", columns=("seconds", "weight"), item="knot")
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (UnicodeDecodeError, OSError):
-        raise MotionDataError(
-            f"{where}: a weight curve must be UTF-8 text (JSON or CSV lines 'seconds,weight')"
-        ) from None
-    rows: list[tuple[Any, Any, str]] = []
-    if text.lstrip()[:1] == "[":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise MotionDataError(f"{where}:{error.lineno}: not valid JSON ({error.msg})") from None
-        for k, item in enumerate(data):
-            if not (isinstance(item, list) and len(item) == 2):
-                raise MotionDataError(f"{where}: knot {k + 1} is {item!r}; expected [seconds, weight]")
-            rows.append((item[0], item[1], f"{where} knot {k + 1}"))
-    else:
-        for number, line in enumerate(csv.reader(io.StringIO(text)), 1):
-            cells = [cell.strip() for cell in line]
-            if not any(cells) or cells[0].startswith("#"):
-                continue
-            if len(cells) != 2:
-                raise MotionDataError(f"{where}:{number}: expected 'seconds,weight', got {line!r}")
-            try:
-                float(cells[0])
-            except ValueError:
-                if number == 1:
-                    continue  # a header line
-            rows.append((cells[0], cells[1], f"{where}:{number}"))
-    values = []
-    for seconds, weight, label in rows:
-        try:
-            values.append((float(seconds), float(weight)))
-        except (TypeError, ValueError):
-            raise MotionDataError(f"{label}: expected numbers, got {seconds!r} and {weight!r}") from None
-    if not values:
-        raise MotionDataError(f"{where}: no knots in the weight curve")
-    try:
-        return WeightCurve(np.array([v[0] for v in values]), np.array([v[1] for v in values]), where)
+        return WeightCurve(np.array([k[0] for k in knots]), np.array([k[1] for k in knots]), str(path))
     except ArgumentError as error:
         raise MotionDataError(str(error)) from None
 

@@ -20,9 +20,6 @@ Public names: Landmark, contact_landmarks, read_landmarks, checked_landmarks, la
 resolve_landmarks, LandmarkSpec.
 """
 
-import csv
-import io
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -34,8 +31,9 @@ import numpy as np
 
 from .contacts import Contacts, detect_contacts
 from .elastic import Warp
-from .errors import ArgumentError, InputNotFoundError, MotionDataError
+from .errors import ArgumentError, MotionDataError
 from .motion import Motion
+from .tables import is_finite_number, read_number_pairs
 
 LandmarkSpec = str | Sequence[tuple[float, float]] | None  # "contacts", "auto" (blend), pairs of frames, or None
 
@@ -122,59 +120,15 @@ def contact_landmarks(first: Contacts, second: Contacts, *, toe_offs: bool = Tru
 
 def read_landmarks(path: str | Path) -> list[Landmark]:
     """Frame pairs from a JSON or CSV file (see the module docstring); one clear error for a bad file."""
-    where = str(path)
-    if not Path(path).is_file():
-        raise InputNotFoundError(f"{where}: no such landmarks file (give 'contacts' or a JSON/CSV file of frame pairs)")
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (UnicodeDecodeError, OSError):
-        raise MotionDataError(
-            f"{where}: a landmarks file must be UTF-8 text (JSON or CSV lines 'first,second')"
-        ) from None
-    rows: list[tuple[Any, Any, str]] = []
-    if text.lstrip()[:1] in ("[", "{"):
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as error:
-            raise MotionDataError(f"{where}:{error.lineno}: not valid JSON ({error.msg})") from None
-        if isinstance(data, dict):
-            data = data.get("landmarks")
-        if not isinstance(data, list):
-            raise MotionDataError(f'{where}: expected a JSON list of [first, second] pairs or {{"landmarks": [...]}}')
-        for k, item in enumerate(data):
-            if isinstance(item, dict) and {"first", "second"} <= set(item):
-                rows.append((item["first"], item["second"], f"{where} pair {k + 1}"))
-            elif isinstance(item, list) and len(item) == 2:
-                rows.append((item[0], item[1], f"{where} pair {k + 1}"))
-            else:
-                raise MotionDataError(f"{where}: pair {k + 1} is {item!r}; expected [first, second] frame numbers")
-    else:
-        for number, line in enumerate(csv.reader(io.StringIO(text)), 1):
-            cells = [cell.strip() for cell in line]
-            if not any(cells) or cells[0].startswith("#"):
-                continue
-            if len(cells) != 2:
-                raise MotionDataError(f"{where}:{number}: expected two frame numbers 'first,second', got {line!r}")
-            if number == 1 and not _is_number(cells[0]):
-                continue  # a header line
-            rows.append((cells[0], cells[1], f"{where}:{number}"))
-    landmarks = []
-    for first, second, label in rows:
-        if not (_is_number(first) and _is_number(second)):
-            raise MotionDataError(f"{label}: frames must be finite numbers, got {first!r} and {second!r}")
-        landmarks.append(Landmark(float(first), float(second), label))
-    if not landmarks:
-        raise MotionDataError(f"{where}: no landmark pairs in the file")
-    return landmarks
-
-
-def _is_number(value: Any) -> bool:
-    if isinstance(value, bool):
-        return False
-    try:
-        return math.isfinite(float(value))
-    except (TypeError, ValueError):
-        return False
+    pairs = read_number_pairs(
+        path,
+        what="landmarks file",
+        columns=("first", "second"),
+        item="pair",
+        json_key="landmarks",
+        missing_hint=" (give 'contacts' or a JSON/CSV file of frame pairs)",
+    )
+    return [Landmark(first, second, label) for first, second, label in pairs]
 
 
 def checked_landmarks(
@@ -190,7 +144,7 @@ def checked_landmarks(
             continue
         if isinstance(item, str) or not isinstance(item, Sequence) or len(item) != 2:
             raise ArgumentError(f"a landmark is a pair of frames (first, second), got {item!r}")
-        if not (_is_number(item[0]) and _is_number(item[1])):
+        if not (is_finite_number(item[0]) and is_finite_number(item[1])):
             raise ArgumentError(f"landmark frames must be finite numbers, got {item!r}")
         result.append(Landmark(float(item[0]), float(item[1]), f"pair {len(result) + 1}"))
     for mark in result:

@@ -7,6 +7,7 @@ height; contact time within 20 % of the inputs' mean; bone lengths kept to 1e-9;
 """
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -233,3 +234,26 @@ def test_close_command_reports_the_feet(tmp_path):
     assert report["footplants"]["corrected_frames"]
     result = run_cli("close", walk, "-o", tmp_path / "plain.bvh", "--json", "--no-footplants")
     assert json.loads(result.stdout)["footplants"] is None
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("0,0\n1,x\n", ":2: seconds and weight must be finite numbers"),
+        ("[[0, 0], [1]]", "knot 2 is"),
+        ("seconds,weight\n", "no knots in the weight curve"),
+        ("0,0\n1,1.5\n", "weights must be in [0, 1]"),
+        ('[{"seconds": 0, "weight": 0}, {"seconds": 0, "weight": 1}]', "increase strictly"),
+    ],
+)
+def test_bad_weight_curve_files_are_one_clear_error(tmp_path, text, message):
+    from mocapshape.blending import read_weight_curve
+    from mocapshape.errors import MotionDataError
+
+    path = tmp_path / "curve.csv"
+    path.write_text(text)
+    with pytest.raises(MotionDataError, match=re.escape(message)):
+        read_weight_curve(path)
+    curve = tmp_path / "good.json"
+    curve.write_text('[{"seconds": 0, "weight": 0}, [1.5, 1]]')
+    assert read_weight_curve(curve)(np.array([0.75])) == pytest.approx([0.5])

@@ -105,9 +105,9 @@ def test_align_takes_a_landmarks_file_of_file_frames(tmp_path):
         ("[[1, 2], [3]]", "pair 2 is"),
         ("{not json", "not valid JSON"),
         ('{"pairs": []}', "expected a JSON list"),
-        ("1,2\n3,x\n", "frames must be finite numbers"),
-        ("1,2,3\n", "expected two frame numbers"),
-        ("# nothing\n", "no landmark pairs"),
+        ("1,2\n3,x\n", "first and second must be finite numbers"),
+        ("1,2,3\n", "expected two numbers 'first,second'"),
+        ("# nothing\n", "no pairs in the landmarks file"),
         ("[[1, NaN]]", "finite numbers"),
     ],
 )

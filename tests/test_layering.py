@@ -26,6 +26,7 @@ LAYERS = [
             "bone_directions",
             "correspondence",
             "joint_maps",
+            "tables",
         },
     ),
     (
