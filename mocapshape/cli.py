@@ -86,10 +86,14 @@ def _stdout_broken() -> bool:
     return False
 
 
-class FrameRange(click.ParamType):
-    """``START:END`` frame slice, 0-based, END exclusive, either side optional (``1:`` drops frame 0)."""
+class _ColonPair(click.ParamType):
+    """Two values written ``A:B``; subclasses read one side (``side``, ValueError when bad) and say what a good
+    value looks like (``example``)."""
 
-    name = "START:END"
+    example = ""
+
+    def side(self, text: str):
+        raise NotImplementedError
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
@@ -98,9 +102,19 @@ class FrameRange(click.ParamType):
         try:
             if len(parts) != 2:
                 raise ValueError
-            return tuple(int(p) if p.strip() else None for p in parts)
+            return tuple(self.side(part.strip()) for part in parts)
         except ValueError:
-            self.fail(f"{value!r} is not a frame range like 1:200, 1: or :-1", param, ctx)
+            self.fail(f"{value!r} is not {self.example}", param, ctx)
+
+
+class FrameRange(_ColonPair):
+    """``START:END`` frame slice, 0-based, END exclusive, either side optional (``1:`` drops frame 0)."""
+
+    name = "START:END"
+    example = "a frame range like 1:200, 1: or :-1"
+
+    def side(self, text: str) -> int | None:
+        return int(text) if text else None
 
 
 class Number(click.ParamType):
@@ -201,31 +215,25 @@ def read_motion(path, strict: bool = False, frames=None):
 # --- contacts, landmarks, footplants, transitions in blend, align, close, distance (issue 11) ------------------------
 
 
-class TransitionWindow(click.ParamType):
-    """``START:LENGTH`` of a transition: seconds, or frames of the blend with an ``f`` suffix (``90f:30f``)."""
+class TransitionWindow(_ColonPair):
+    """``START:LENGTH`` of a transition: seconds, or frames of the blend with an ``f`` suffix (``90f:30f``); each
+    side becomes (number, in frames)."""
 
     name = "START:LENGTH"
+    example = "a transition like 1.5:0.5 (seconds) or 90f:30f (frames)"
+
+    def side(self, text: str) -> tuple[float, bool]:
+        frames = text.lower().endswith("f")
+        number = float(text[:-1] if frames else text)
+        if not math.isfinite(number):
+            raise ValueError
+        return number, frames
 
     def convert(self, value, param, ctx):
-        if isinstance(value, tuple):
-            return value
-        parts = str(value).split(":")
-        try:
-            if len(parts) != 2:
-                raise ValueError
-            parsed = []
-            for part in parts:
-                part = part.strip().lower()
-                frames = part.endswith("f")
-                number = float(part[:-1] if frames else part)
-                if not math.isfinite(number):
-                    raise ValueError
-                parsed.append((number, frames))
-        except ValueError:
-            self.fail(f"{value!r} is not a transition like 1.5:0.5 (seconds) or 90f:30f (frames)", param, ctx)
+        parsed = super().convert(value, param, ctx)
         if parsed[0][0] < 0 or parsed[1][0] <= 0:
             self.fail(f"{value!r}: the start must be >= 0 and the length > 0", param, ctx)
-        return tuple(parsed)
+        return parsed
 
 
 def landmarks_option(function):
