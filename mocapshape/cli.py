@@ -338,6 +338,13 @@ def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outp
         )
         for fraction in chosen
     ]
+    for fraction, result in zip(chosen, results):
+        if isinstance(fraction, Transition) and result.fractions.max() < 1.0:
+            end = (result.motion.frame_count - 1) * result.motion.frame_time
+            stderr.print(
+                f"warning: the blend ends at {end:.3g} s, before the transition ({fraction.start:.3g} s + "
+                f"{fraction.length:.3g} s) reaches SECOND (weight {result.fractions.max():.3g} at the end)"
+            )
     report = blend_report(plan, results, outputs)
     for mark in report["landmarks"]:  # file frames in the report
         mark["first"] += offsets[0]

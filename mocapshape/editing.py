@@ -306,10 +306,14 @@ def concatenate(
             motion = in_layout(reordered(motion, first.skeleton, order), first)
         if abs(motion.frame_time - first.frame_time) > 1e-9 * first.frame_time:
             motion = resample(motion, 1.0 / first.frame_time, interpolation=interpolation)
-        if overlap and not 2 <= overlap <= min(joined.frame_count, motion.frame_count) - 1:
+        if overlap and overlap < 3:
+            raise ArgumentError(
+                f"a transition of {transition:g} s is shorter than a frame ({first.frame_time:g} s) at this rate"
+            )
+        if overlap and overlap > min(joined.frame_count, motion.frame_count) - 1:
             raise MotionDataError(
-                f"{motion.source}: a transition of {transition:g} s ({overlap} frames) needs clips longer than it "
-                f"(they have {joined.frame_count} and {motion.frame_count} frames)"
+                f"{motion.source}: a transition of {transition:g} s overlaps {overlap} frames (2 x {transition:g} s) "
+                f"and needs clips longer than that (they have {joined.frame_count} and {motion.frame_count} frames)"
             )
         if root == "continue" and root_joint in first.skeleton.position_joints:
             previous = joined.world_transforms()[0][:, root_joint]

@@ -21,7 +21,7 @@ from mocapshape.contacts import find_legs
 from mocapshape.footskate import measure_feet
 from mocapshape.prepared import configuration_for
 
-from conftest import run_cli, shared
+from conftest import FIXTURES, run_cli, shared
 
 PAIRS = [
     ("bandai1/dataset-1_walk_normal_001.bvh", "bandai1/dataset-1_walk_happy_001.bvh", 0),
@@ -257,3 +257,12 @@ def test_bad_weight_curve_files_are_one_clear_error(tmp_path, text, message):
     curve = tmp_path / "good.json"
     curve.write_text('[{"seconds": 0, "weight": 0}, [1.5, 1]]')
     assert read_weight_curve(curve)(np.array([0.75])) == pytest.approx([0.5])
+
+
+def test_a_transition_the_blend_never_completes_is_a_warning(tmp_path):
+    walk, hop = FIXTURES / "cmu_131_01_walk.bvh", FIXTURES / "cmu_131_03_hop.bvh"
+    result = run_cli("blend", walk, hop, "--range", "1:300", "--transition", "100:1", "-o", tmp_path / "late.bvh")
+    assert result.exit_code == 0, result.stderr
+    assert "before the transition (100 s + 1 s) reaches SECOND (weight 0 at the end)" in result.stderr
+    done = run_cli("blend", walk, hop, "--range", "1:300", "--transition", "0.5:0.5", "-o", tmp_path / "done.bvh")
+    assert done.exit_code == 0 and "warning" not in done.stderr

@@ -404,7 +404,9 @@ def test_concat_with_a_transition_blends_the_seam_and_keeps_both_clips_outside_i
     root_bound = max(np.percentile(root_steps(m), 99) for m in (walk, hop))
     assert root_steps(joined)[seam].max() <= 1.05 * root_bound
     too_long = run_cli("concat", a, b, "--transition", "5", "-o", tmp_path / "x.bvh")
-    assert too_long.exit_code == 65 and "needs clips longer than it" in too_long.stderr
+    assert too_long.exit_code == 65 and "needs clips longer than that" in too_long.stderr
+    too_short = run_cli("concat", a, b, "--transition", "0.001", "-o", tmp_path / "x.bvh")
+    assert too_short.exit_code == 2 and "shorter than a frame" in too_short.stderr
 
 
 def rotation_steps(motion) -> np.ndarray:
