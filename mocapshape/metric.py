@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from .elastic import BAND
 from .errors import ArgumentError, InputNotFoundError, MotionDataError
 
 GEOMETRIES = ("directions", "rotations")
@@ -64,7 +65,7 @@ class Metric:
         Warp steps (a, b) with gcd(a, b) = 1 and a, b <= max_step; 7 gives 35 slopes.
     coarse_to_fine : bool, default True
         Solve large dynamic-programming tables coarse-to-fine in a band; False always solves the full table.
-    band : int, default 12
+    band : int, default 16 (:data:`mocapshape.elastic.BAND`)
         Half-width, in grid cells, of the band around the coarse path.
     """
 
@@ -79,7 +80,7 @@ class Metric:
     align: bool = True
     max_step: int = 7
     coarse_to_fine: bool = True
-    band: int = 12
+    band: int = BAND
 
     def __post_init__(self) -> None:
         weights = self.joint_weights
@@ -127,7 +128,7 @@ class Metric:
         """Canonical JSON: sorted keys, no spaces; equal metrics give equal text.
 
         >>> Metric(max_step=5).to_json()[:60]
-        '{"align":true,"analysis_rate":60.0,"band":12,"coarse_to_fine'
+        '{"align":true,"analysis_rate":60.0,"band":16,"coarse_to_fine'
         """
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
