@@ -245,9 +245,10 @@ CHUNK_LANES = 2048  # lanes (cells plus margins) of the rows whose cross terms t
 @cached_njit
 def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
     """``out[L] = (out[L], or 0 when fresh) + weights[t] windows[offsets[t] + L] + ...`` for L < lanes, with the
-    ``count`` (12, 8, 4, 2 or 1) terms from t added one after another in that order, in one pass over the lanes.
-    Twelve at once (their weights and window pointers still fit in registers) made the full 500-node table about
-    7 % faster than eight at once: fewer passes over ``out``."""
+    ``count`` (an even number up to 12, or 1) terms from t added one after another in that order, in one pass over
+    the lanes. Up to twelve at once (their weights and window pointers still fit in registers), so that a stencil
+    of n terms takes ceil(n / 12) passes over ``out``: the kernel took about 5 % less time on the full 500-node
+    table than with passes of 8, 4, 2 or 1 terms."""
     if count == 12:
         w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
         w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
@@ -304,6 +305,56 @@ def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
                     + w10 * e10[k]
                     + w11 * e11[k]
                 )
+    elif count == 10:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
+        w8, w9 = weights[t + 8], weights[t + 9]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5, e6, e7 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+            windows[offsets[t + 6] :],
+            windows[offsets[t + 7] :],
+        )
+        e8, e9 = (
+            windows[offsets[t + 8] :],
+            windows[offsets[t + 9] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (
+                    0.0
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                )
+        else:
+            for k in range(lanes):
+                out[k] = (
+                    out[k]
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                )
     elif count == 8:
         w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
         w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
@@ -331,6 +382,25 @@ def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
                     ((((((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
                     + w6 * e6[k]
                 ) + w7 * e7[k]
+    elif count == 6:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5 = weights[t + 4], weights[t + 5]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = 0.0 + w0 * e0[k] + w1 * e1[k] + w2 * e2[k] + w3 * e3[k] + w4 * e4[k] + w5 * e5[k]
+        else:
+            for k in range(lanes):
+                out[k] = out[k] + w0 * e0[k] + w1 * e1[k] + w2 * e2[k] + w3 * e3[k] + w4 * e4[k] + w5 * e5[k]
     elif count == 4:
         w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
         e0, e1, e2, e3 = (
@@ -448,9 +518,8 @@ def _dp_kernel(
             for term in range(t, last):
                 offsets[term] = (a - term_row[term]) * plane + reach - b + term_column[term]
             while t < last:
-                count = (
-                    12 if last - t >= 12 else 8 if last - t >= 8 else 4 if last - t >= 4 else 2 if last - t >= 2 else 1
-                )
+                count = min(last - t, 12)
+                count -= count % 2 if count > 1 else 0  # even, or 1
                 _add_terms(cross[s], windows, offsets, term_weight, t, count, lanes, t == term_start[s])
                 t += count
         for i in range(first_row, first_row + rows):
