@@ -695,8 +695,8 @@ def _guides(q0, q1, diagonal, band):
     differently: with the slopes of the coarse levels, coarse-to-fine again (recursively); and over the whole
     half-size table with the guide's few steps (slopes with a, b <= ``GUIDE_MAX_STEP`` and the flat steps), which
     cannot be misled by a coarser level. The band is the union of the bands around both, so it holds the optimum's
-    basin when either finds it (on 511 real pairs, the worst excess over the full table fell from 0.86 % with the
-    first guide alone to 0.53 %)."""
+    basin when either finds it (on the 511 real pairs of the exactness sweep, band 16, the worst excess over the full
+    table is 2.0 % with the first guide alone, 3.6 % with the second alone and 0.61 % with both)."""
     half0, half1 = _coarsen(q0), _coarsen(q1)
     curves = _Curves.of(half0, half1, diagonal)
     coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves)
