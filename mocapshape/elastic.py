@@ -29,7 +29,7 @@ band is the whole table). Landmarks (pairs of grid points the warp must pass thr
 independent pieces.
 
 Public names: Warp, ElasticResult, slopes, elastic_distance, warp_cost, warp_distance, parametrized_distance,
-warp_pieces, turning_sums, interpolate, pinned, FULL_TABLE_CELLS.
+warp_pieces, turning_sums, interpolate, pinned, FULL_TABLE_CELLS, BAND.
 """
 
 from dataclasses import dataclass
@@ -47,6 +47,12 @@ COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large
 GUIDE_MAX_STEP = 2  # slopes of the guide solved whole (3 slopes and the flat steps: about 20 stencil terms a cell)
 GUIDE_TABLE_CELLS = 1500 * 1500  # the largest table solved whole for a guide (its tables take 10 bytes a cell)
 MAX_REFINEMENTS = 8  # band doublings before the full table is solved
+# Half-width of the first band around the guides, in grid cells. 16 rather than 12: on the 511 real pairs of the
+# exactness sweep (tests/test_real_capture.py) the band needed fewer widenings (124 pairs against 171) and the excess
+# over the full table fell (mean 0.022 % against 0.035 %, worst 0.61 % against 0.92 %); on the 250- to 1000-node pairs
+# of bench/bench_align.py none is widened (each was once at 12), which took 40 % off the time at 500 nodes. Wider is
+# not better everywhere: at 18 and 20 the mean excess falls further but one pair ends 1.11 % above the full table.
+BAND = 16
 
 
 @dataclass(frozen=True)
@@ -239,8 +245,117 @@ CHUNK_LANES = 2048  # lanes (cells plus margins) of the rows whose cross terms t
 @cached_njit
 def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
     """``out[L] = (out[L], or 0 when fresh) + weights[t] windows[offsets[t] + L] + ...`` for L < lanes, with the
-    ``count`` (8, 4, 2 or 1) terms from t added one after another in that order, in one pass over the lanes."""
-    if count == 8:
+    ``count`` (an even number up to 12, or 1) terms from t added one after another in that order, in one pass over
+    the lanes. Up to twelve at once (their weights and window pointers still fit in registers), so that a stencil
+    of n terms takes ceil(n / 12) passes over ``out``: the kernel took about 5 % less time on the full 500-node
+    table than with passes of 8, 4, 2 or 1 terms."""
+    if count == 12:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
+        w8, w9, w10, w11 = weights[t + 8], weights[t + 9], weights[t + 10], weights[t + 11]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5, e6, e7 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+            windows[offsets[t + 6] :],
+            windows[offsets[t + 7] :],
+        )
+        e8, e9, e10, e11 = (
+            windows[offsets[t + 8] :],
+            windows[offsets[t + 9] :],
+            windows[offsets[t + 10] :],
+            windows[offsets[t + 11] :],
+        )
+        if fresh:  # a sum without parentheses is added from the left, term by term
+            for k in range(lanes):
+                out[k] = (
+                    0.0
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                    + w10 * e10[k]
+                    + w11 * e11[k]
+                )
+        else:
+            for k in range(lanes):
+                out[k] = (
+                    out[k]
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                    + w10 * e10[k]
+                    + w11 * e11[k]
+                )
+    elif count == 10:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
+        w8, w9 = weights[t + 8], weights[t + 9]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5, e6, e7 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+            windows[offsets[t + 6] :],
+            windows[offsets[t + 7] :],
+        )
+        e8, e9 = (
+            windows[offsets[t + 8] :],
+            windows[offsets[t + 9] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = (
+                    0.0
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                )
+        else:
+            for k in range(lanes):
+                out[k] = (
+                    out[k]
+                    + w0 * e0[k]
+                    + w1 * e1[k]
+                    + w2 * e2[k]
+                    + w3 * e3[k]
+                    + w4 * e4[k]
+                    + w5 * e5[k]
+                    + w6 * e6[k]
+                    + w7 * e7[k]
+                    + w8 * e8[k]
+                    + w9 * e9[k]
+                )
+    elif count == 8:
         w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
         w4, w5, w6, w7 = weights[t + 4], weights[t + 5], weights[t + 6], weights[t + 7]
         e0, e1, e2, e3 = (
@@ -267,6 +382,25 @@ def _add_terms(out, windows, offsets, weights, t, count, lanes, fresh):
                     ((((((out[k] + w0 * e0[k]) + w1 * e1[k]) + w2 * e2[k]) + w3 * e3[k]) + w4 * e4[k]) + w5 * e5[k])
                     + w6 * e6[k]
                 ) + w7 * e7[k]
+    elif count == 6:
+        w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
+        w4, w5 = weights[t + 4], weights[t + 5]
+        e0, e1, e2, e3 = (
+            windows[offsets[t] :],
+            windows[offsets[t + 1] :],
+            windows[offsets[t + 2] :],
+            windows[offsets[t + 3] :],
+        )
+        e4, e5 = (
+            windows[offsets[t + 4] :],
+            windows[offsets[t + 5] :],
+        )
+        if fresh:
+            for k in range(lanes):
+                out[k] = 0.0 + w0 * e0[k] + w1 * e1[k] + w2 * e2[k] + w3 * e3[k] + w4 * e4[k] + w5 * e5[k]
+        else:
+            for k in range(lanes):
+                out[k] = out[k] + w0 * e0[k] + w1 * e1[k] + w2 * e2[k] + w3 * e3[k] + w4 * e4[k] + w5 * e5[k]
     elif count == 4:
         w0, w1, w2, w3 = weights[t], weights[t + 1], weights[t + 2], weights[t + 3]
         e0, e1, e2, e3 = (
@@ -384,7 +518,8 @@ def _dp_kernel(
             for term in range(t, last):
                 offsets[term] = (a - term_row[term]) * plane + reach - b + term_column[term]
             while t < last:
-                count = 8 if last - t >= 8 else 4 if last - t >= 4 else 2 if last - t >= 2 else 1
+                count = min(last - t, 12)
+                count -= count % 2 if count > 1 else 0  # even, or 1
                 _add_terms(cross[s], windows, offsets, term_weight, t, count, lanes, t == term_start[s])
                 t += count
         for i in range(first_row, first_row + rows):
@@ -560,8 +695,8 @@ def _guides(q0, q1, diagonal, band):
     differently: with the slopes of the coarse levels, coarse-to-fine again (recursively); and over the whole
     half-size table with the guide's few steps (slopes with a, b <= ``GUIDE_MAX_STEP`` and the flat steps), which
     cannot be misled by a coarser level. The band is the union of the bands around both, so it holds the optimum's
-    basin when either finds it (on 511 real pairs, the worst excess over the full table fell from 0.86 % with the
-    first guide alone to 0.53 %)."""
+    basin when either finds it (on the 511 real pairs of the exactness sweep, band 16, the worst excess over the full
+    table is 2.0 % with the first guide alone, 3.6 % with the second alone and 0.61 % with both)."""
     half0, half1 = _coarsen(q0), _coarsen(q1)
     curves = _Curves.of(half0, half1, diagonal)
     coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves)
@@ -639,7 +774,7 @@ def elastic_distance(
     *,
     max_step: int = 7,
     coarse_to_fine: bool = True,
-    band: int = 12,
+    band: int = BAND,
     identity_cost: np.ndarray | None = None,
     landmarks: list[tuple[int, int]] | None = None,
 ) -> ElasticResult:
