@@ -19,8 +19,9 @@ piecewise-linear warp on node SRVs with our weighted norm; "ratio" is that over 
            Euclidean metric is ours. Path pairs (i, j) -> node positions (i / (N0 - 1), j / (N1 - 1)); the j's of
            each i are averaged, then the t's of each repeated phi value, so the knots rise strictly in both; (0, 0)
            and (1, 1) are added where missing (a pause or a jump at an end, priced exactly by warp_distance).
-Times: perf_counter, best of 7 (fdasrsf: 1; the lafan alignment: 3). The machine has 2 cores shared with other
-work, so times are noisy; best-of keeps the least disturbed run. Then the targets, including aligning the
+Times: perf_counter, best of 7 (fdasrsf: 3, its single runs spread from 6 to 10 s at 500 nodes here; the lafan
+alignment: 3). The machine has 2 cores shared with other work, so times are noisy; best-of keeps the least
+disturbed run. Then the targets, including aligning the
 7184-frame lafan_bvhtools/test.bvh (30 fps, so about 14 400 nodes at the default 60 Hz analysis rate) to a
 time-warped copy of itself, motion.sample(phi * (n - 1)) with phi(t) = t + 0.05 sin(2 pi t), via mocapshape.align
 with Metric() in a fresh subprocess (for its peak RSS); the warp error is |frames_of_moving - phi^-1 * (n - 1)|.
@@ -144,7 +145,7 @@ def main():
     )
     methods = {FULL: (ours(False), 7), CTF: (ours(True), 7)}
     if available("fdasrsf"):
-        methods[FDASRSF] = (fdasrsf_warp, 1)
+        methods[FDASRSF] = (fdasrsf_warp, 3)
     if available("dtaidistance"):
         methods[DTW] = (dtw_warp, 7)
     warm = prepare(motion.frames(1, 60), configuration=configuration).q
