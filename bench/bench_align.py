@@ -33,11 +33,11 @@ import json
 import resource
 import subprocess
 import sys
-import time
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
+from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape import Metric, Warp, align
 from mocapshape.bvh import read_bvh
@@ -49,15 +49,6 @@ SIZES, FIRST_START, SECOND_START, FDASRSF_BUDGET = (250, 500, 1000), 1, 1000, 30
 METRIC = Metric(analysis_rate=0, cutoff=6)
 FULL, CTF = "mocapshape full DP", "mocapshape coarse-to-fine"
 FDASRSF, DTW, NO_WARP = "fdasrsf DP", "dtaidistance DTW (C)", "no warp (d_P)"
-
-
-def best_of(repeats, function, *args):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function(*args)
-        times.append(time.perf_counter() - start)
-    return min(times), result, times
 
 
 def ours(coarse_to_fine):

@@ -5,8 +5,9 @@ Uses data/fixtures/cmu_12_01_walk.bvh frames 1..500 (frame 0 is a T-pose), and t
 when present.
 """
 
-import time
 from pathlib import Path
+
+from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape.bvh import read_bvh
 from mocapshape.closing import close
@@ -16,15 +17,6 @@ CASES = [
     ("CMU 12_01 walk, 500 frames", ROOT / "data/fixtures/cmu_12_01_walk.bvh", (1, 501)),
     ("SFU cartwheel, 2111 frames", ROOT.parent / "shared/bvh/sfu_beeveeh/0007_Cartwheel001.bvh", (0, None)),
 ]
-
-
-def best_time(function, repeats=3):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 def main():
@@ -39,7 +31,7 @@ def main():
             continue
         motion = read_bvh(path, warnings=[]).frames(*frames)
         for root in ("travel", "closed"):
-            seconds, result = best_time(lambda motion=motion, root=root: close(motion, root=root, tolerance=1e-7))
+            seconds, result, _ = best_of(3, lambda motion=motion, root=root: close(motion, root=root, tolerance=1e-7))
             report = result.report()
             print(
                 f"{name:30} {root:7} {seconds:7.3f} {result.iterations:5d} {report['max_rotation_error_before']:14.3g} "

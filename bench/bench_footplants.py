@@ -8,8 +8,9 @@ feet held by two-bone IK). Also times the two parts alone: contact detection of 
 on the blend.
 """
 
-import time
 from pathlib import Path
+
+from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape import Metric
 from mocapshape.blending import blend_with_plan, plan_blend
@@ -19,15 +20,6 @@ from mocapshape.contacts import detect_contacts
 ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / "data/fixtures/cmu_12_01_walk.bvh"
 METRIC = Metric(geometry="rotations")
-
-
-def best_time(function, repeats=7):
-    times, result = [], None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 def main():
@@ -41,12 +33,12 @@ def main():
         return blend_with_plan(plan_blend(first, second, METRIC), 0.5)
 
     plain()  # compile the DP kernels once
-    plain_seconds, _ = best_time(plain)
-    default_seconds, result = best_time(default)
-    contacts_seconds, _ = best_time(lambda: (detect_contacts(first), detect_contacts(second)))
+    plain_seconds, _, _ = best_of(7, plain)
+    default_seconds, result, _ = best_of(7, default)
+    contacts_seconds, _, _ = best_of(7, lambda: (detect_contacts(first), detect_contacts(second)))
     plan = plan_blend(first, second, METRIC)
-    blend_seconds, _ = best_time(lambda: blend_with_plan(plan, 0.5, footplants=False))
-    enforced_seconds, _ = best_time(lambda: blend_with_plan(plan, 0.5))
+    blend_seconds, _, _ = best_of(7, lambda: blend_with_plan(plan, 0.5, footplants=False))
+    enforced_seconds, _, _ = best_of(7, lambda: blend_with_plan(plan, 0.5))
     added = default_seconds / plain_seconds - 1
     parts = (contacts_seconds + enforced_seconds - blend_seconds) / plain_seconds  # without the landmarks' DP change
     print(f"500-frame walk blend (w = 0.5, {result.motion.frame_count} frames out), best of 7:")

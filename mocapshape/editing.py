@@ -316,9 +316,10 @@ def concatenate(
                 f"and needs clips longer than that (they have {joined.frame_count} and {motion.frame_count} frames)"
             )
         if root == "continue" and root_joint in first.skeleton.position_joints:
-            previous = joined.world_transforms()[0][:, root_joint]
+            tail = joined[max(joined.frame_count - max(overlap, 2), 0) :]  # the root's place needs its frames alone
+            previous = tail.world_transforms()[0][:, root_joint]
             step = previous[-1] - previous[-2] if len(previous) > 1 else np.zeros(3)
-            start = motion.world_transforms()[0][0, root_joint]
+            start = motion[:1].world_transforms()[0][0, root_joint]
             shift = (previous[-overlap] if overlap else previous[-1] + step) - start
             shift[up] = 0.0
             motion = _root_shifted(motion, root_joint, shift)
@@ -343,7 +344,7 @@ def _with_transition(previous: Motion, following: Motion, overlap: int) -> Motio
     after = following[overlap:]
     root = int(np.flatnonzero(previous.skeleton.parents < 0)[0])
     if root in previous.skeleton.position_joints:  # the rest of the clip goes on from where the seam puts it
-        shift = seam.world_transforms()[0][-1, root] - following.world_transforms()[0][overlap - 1, root]
+        shift = seam[-1].world_transforms()[0][0, root] - following[overlap - 1].world_transforms()[0][0, root]
         after = _root_shifted(after, root, shift)
     values = [previous.channel_values[:-overlap], seam.channel_values, after.channel_values]
     return Motion(previous.skeleton, np.concatenate(values), previous.frame_time)

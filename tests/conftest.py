@@ -62,3 +62,15 @@ Frame Time: 0.0333333
 1 90 0 10 0 0 5 0 0
 2 90 0 20 0 0 10 0 0
 """
+
+
+def deep_chain(depth: int) -> str:
+    """BVH text of a chain of ``depth`` joints (each 1 unit above its parent) and two frames (all 0, then all 1)."""
+    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
+             "Xrotation Yrotation"]  # fmt: skip
+    for k in range(1, depth):
+        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * depth
+    channels = 6 + 3 * (depth - 1)
+    lines += ["MOTION", "Frames: 2", "Frame Time: 0.0333333", " ".join(["0"] * channels), " ".join(["1"] * channels)]
+    return "\n".join(lines) + "\n"

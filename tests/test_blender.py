@@ -13,7 +13,7 @@ import pytest
 
 from mocapshape.bvh import read_bvh
 
-from conftest import FIXTURES, run_cli, shared
+from conftest import FIXTURES, deep_chain, run_cli, shared
 
 pytestmark = pytest.mark.blender
 BLENDER_PYTHON = os.environ.get("MOCAPSHAPE_BLENDER_PYTHON")
@@ -173,16 +173,8 @@ def test_blender_reads_a_deep_chain_written_with_capped_indentation(tmp_path):
     """Deeper than MAX_INDENT: joints below it share one indentation and the braces carry the tree."""
     from mocapshape.bvh import MAX_INDENT
 
-    depth = MAX_INDENT + 28
-    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
-             "Xrotation Yrotation"]  # fmt: skip
-    for k in range(1, depth):
-        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * depth
-    channels = 6 + 3 * (depth - 1)
-    lines += ["MOTION", "Frames: 2", "Frame Time: 0.0333333", " ".join(["0"] * channels), " ".join(["2"] * channels)]
     source, out = tmp_path / "deep.bvh", tmp_path / "deep_out.bvh"
-    source.write_text("\n".join(lines) + "\n")
+    source.write_text(deep_chain(MAX_INDENT + 28))
     run("convert", source, "-o", out)
     indents = [len(line) - len(line.lstrip("\t")) for line in out.read_text().splitlines()]
     assert max(indents) == MAX_INDENT + 2  # capped: the End Site's OFFSET of the deepest joint

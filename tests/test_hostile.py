@@ -23,7 +23,7 @@ from mocapshape.cli import _StdoutConsole
 from mocapshape.errors import OutputError
 from mocapshape.limits import MAX_FRAMES
 
-from conftest import FIXTURES, ROOT, TINY_BVH, run_cli
+from conftest import FIXTURES, ROOT, TINY_BVH, deep_chain, run_cli
 
 WALK = FIXTURES / "cmu_131_01_walk.bvh"
 HOP = FIXTURES / "cmu_131_03_hop.bvh"
@@ -641,17 +641,6 @@ def test_row16_skip_bad_keeps_the_skeleton_most_files_share(tmp_path):
 
 
 # 17 --------------------------------------------------------------------------------------------------------------
-
-
-def deep_chain(depth: int) -> str:
-    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
-             "Xrotation Yrotation"]  # fmt: skip
-    for k in range(1, depth):
-        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
-    lines += ["End Site", "{", "OFFSET 0 1 0", "}"] + ["}"] * depth
-    channels = 6 + 3 * (depth - 1)
-    lines += ["MOTION", "Frames: 2", "Frame Time: 0.0333333", " ".join(["0"] * channels), " ".join(["1"] * channels)]
-    return "\n".join(lines) + "\n"
 
 
 def test_row17_deep_trees_are_written_in_size_linear_in_depth(tmp_path):
