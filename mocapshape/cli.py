@@ -400,7 +400,7 @@ def _distance_with_landmarks(
     check_outputs([output], list(inputs), force=force)
     (a, offset_a), (b, offset_b) = (_read_with_offset(path, options["strict"], options["frames"]) for path in inputs)
     result = pair_distance(a, b, metric_from(options), landmarks=_landmark_spec(landmarks, (offset_a, offset_b), None))
-    report = {
+    report: dict[str, Any] = {
         "files": list(inputs),
         "distance": result.distance,
         "backward": result.backward,
@@ -444,7 +444,7 @@ def info(files, as_json, strict):
     """Show skeleton, channels, frames and timing of BVH FILES."""
     reports, worst = [], 0
     for path in files:
-        notes = []
+        notes: list[str] = []
         try:
             reports.append(describe(read_bvh(path, strict=strict, warnings=notes), notes))
         except MocapshapeError as error:
@@ -1073,7 +1073,7 @@ def blend(
             plot_blend(
                 motion,
                 motions[0],
-                corresponding(*motions, joint_map)[1],
+                corresponding(motions[0], motions[1], joint_map)[1],
                 plots[k],
                 fraction=w if isinstance(w, float) else None,
             )

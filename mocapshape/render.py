@@ -144,11 +144,12 @@ def _view(positions, up, names):
     right = [k for k, name in enumerate(lower) if "right" in name]
     facing = np.zeros(3)
     if left and right:  # the body's left is up x facing, so facing = left x up
-        facing = sum(
-            np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions
+        facing = np.sum(
+            [np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions],
+            axis=0,
         )
     if np.linalg.norm(facing) < 1e-9:
-        facing = sum(p[-1, 0] - p[0, 0] for p in positions)
+        facing = np.sum([p[-1, 0] - p[0, 0] for p in positions], axis=0)
     if float(behind @ facing) < 0:
         travel, side, behind = -travel, -side, -behind
     forward = -np.cos(elevation) * behind - np.sin(elevation) * vertical
@@ -340,7 +341,7 @@ class _Scene:
             grid = project(_grid(self.positions[k][:, shown[k]], up, step), camera_k)
             clip = Rectangle((x0, y0), width, height, transform=axes.transData, fill=False, visible=False)
             axes.add_patch(clip)
-            floor = LineCollection(grid, colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1)
+            floor = LineCollection(list(grid), colors=GRID_COLOR, linewidths=0.8 * 72 / _DPI, zorder=1)
             floor.set_clip_path(clip)
             axes.add_collection(floor)
             bones = LineCollection(

@@ -11,6 +11,7 @@ Public names: Workload, Row, run_pairs, single_threaded, worker_pool, CONNECT_SE
 
 import contextlib
 import ctypes
+import functools
 import os
 import signal
 import sys
@@ -126,7 +127,7 @@ def _pool_init(initializer: Callable[..., None], *arguments: Any) -> None:
 def worker_pool(jobs: int, initializer: Callable[..., None], *arguments: Any) -> Iterator[ProcessPoolExecutor]:
     """A process pool whose workers die with this process; on any exception the workers are stopped at once
     (pending work cancelled, running work killed) instead of being waited for."""
-    pool = ProcessPoolExecutor(jobs, initializer=_pool_init, initargs=(initializer, *arguments))
+    pool = ProcessPoolExecutor(jobs, initializer=functools.partial(_pool_init, initializer, *arguments))
     try:
         yield pool
     except BaseException:
