@@ -40,9 +40,9 @@ import numpy as np
 from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape import Metric, Warp, align
-from mocapshape.bvh import read_bvh
 from mocapshape.elastic import FULL_TABLE_CELLS, elastic_distance, warp_distance
-from mocapshape.prepared import configuration_for, prepare
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import configuration_for, prepare
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared/bvh"
 SIZES, FIRST_START, SECOND_START, FDASRSF_BUDGET = (250, 500, 1000), 1, 1000, 300.0

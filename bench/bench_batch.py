@@ -40,8 +40,8 @@ import numpy as np
 
 from mocapshape import Metric, distance, distance_matrix
 from mocapshape.batch import collect_inputs, nearest_neighbour_summary
-from mocapshape.bvh import read_bvh
-from mocapshape.prepared import configuration_for
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import configuration_for
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 SHARED = REPOSITORY.parent / "shared" / "bvh"

@@ -3,7 +3,7 @@
     python bench/bench_blend_feet.py [--geometry rotations|directions] [--markdown]
 
 For each pair of ../shared/bvh clips and weight 0.25 / 0.5 / 0.75 it prints, measured by
-:func:`mocapshape.footskate.measure_feet` (a foot's lowest point within 2.5 % of body height of the floor is in
+:func:`mocapshape.feet.footskate.measure_feet` (a foot's lowest point within 2.5 % of body height of the floor is in
 contact; sliding: in contact and faster than 0.1 body heights/s; outputs against their inputs' interpolated floor):
 sliding % of contact frames, mean in-contact speed (body heights/s), penetration max and p95 (% of body height),
 contact time (%), and the checks of the footplant issue: sliding <= the larger input's, penetration <= 0.5 %,
@@ -22,10 +22,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mocapshape import Metric  # noqa: E402
-from mocapshape.blending import blend_with_plan, plan_blend  # noqa: E402
-from mocapshape.bvh import read_bvh  # noqa: E402
-from mocapshape.configuration import body_root  # noqa: E402
-from mocapshape.footskate import measure_feet  # noqa: E402
+from mocapshape.feet.footskate import measure_feet  # noqa: E402
+from mocapshape.io.bvh import read_bvh  # noqa: E402
+from mocapshape.model.configuration import body_root  # noqa: E402
+from mocapshape.operations.blending import blend_with_plan, plan_blend  # noqa: E402
 
 SHARED = ROOT.parent / "shared" / "bvh"
 PAIRS = [  # (kind, first, second, first frame to use)

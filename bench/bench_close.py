@@ -9,8 +9,8 @@ from pathlib import Path
 
 from timing import best_of  # bench/timing.py, beside this script
 
-from mocapshape.bvh import read_bvh
-from mocapshape.closing import close
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.closing import close
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = [

@@ -13,9 +13,9 @@ from pathlib import Path
 from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape import Metric
-from mocapshape.blending import blend_with_plan, plan_blend
-from mocapshape.bvh import read_bvh
-from mocapshape.contacts import detect_contacts
+from mocapshape.feet.contacts import detect_contacts
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.blending import blend_with_plan, plan_blend
 
 ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / "data/fixtures/cmu_12_01_walk.bvh"

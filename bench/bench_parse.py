@@ -46,7 +46,7 @@ def naive_write(data, path):
 def operations(tool):
     """(read(path) -> data, write(data, path)) for a tool."""
     if tool == "mocapshape":
-        from mocapshape.bvh import read_bvh, write_bvh
+        from mocapshape.io.bvh import read_bvh, write_bvh
 
         return (lambda p: read_bvh(p, warnings=[])), (lambda m, p: write_bvh(m, p))
     if tool == "bvhio":
@@ -168,7 +168,7 @@ def main():
         (ratio <= 5, f"mocapshape read peak <= 5x file size: {ratio:.2f}x"),
     ]:
         print(f"  {'PASS' if passed else 'FAIL'}  {text}")  # a missing number is nan, and fails
-    from mocapshape.bvh import read_bvh, write_bvh
+    from mocapshape.io.bvh import read_bvh, write_bvh
 
     first = read_bvh(generated, warnings=[])
     write_bvh(first, Path(tmp.name) / "roundtrip.bvh")

@@ -2,7 +2,8 @@
 
 Run: .venv/bin/python bench/bench_render.py   (from the repository root)
 Uses data/fixtures/cmu_131_01_walk.bvh frames 1..501 (frame 0 is a T-pose) at 640 x 480. The file is 120 fps; a GIF
-plays at most 50 fps, so the renderer shows every third frame at 40 fps (167 GIF frames, see mocapshape.render).
+plays at most 50 fps, so the renderer shows every third frame at 40 fps (167 GIF frames, see
+mocapshape.pictures.render).
 The second case relabels the same frames as 40 fps, so every one of the 500 frames becomes a GIF frame: that is the
 target case. A compare of three panels and a PNG contact sheet are timed for reference.
 """
@@ -15,8 +16,8 @@ from pathlib import Path
 
 from PIL import Image
 
-from mocapshape.bvh import read_bvh
-from mocapshape.render import render_motions
+from mocapshape.io.bvh import read_bvh
+from mocapshape.pictures.render import render_motions
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET_SECONDS = 20.0

@@ -18,13 +18,7 @@ blend. Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
 """
 
-from .alignment import Alignment, align
 from .batch import DistanceMatrix, distance_matrix
-from .blending import Transition, WeightCurve, blend, blend_series
-from .bvh import read_bvh, write_bvh
-from .closing import Closure, close
-from .comparison import PairResult, distance
-from .contacts import Contacts, detect_contacts
 from .elastic import Warp
 from .errors import (
     ArgumentError,
@@ -36,11 +30,17 @@ from .errors import (
     OutputError,
     SkeletonMismatchError,
 )
-from .footskate import FootQuality, measure_feet
-from .landmarks import Landmark, read_landmarks
-from .metric import Metric
-from .motion import Motion
-from .skeleton import Skeleton
+from .feet.contacts import Contacts, detect_contacts
+from .feet.footskate import FootQuality, measure_feet
+from .feet.landmarks import Landmark, read_landmarks
+from .io.bvh import read_bvh, write_bvh
+from .model.metric import Metric
+from .model.motion import Motion
+from .model.skeleton import Skeleton
+from .operations.alignment import Alignment, align
+from .operations.blending import Transition, WeightCurve, blend, blend_series
+from .operations.closing import Closure, close
+from .operations.comparison import PairResult, distance
 from .version import __version__
 
 read = read_bvh

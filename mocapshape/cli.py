@@ -18,20 +18,21 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from .alignment import align as align_motions
 from .batch import Entry, collect_inputs, distance_matrix
-from .bvh import read_bvh, write_bvh
-from .closing import ROOT_MODES
-from .closing import close as close_motion
-from .comparison import corresponding
-from .editing import INTERPOLATIONS, concatenate, renamed, resample, with_euler_order
-from .editing import mirror as mirror_motion
 from .errors import MocapshapeError, MotionDataError, NotConvergedError, OutputError
-from .export import EXPORT_SUFFIXES, describe, export_positions
-from .joint_maps import PRESETS, parse_joint_map, preset_map
+from .io.bvh import read_bvh, write_bvh
+from .io.export import EXPORT_SUFFIXES, describe, export_positions
+from .io.output import atomic_write, check_outputs, json_text
 from .limits import FPS_RANGE, MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_FRAMES, MAX_VALUE, MIN_FRAME_TIME
-from .metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
-from .output import atomic_write, check_outputs, json_text
+from .model.editing import INTERPOLATIONS, renamed, resample, with_euler_order
+from .model.editing import mirror as mirror_motion
+from .model.joint_maps import PRESETS, parse_joint_map, preset_map
+from .model.metric import GEOMETRIES, HEADINGS, Metric, read_joint_weights
+from .operations.alignment import align as align_motions
+from .operations.closing import ROOT_MODES
+from .operations.closing import close as close_motion
+from .operations.comparison import corresponding
+from .operations.concat import concatenate
 from .version import __version__
 
 EXIT_CODES_HELP = (
@@ -273,7 +274,7 @@ def blend_footplant_options(function):
 
 def _transition_fractions(fractions, feet) -> tuple:
     """The fractions to blend: the --weight values, or one transition (window or weight curve)."""
-    from .blending import read_weight_curve
+    from .operations.blending import read_weight_curve
 
     chosen = [name for name in ("transition", "weights_curve") if feet[name]]
     if len(chosen) > 1:
@@ -304,7 +305,7 @@ def _read_with_offset(path, strict, frame_range):
 def _landmark_spec(value, offsets, default):
     """The library's landmarks for a --landmarks value: 'contacts', a file of file frames (moved by ``offsets``,
     the file frames of both motions' frame 0), or ``default`` when not given."""
-    from .landmarks import Landmark, read_landmarks
+    from .feet.landmarks import Landmark, read_landmarks
 
     if value is None:
         return default
@@ -315,7 +316,7 @@ def _landmark_spec(value, offsets, default):
 
 def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outputs, feet, joint_map=None):
     """The blends and their report (landmarks, foot quality of inputs and outputs, footplants)."""
-    from .blending import Transition, blend_report, blend_with_plan, plan_blend
+    from .operations.blending import Transition, blend_report, blend_with_plan, plan_blend
 
     spec = None if feet["no_landmarks"] else _landmark_spec(feet["landmarks"], offsets, "auto")
     if feet["no_landmarks"] and feet["landmarks"]:
@@ -389,7 +390,7 @@ def _distance_with_landmarks(
     inputs, list_file, reference, no_align, as_json, as_csv, output, force, landmarks, options
 ):
     """``distance A B --landmarks ...``: the pair's distance with the warp pinned, and each landmark's residual."""
-    from .comparison import distance as pair_distance
+    from .operations.comparison import distance as pair_distance
 
     if list_file or reference or len(inputs) != 2:
         raise click.UsageError("--landmarks compares one pair: give exactly two BVH files")
@@ -810,7 +811,7 @@ def distance(
             "see 'fallbacks' in the JSON report"
         )
     if plot_path:
-        from .plots import plot_distances
+        from .pictures.plots import plot_distances
 
         plot_distances(report, plot_path)
     if output and not (as_json or as_csv):
@@ -965,7 +966,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
     if report_path:
         atomic_write(report_path, json_text(report))
     if plot_name:
-        from . import plots
+        from .pictures import plots
 
         getattr(plots, plot_name)(report, plot_path)
     if as_json:
@@ -1068,7 +1069,7 @@ def blend(
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
-            from .plots import plot_blend
+            from .pictures.plots import plot_blend
 
             plot_blend(
                 motion,
@@ -1242,7 +1243,7 @@ class Size(click.ParamType):
 def render(source, output, others, frame_range, fps, size, strict, force, camera, no_contacts):
     """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics; planted feet are drawn in
     orange with a mark on the floor."""
-    from .render import render_motions
+    from .pictures.render import render_motions
 
     paths = [source, *others]
     check_outputs([output], paths, force=force)
@@ -1278,7 +1279,7 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
     Frames are 0-based file frames; intervals are START:STOP with STOP exclusive. The rule (heights and speeds in
     body heights, hysteresis, minimum duration) is described in the README.
     """
-    from .contacts import detect_contacts
+    from .feet.contacts import detect_contacts
 
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
@@ -1286,7 +1287,7 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
     motion, first = _read_with_offset(source, strict, frame_range)
     found = detect_contacts(motion)
     if plot_path:
-        from .plots import plot_contacts
+        from .pictures.plots import plot_contacts
 
         plot_contacts(found, plot_path, first_frame=first)
     if output and not (as_json or as_csv):

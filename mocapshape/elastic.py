@@ -1,7 +1,8 @@
 """Elastic (reparametrization-invariant) distances between SRVs, by dynamic programming.
 
 Setting (METHOD.md sections 3 and 8): an SRV is given by its values at N + 1 nodes t_k = k / N of [0, 1] and is
-linear between them (node values, shape (N + 1, d); see :func:`mocapshape.srv.srv_nodes`). Sampled piecewise-linear
+linear between them (node values, shape (N + 1, d); see :func:`mocapshape.geometry.srv.srv_nodes`). Sampled
+piecewise-linear
 SRVs keep the error of a reparametrization O(h^2) in the node spacing h, where piecewise-constant ones (one value per
 frame interval) leave an O(h) floor: two piecewise-constant functions whose breakpoints are shifted differ by their
 jumps, which at 30 Hz costs about as much as the retiming being measured. The inner product has per-coordinate

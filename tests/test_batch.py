@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mocapshape.batch import Entry, collect_inputs, distance_matrix, nearest_neighbour_summary
-from mocapshape.bvh import read_bvh, write_bvh
+from mocapshape.io.bvh import read_bvh, write_bvh
 
 from conftest import FIXTURES, TINY_BVH, run_cli, shared
 

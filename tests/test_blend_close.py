@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, distance, so3
-from mocapshape.blending import blend_series
-from mocapshape.bvh import read_bvh
-from mocapshape.closing import close, closure_error_and_gradient
-from mocapshape.prepared import configuration_for
-from mocapshape.srv import srv_transform
+from mocapshape.geometry.srv import srv_transform
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.blending import blend_series
+from mocapshape.operations.closing import close, closure_error_and_gradient
+from mocapshape.operations.prepared import configuration_for
 
 from conftest import FIXTURES, corpus_files, run_cli, shared
 

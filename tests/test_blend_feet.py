@@ -1,6 +1,6 @@
 """Feet of blends, transitions and loops on real capture (../shared/bvh; skipped where absent).
 
-The checks of the footplant issue, with the measurement definitions of :mod:`mocapshape.footskate` (independent of
+The checks of the footplant issue, with the measurement definitions of :mod:`mocapshape.feet.footskate` (independent of
 the enforcement): sliding % of contact frames no more than the larger input's; penetration at most 0.5 % of body
 height; contact time within 20 % of the inputs' mean; bone lengths kept to 1e-9; weight 0 the first motion exactly.
 ``bench/bench_blend_feet.py`` prints the same blends before (plain SRV blend) and after as a table.
@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, so3
-from mocapshape.blending import Transition, blend_report, blend_with_plan, plan_blend
-from mocapshape.bvh import read_bvh
-from mocapshape.closing import close
-from mocapshape.configuration import body_root
-from mocapshape.contacts import find_legs
-from mocapshape.footskate import measure_feet
-from mocapshape.prepared import configuration_for
+from mocapshape.feet.contacts import find_legs
+from mocapshape.feet.footskate import measure_feet
+from mocapshape.io.bvh import read_bvh
+from mocapshape.model.configuration import body_root
+from mocapshape.operations.blending import Transition, blend_report, blend_with_plan, plan_blend
+from mocapshape.operations.closing import close
+from mocapshape.operations.prepared import configuration_for
 
 from conftest import FIXTURES, run_cli, shared
 
@@ -247,8 +247,8 @@ def test_close_command_reports_the_feet(tmp_path):
     ],
 )
 def test_bad_weight_curve_files_are_one_clear_error(tmp_path, text, message):
-    from mocapshape.blending import read_weight_curve
     from mocapshape.errors import MotionDataError
+    from mocapshape.operations.blending import read_weight_curve
 
     path = tmp_path / "curve.csv"
     path.write_text(text)

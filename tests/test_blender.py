@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape.bvh import read_bvh
+from mocapshape.io.bvh import read_bvh
 
 from conftest import FIXTURES, deep_chain, run_cli, shared
 
@@ -171,7 +171,7 @@ def test_blender_reads_a_blend_across_namings(tmp_path):
 
 def test_blender_reads_a_deep_chain_written_with_capped_indentation(tmp_path):
     """Deeper than MAX_INDENT: joints below it share one indentation and the braces carry the tree."""
-    from mocapshape.bvh import MAX_INDENT
+    from mocapshape.io.bvh import MAX_INDENT
 
     source, out = tmp_path / "deep.bvh", tmp_path / "deep_out.bvh"
     source.write_text(deep_chain(MAX_INDENT + 28))

@@ -5,8 +5,8 @@ import pytest
 
 import mocapshape
 from mocapshape import Metric, so3
-from mocapshape.bvh import read_bvh
-from mocapshape.prepared import configuration_for
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import configuration_for
 
 from conftest import FIXTURE_FILES, corpus_files, shared
 

@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from mocapshape.bvh import read_bvh
 from mocapshape.cli import cli
+from mocapshape.io.bvh import read_bvh
 
 from conftest import FIXTURES, TINY_BVH, corpus_files, run_cli
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape.bvh import read_bvh
+from mocapshape.io.bvh import read_bvh
 
 from conftest import FIXTURES, run_cli, shared
 
@@ -117,7 +117,7 @@ def test_align_across_frame_rates(tmp_path):
     """A 30 fps copy of a 120 fps motion aligns onto the 120 fps grid and frame time."""
     motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     slow = tmp_path / "slow.bvh"
-    from mocapshape.bvh import write_bvh
+    from mocapshape.io.bvh import write_bvh
 
     write_bvh(type(motion)(motion.skeleton, motion.channel_values[::4], motion.frame_time * 4), slow)
     out = tmp_path / "out.bvh"

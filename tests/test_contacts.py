@@ -11,9 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape import so3
-from mocapshape.bvh import read_bvh
-from mocapshape.contacts import (
+from mocapshape.errors import MotionDataError
+from mocapshape.feet.contacts import (
     CONTACT_RULE,
     ContactRule,
     detect_contacts,
@@ -22,8 +21,9 @@ from mocapshape.contacts import (
     intervals_of,
     mask_of,
 )
-from mocapshape.errors import MotionDataError
-from mocapshape.skeleton import Skeleton
+from mocapshape.geometry import so3
+from mocapshape.io.bvh import read_bvh
+from mocapshape.model.skeleton import Skeleton
 
 from conftest import FIXTURES, run_cli, shared
 
@@ -144,7 +144,7 @@ def test_legs_come_from_the_tree_not_the_names():
 
 def test_a_skeleton_without_two_feet_is_one_clear_error():
     skeleton = Skeleton(("Hips", "Chest"), np.array([-1, 0]), np.array([[0, 0, 0], [0, 10, 0]]), (("Xposition",), ()))
-    from mocapshape.motion import Motion
+    from mocapshape.model.motion import Motion
 
     motion = Motion(skeleton, np.zeros((5, 1)), 1 / 30)
     with pytest.raises(MotionDataError, match=r"feet|leaves"):

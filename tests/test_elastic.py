@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, align, distance, elastic
-from mocapshape.bvh import read_bvh
 from mocapshape.elastic import Warp, elastic_distance, parametrized_distance, warp_cost, warp_distance
-from mocapshape.prepared import prepare
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import prepare
 
 from conftest import FIXTURES, shared
 
@@ -175,7 +175,7 @@ def test_coarse_to_fine_handles_frame_counts_five_times_apart():
 def test_distance_invariant_to_left_rotation_of_a_joint_in_both_motions():
     """The metric on SO(3) is bi-invariant: turning a joint's curves on the left (h R) in both motions changes
     nothing, although each SRV changes (it is rotated by h)."""
-    from mocapshape import so3
+    from mocapshape.geometry import so3
 
     turn = so3.exp(np.array([0.3, -1.1, 0.4]))
 
@@ -220,7 +220,7 @@ def test_a_hold_inserted_in_a_curve_costs_only_its_boundary_nodes():
     """A curve against itself holding still for 40 frames in the middle: flat steps pass over the hold; what is left
     is the two nodes where the hold begins and ends (their velocity is the mean of a moving and a still interval),
     a few percent of the unaligned distance."""
-    from mocapshape.prepared import configuration_for
+    from mocapshape.operations.prepared import configuration_for
 
     raw = Metric(analysis_rate=0, cutoff=0)  # on the file's own frames
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 200)

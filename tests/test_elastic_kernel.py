@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, elastic
-from mocapshape.bvh import read_bvh
-from mocapshape.prepared import configuration_for, prepare
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import configuration_for, prepare
 
 from conftest import shared
 
@@ -150,7 +150,7 @@ def test_prefix_energy_and_coarse_nodes_equal_their_array_formulas():
 
 
 def test_heading_rotation_equals_the_rotation_of_each_coordinate_pair():
-    from mocapshape.heading import Heading, rotate
+    from mocapshape.geometry.heading import Heading, rotate
 
     rng = np.random.default_rng(2)
     q = rng.normal(size=(17, 12))

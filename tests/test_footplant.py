@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from mocapshape.bvh import read_bvh
-from mocapshape.configuration import body_root
-from mocapshape.contacts import detect_contacts, intervals_of
-from mocapshape.footplant import enforce_footplants, two_bone_ik
-from mocapshape.footskate import measure_feet
+from mocapshape.feet.contacts import detect_contacts, intervals_of
+from mocapshape.feet.footplant import enforce_footplants, two_bone_ik
+from mocapshape.feet.footskate import measure_feet
+from mocapshape.io.bvh import read_bvh
+from mocapshape.model.configuration import body_root
 
 from conftest import FIXTURES
 

@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape.bvh import read_bvh
 from mocapshape.cli import _StdoutConsole
 from mocapshape.errors import OutputError
+from mocapshape.io.bvh import read_bvh
 from mocapshape.limits import MAX_FRAMES
 
 from conftest import FIXTURES, ROOT, TINY_BVH, deep_chain, run_cli

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape.bvh import parse_bvh, read_bvh
+from mocapshape.io.bvh import parse_bvh, read_bvh
 
 from conftest import BLENDER_REFERENCES, SHARED_FILES, TINY_BVH, shared
 

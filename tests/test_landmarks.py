@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, align, distance
-from mocapshape.bvh import read_bvh
-from mocapshape.comparison import compare_srvs
-from mocapshape.contacts import detect_contacts
 from mocapshape.errors import InputNotFoundError, MotionDataError
-from mocapshape.landmarks import checked_landmarks, contact_landmarks, read_landmarks
+from mocapshape.feet.contacts import detect_contacts
+from mocapshape.feet.landmarks import checked_landmarks, contact_landmarks, read_landmarks
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.comparison import compare_srvs
 
 from conftest import FIXTURES, run_cli, shared
 

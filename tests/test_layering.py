@@ -1,8 +1,10 @@
-"""Imports point one way, by an explicit table of layers: base < maths < model < operations < pictures < cli.
+"""Imports point one way, by an explicit table of packages: base < elastic < geometry < model < io < feet <
+operations < batch < pictures < cli.
 
-A module may import modules of its own layer and of the layers below it, never above. Terminal libraries (click,
-rich) are imported only by the CLI, picture libraries (matplotlib, Pillow) only by the picture modules. Every
-module of the package must be in the table, so a new module has to be placed.
+A module may import modules of its own package and of the packages below it, never above. Terminal libraries
+(click, rich) are imported only by the CLI, picture libraries (matplotlib, Pillow) only by the picture package.
+Every module belongs to a package of the table (the top-level modules to ``base``), so a new package has to be
+placed.
 """
 
 import ast
@@ -11,51 +13,26 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "mocapshape"
 
 LAYERS = [
-    ("base", {"errors", "version", "limits"}),
-    ("maths", {"so3", "manifold", "srv", "elastic", "smoothing", "heading", "jit"}),
-    (
-        "model",
-        {
-            "skeleton",
-            "motion",
-            "bvh",
-            "output",
-            "metric",
-            "configuration",
-            "joint_rotations",
-            "bone_directions",
-            "correspondence",
-            "joint_maps",
-            "tables",
-        },
-    ),
-    (
-        "operations",
-        {
-            "prepared",
-            "comparison",
-            "alignment",
-            "blending",
-            "closing",
-            "contacts",
-            "footskate",
-            "landmarks",
-            "footplant",
-            "editing",
-            "batch",
-            "batch.inputs",
-            "batch.cache",
-            "batch.backends",
-            "batch.pairlog",
-            "batch.classification",
-            "batch.matrix",
-        },
-    ),
-    ("pictures", {"export", "plots", "render"}),
+    ("base", {"errors", "version", "limits", "jit"}),  # top-level modules that import only each other
+    ("elastic", {"elastic"}),  # the DP over warps: arrays only
+    ("geometry", {"geometry"}),  # SO(3), the product manifolds, SRVs, smoothing, heading: arrays only
+    ("model", {"model"}),  # skeleton, motion, correspondence, metric and the configurations of a motion
+    ("io", {"io"}),  # BVH, tables, atomic output, exports
+    ("feet", {"feet"}),  # contacts, foot quality, footplants, landmarks
+    ("operations", {"operations"}),  # prepare, compare, align, blend, close, concat
+    ("batch", {"batch"}),
+    ("pictures", {"pictures"}),
     ("cli", {"cli", "__main__"}),
     ("facade", {"__init__"}),
 ]
-RANK = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
+RANK_OF_PACKAGE = {package: rank for rank, (_, packages) in enumerate(LAYERS) for package in packages}
+
+
+def rank(module: str) -> int | None:
+    """The layer of a dotted module name (relative to mocapshape): that of its top-level package or module."""
+    return RANK_OF_PACKAGE.get(module.split(".")[0])
+
+
 TERMINAL = {"click", "rich"}
 PICTURES = {"matplotlib", "PIL"}
 
@@ -98,7 +75,7 @@ MODULES = sorted(PACKAGE.rglob("*.py"))
 
 
 def test_every_module_has_a_layer():
-    missing = [module_name(p) for p in MODULES if module_name(p) not in RANK]
+    missing = [module_name(p) for p in MODULES if rank(module_name(p)) is None]
     assert not missing, f"place these modules in LAYERS: {missing}"
 
 
@@ -107,22 +84,31 @@ def test_imports_only_point_down_or_sideways():
     for path in MODULES:
         name = module_name(path)
         for target in imports(path)[0]:
-            if target in RANK and RANK[target] > RANK[name]:
-                upward.append(f"{name} ({LAYERS[RANK[name]][0]}) imports {target} ({LAYERS[RANK[target]][0]})")
+            here, there = rank(name), rank(target)
+            assert here is not None and there is not None, (name, target)
+            if there > here:
+                upward.append(f"{name} ({LAYERS[here][0]}) imports {target} ({LAYERS[there][0]})")
     assert not upward, upward
 
 
 def test_terminal_libraries_only_in_the_cli_and_picture_libraries_only_in_pictures():
     for path in MODULES:
         name, external = module_name(path), imports(path)[1]
-        if LAYERS[RANK[name]][0] != "cli":
+        layer = LAYERS[rank(name) or 0][0]
+        if layer != "cli":
             assert not external & TERMINAL, f"{name} imports {external & TERMINAL}"
-        if LAYERS[RANK[name]][0] != "pictures":
+        if layer != "pictures":
             assert not external & PICTURES, f"{name} imports {external & PICTURES}"
 
 
 def test_the_table_sees_relative_imports():
     """A check that cannot fail is no check: the resolver must find what closing.py imports."""
-    internal, external = imports(PACKAGE / "closing.py")
-    assert {"configuration", "manifold", "srv"} <= internal and "numpy" in external
-    assert "comparison" in imports(PACKAGE / "batch" / "backends.py")[0]
+    internal, external = imports(PACKAGE / "operations" / "closing.py")
+    assert {"model.configuration", "geometry.manifold", "geometry.srv", "operations.prepared"} <= internal
+    assert "numpy" in external
+    assert "operations.comparison" in imports(PACKAGE / "batch" / "backends.py")[0]
+
+
+def test_an_upward_import_is_found():
+    """The rule itself: a model module importing an operation would rank above its own layer."""
+    assert rank("operations.blending") > rank("model.editing") > rank("geometry.so3") > rank("elastic")

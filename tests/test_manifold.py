@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mocapshape import so3
-from mocapshape.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
+from mocapshape.geometry import so3
+from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
 
 
 def random_directions(rng, frames, count):

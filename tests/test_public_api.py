@@ -34,7 +34,7 @@ CALLABLES = sorted(public_callables(), key=lambda item: item[0])
 
 def test_there_are_public_callables_to_check():
     names = [name for name, _ in CALLABLES]
-    assert "mocapshape.comparison.distance" in names and "mocapshape.metric.Metric.to_json" in names
+    assert "mocapshape.operations.comparison.distance" in names and "mocapshape.model.metric.Metric.to_json" in names
 
 
 @pytest.mark.parametrize("name, function", CALLABLES, ids=[name for name, _ in CALLABLES])

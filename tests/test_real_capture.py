@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 import mocapshape
 from mocapshape import Metric, Motion, elastic
 from mocapshape.elastic import elastic_distance
-from mocapshape.prepared import configuration_for, prepare
+from mocapshape.operations.prepared import configuration_for, prepare
 
 from conftest import SHARED_BVH, shared
 
@@ -182,7 +182,7 @@ def test_srv_forgets_a_constant_right_translation(walks, spec, angle):
     turn = Rotation.from_rotvec([0.3 * angle, angle, -0.2]).as_matrix()
     moved = type(curve)((curve.points[0] + 0.7, curve.points[1] @ turn))
     space, diagonal = configuration.space, configuration.diagonal
-    from mocapshape.srv import srv_nodes
+    from mocapshape.geometry.srv import srv_nodes
 
     np.testing.assert_allclose(srv_nodes(moved, space, diagonal), srv_nodes(curve, space, diagonal), atol=1e-9)
 

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mocapshape.alignment import align
-from mocapshape.blending import blend_series
-from mocapshape.bvh import parse_bvh, read_bvh
-from mocapshape.closing import close
 from mocapshape.errors import MotionDataError, OutputError, SkeletonMismatchError
-from mocapshape.plots import plot_blend, plot_close, plot_distances, plot_warp, pose_distance_curve
-from mocapshape.render import (
+from mocapshape.io.bvh import parse_bvh, read_bvh
+from mocapshape.operations.alignment import align
+from mocapshape.operations.blending import blend_series
+from mocapshape.operations.closing import close
+from mocapshape.pictures.plots import plot_blend, plot_close, plot_distances, plot_warp, pose_distance_curve
+from mocapshape.pictures.render import (
     CONTACT_COLOR,
     GIF_MAX_FPS,
     JOINT_COLOR,
@@ -267,7 +267,7 @@ def test_mp4_needs_ffmpeg(walk, tmp_path):
 
 def test_core_modules_import_no_cli_libraries():
     code = (
-        "import sys, mocapshape.render, mocapshape.plots; "
+        "import sys, mocapshape.pictures.render, mocapshape.pictures.plots; "
         "bad = [m for m in ('click', 'rich', 'matplotlib.pyplot') if m in sys.modules]; assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

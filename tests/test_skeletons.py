@@ -7,13 +7,16 @@ import numpy as np
 import pytest
 
 import mocapshape
-from mocapshape import Metric, editing, so3
-from mocapshape.bvh import read_bvh, write_bvh
-from mocapshape.configuration import body_root
-from mocapshape.correspondence import leg_length
-from mocapshape.joint_maps import PRESETS, preset_map
-from mocapshape.motion import Motion
-from mocapshape.skeleton import EndSite, Skeleton
+from mocapshape import Metric
+from mocapshape.geometry import so3
+from mocapshape.io.bvh import read_bvh, write_bvh
+from mocapshape.model import editing
+from mocapshape.model.configuration import body_root
+from mocapshape.model.correspondence import leg_length
+from mocapshape.model.joint_maps import PRESETS, preset_map
+from mocapshape.model.motion import Motion
+from mocapshape.model.skeleton import EndSite, Skeleton
+from mocapshape.operations import concat
 
 from conftest import FIXTURES, SHARED_FILES, corpus_files, run_cli, shared
 
@@ -266,10 +269,10 @@ def test_blend_between_proportions_scales_the_second_root_path_by_leg_lengths():
     cmu = read_bvh(shared("cmu_pybvh/cmu_12_01_walk.bvh"))[1:]
     names = bandai.skeleton.joint_names
     cmu_common = editing.renamed(cmu, preset_map("bandai", cmu.skeleton.joint_names))
-    cmu_common = mocapshape.correspondence.restricted(
+    cmu_common = mocapshape.model.correspondence.restricted(
         cmu_common, [n for n in names if n in cmu_common.skeleton.joint_names]
     )
-    bandai_common = mocapshape.correspondence.restricted(bandai, [n for n in names if n != "joint_Root"])
+    bandai_common = mocapshape.model.correspondence.restricted(bandai, [n for n in names if n != "joint_Root"])
     last = mocapshape.blend(bandai_common, cmu_common, 1.0, Metric(geometry="rotations", heading="fixed"))
     up = bandai.up_axis()
     travel = np.ptp(np.delete(last.world_positions()[:, 0], up, axis=1), axis=0).max()
@@ -390,7 +393,7 @@ def test_concat_with_a_transition_blends_the_seam_and_keeps_both_clips_outside_i
     write_bvh(relisted(hop), b)
     result = run_cli("concat", a, b, "--transition", "0.5", "-o", out)
     assert result.exit_code == 0, result.stderr
-    joined, cut = read_bvh(out), editing.concatenate([read_bvh(a), read_bvh(b)])
+    joined, cut = read_bvh(out), concat.concatenate([read_bvh(a), read_bvh(b)])
     overlap = round(2 * 0.5 / walk.frame_time) + 1
     kept = walk.frame_count - overlap
     assert joined.frame_count < cut.frame_count and joined.skeleton.joint_names == walk.skeleton.joint_names

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from mocapshape import so3
+from mocapshape.geometry import so3
 
 rotvecs = arrays(np.float64, 3, elements=st.floats(-1.8, 1.8, allow_nan=False))
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from mocapshape import Metric, so3
-from mocapshape.bvh import read_bvh
 from mocapshape.elastic import elastic_distance, parametrized_distance
-from mocapshape.manifold import Curve, Euclidean, ProductSpace, Rotations, cumulative_product
-from mocapshape.prepared import configuration_for
-from mocapshape.srv import srv_inverse, srv_transform
+from mocapshape.geometry.manifold import Curve, Euclidean, ProductSpace, Rotations, cumulative_product
+from mocapshape.geometry.srv import srv_inverse, srv_transform
+from mocapshape.io.bvh import read_bvh
+from mocapshape.operations.prepared import configuration_for
 
 from conftest import FIXTURES, shared
 

@@ -1,6 +1,7 @@
 """Where the pairs of a batch are computed: in this process, in local worker processes, or on a Dask cluster.
 
-Every backend runs the same deterministic code on the same arrays (:func:`~mocapshape.comparison.compare_srvs`),
+Every backend runs the same deterministic code on the same arrays
+(:func:`~mocapshape.operations.comparison.compare_srvs`),
 so results do not depend on the backend or the worker count. Workers are the parallelism: each one limits BLAS to
 one thread (threadpoolctl), so that worker processes do not oversubscribe the cores. Local workers die with the
 process that started them (Linux: ``PR_SET_PDEATHSIG``; everywhere: a watchdog thread that polls the parent pid
@@ -25,10 +26,10 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..comparison import compare_srvs
 from ..errors import MocapshapeError
-from ..heading import Heading
-from ..metric import Metric
+from ..geometry.heading import Heading
+from ..model.metric import Metric
+from ..operations.comparison import compare_srvs
 
 CONNECT_SECONDS = 10  # how long to try to reach a Dask scheduler
 Row = tuple  # (i, j, distance, unaligned, angle, fallback[, the ElasticResult])

@@ -18,16 +18,16 @@ from typing import Any
 
 import numpy as np
 
-from ..bvh import read_bvh
-from ..comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
-from ..configuration import Configuration
-from ..correspondence import Matching, restricted
 from ..errors import InputNotFoundError, MocapshapeError, MotionDataError
-from ..joint_maps import resolve_joint_map
-from ..metric import Metric
-from ..motion import Motion
-from ..output import REPORT_VERSION, json_text
-from ..prepared import configuration_for, prepare
+from ..io.bvh import read_bvh
+from ..io.output import REPORT_VERSION, json_text
+from ..model.configuration import Configuration
+from ..model.correspondence import Matching, restricted
+from ..model.joint_maps import resolve_joint_map
+from ..model.metric import Metric
+from ..model.motion import Motion
+from ..operations.comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
+from ..operations.prepared import configuration_for, prepare
 from ..version import __version__
 from .backends import Row, Workload, run_pairs, single_threaded, worker_pool
 from .cache import SrvCache

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from click.testing import CliRunner
 
-from mocapshape.bvh import read_bvh
 from mocapshape.cli import cli
+from mocapshape.io.bvh import read_bvh
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED_BVH = ROOT.parent / "shared" / "bvh"

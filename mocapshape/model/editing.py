@@ -1,0 +1,259 @@
+"""Everyday edits of a motion: resample the frame rate, mirror left and right, change Euler orders, rename joints
+(clips are joined by :mod:`mocapshape.operations.concat`, which blends their seams).
+
+Conventions: angles in degrees in channel values, radians in computations; fractional frames count from 0; a
+mirror reflects the world through the plane perpendicular to one axis (through the origin), which maps a joint
+rotation R to ``M R M`` (M the reflection) and swaps the data of left/right partner joints.
+
+Public names: resample, mirror, mirror_partners, lateral_axis, with_euler_order, renamed, INTERPOLATIONS.
+"""
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import ArgumentError, MotionDataError
+from ..geometry import so3
+from ..limits import FPS_RANGE, check_frame_count
+from .motion import Motion
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
+
+INTERPOLATIONS = ("cubic", "linear")
+
+
+def _hermite(start, end, tangent_start, tangent_end, t):
+    """Cubic Hermite between ``start`` and ``end`` (..., d) with end tangents, at t (..., 1) in [0, 1]."""
+    t2, t3 = t * t, t * t * t
+    return (
+        (2 * t3 - 3 * t2 + 1) * start
+        + (t3 - 2 * t2 + t) * tangent_start
+        + (-2 * t3 + 3 * t2) * end
+        + (t3 - t2) * tangent_end
+    )
+
+
+def sample_cubic(motion: Motion, fractional_frames: np.ndarray, *, frame_time: float | None = None) -> Motion:
+    """The motion at fractional frames by cubic Hermite (Catmull-Rom) interpolation on the group: each joint's
+    rotation is ``R_k exp(h(t))`` with h the cubic in the Lie algebra at R_k through 0 and ``log(R_k^T R_k+1)``
+    whose end slopes are the mean of the neighbouring steps (one-sided at the ends); translations likewise in R^3.
+    Whole frames come back as they are (to rounding); Euler triples follow the nearest source frame's branch."""
+    frames = motion.frame_count
+    where = np.clip(np.asarray(fractional_frames, dtype=float), 0, frames - 1)
+    if frames < 3:
+        return motion.sample(where, frame_time=frame_time)
+    lower = np.minimum(np.floor(where).astype(np.int64), frames - 2)
+    t = (where - lower)[:, None, None]
+    rotations = motion.rotations()
+    steps = so3.log(np.swapaxes(rotations[:-1], -1, -2) @ rotations[1:])  # (frames - 1, joints, 3), body frame
+    slopes = np.concatenate([steps[:1], 0.5 * (steps[:-1] + steps[1:]), steps[-1:]])  # (frames, joints, 3)
+    h = _hermite(0.0, steps[lower], slopes[lower], slopes[lower + 1], t)
+    new_rotations = rotations[lower] @ so3.exp(h)
+    positions = motion.positions()
+    moves = np.diff(positions, axis=0)
+    position_slopes = np.concatenate([moves[:1], 0.5 * (moves[:-1] + moves[1:]), moves[-1:]])
+    new_positions = _hermite(
+        positions[lower], positions[lower + 1], position_slopes[lower], position_slopes[lower + 1], t
+    )
+    return motion.with_pose(new_positions, new_rotations, frame_time=frame_time, reference_frames=np.rint(where))
+
+
+def resample(motion: Motion, fps: float, *, interpolation: str = "cubic") -> Motion:
+    """The motion at ``fps`` frames per second: frames at times k / fps (s) from 0 up to the motion's duration,
+    interpolated on the group. Where the ratio of frame rates is within 0.01% of a simple fraction (denominator at
+    most 16, as 120 to 30 fps with a file's rounded frame time 0.0083333), it is taken exactly, so whole source
+    frames are kept as they are. Interpolation: ``"cubic"`` (:func:`sample_cubic`) or ``"linear"`` (slerp and
+    linear translations); the root path is interpolated like every other translation channel."""
+    if not (np.isfinite(fps) and FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
+        low, high = FPS_RANGE
+        raise ArgumentError(f"a frame rate must be {low:g} to {high:,.0f} frames per second, got {fps!r}")
+    if interpolation not in INTERPOLATIONS:
+        raise ArgumentError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
+    step = 1.0 / (fps * motion.frame_time)  # source frames per new frame
+    simple = Fraction(step).limit_denominator(16)
+    if abs(float(simple) - step) <= 1e-4 * step:  # 120 -> 30 fps with a frame time of 0.0083333: every 4th frame
+        step = float(simple)
+    check_frame_count((motion.frame_count - 1) / step + 1, f"resampling to {fps:g} fps")
+    count = int(np.floor((motion.frame_count - 1) / step + 1e-6)) + 1
+    where = np.arange(count) * step
+    sample = sample_cubic if interpolation == "cubic" else Motion.sample
+    return sample(motion, where, frame_time=1.0 / fps)
+
+
+# (pattern for one side, its replacement for the other), both ways round
+_SIDE_PATTERNS = tuple(
+    pair
+    for left, right, to_right, to_left in (
+        ("Left", "Right", "Right", "Left"),
+        ("left", "right", "right", "left"),
+        ("LEFT", "RIGHT", "RIGHT", "LEFT"),
+        (r"_L$", r"_R$", "_R", "_L"),
+        (r"\.L$", r"\.R$", ".R", ".L"),
+        (r"_l$", r"_r$", "_r", "_l"),
+        (r"\.l$", r"\.r$", ".r", ".l"),
+        (r"^L(?=[A-Z_])", r"^R(?=[A-Z_])", "R", "L"),
+        (r"^l(?=[a-z])", r"^r(?=[a-z])", "r", "l"),
+    )
+    for pair in ((left, to_right), (right, to_left))
+)
+
+
+def mirror_partners(skeleton: Skeleton, pairs: Mapping[str, str] | None = None) -> np.ndarray:
+    """Each joint's left/right partner (its own index for a joint on the middle), shape (joints,).
+
+    Partners come from ``pairs`` (name to name, either way round), then from name patterns (Left/Right, _L/_R,
+    .L/.R, a leading L/R before a capital, as in LHipJoint, or l/r before a small letter, as in lhand): a pattern
+    pairs two joints only when both names exist. Raises :class:`MotionDataError` when the partners do not form a
+    mirror-symmetric tree (a partner's parent must be the parent's partner).
+    """
+    names = skeleton.joint_names
+    index = {n: k for k, n in enumerate(names)}
+    partner = np.arange(skeleton.joint_count)
+    given = dict(pairs or {})
+    given.update({b: a for a, b in list(given.items())})
+    for k, name in enumerate(names):
+        if name in given:
+            if given[name] not in index:
+                raise MotionDataError(f"mirror map: no joint named {given[name]!r}")
+            partner[k] = index[given[name]]
+            continue
+        for pattern, replacement in _SIDE_PATTERNS:
+            other = re.sub(pattern, replacement, name, count=1)
+            if other != name and other in index:
+                partner[k] = index[other]
+                break
+    if np.any(partner[partner] != np.arange(len(partner))):
+        bad = [names[k] for k in range(len(partner)) if partner[partner[k]] != k]
+        raise MotionDataError(f"cannot mirror: left/right partners are not pairs ({', '.join(bad[:4])})")
+    for k, p in enumerate(partner):
+        parent, partner_parent = skeleton.parents[k], skeleton.parents[p]
+        expected = partner[parent] if parent >= 0 else -1
+        if partner_parent != expected:
+            raise MotionDataError(
+                f"cannot mirror: {names[k]!r} and its partner {names[p]!r} hang from joints that are not partners"
+            )
+    return partner
+
+
+def lateral_axis(motion: Motion, partner: np.ndarray) -> int:
+    """The horizontal world axis (0, 1, 2 for X, Y, Z; never the up axis) along which partner joints lie apart
+    most on average over the frames (the first horizontal axis without partners)."""
+    up = motion.up_axis()
+    points = motion.world_transforms()[0]
+    spread = np.abs(points - points[:, partner]).mean(axis=(0, 1))
+    spread[up] = -1.0
+    return int(np.argmax(spread)) if spread.max() > 0 else (up + 1) % 3
+
+
+def mirror(motion: Motion, axis: int | None = None, *, pairs: Mapping[str, str] | None = None) -> Motion:
+    """The motion reflected through the world plane perpendicular to ``axis`` (default :func:`lateral_axis`), left and
+    right swapped (:func:`mirror_partners`): each joint takes its partner's offset and channel values, reflected.
+
+    On channels this is exact: a position along the axis and a rotation about the other two axes change sign
+    (``M R M`` for a rotation about an axis of M's plane is the rotation by minus the angle), so mirroring twice
+    gives back every value bit for bit. Where partners list their rotation channels in different orders, the
+    reflected rotation is converted to the joint's own order.
+    """
+    skeleton = motion.skeleton
+    partner = mirror_partners(skeleton, pairs)
+    axis = lateral_axis(motion, partner) if axis is None else axis
+    if axis not in (0, 1, 2):
+        raise ArgumentError(f"a mirror axis is 0, 1 or 2 (X, Y, Z), got {axis!r}")
+    reflect = np.ones(3)
+    reflect[axis] = -1.0
+    letter = "XYZ"[axis]
+    values = motion.channel_values
+    out = np.empty_like(values)
+    starts = skeleton.channel_starts
+    for joint, source in enumerate(partner):
+        mine, theirs = skeleton.channels[joint], skeleton.channels[source]
+        if sorted(mine) != sorted(theirs) or [c for c in mine if c in ROTATION_CHANNELS] != [
+            c for c in theirs if c in ROTATION_CHANNELS
+        ]:
+            _mirror_converted(motion, joint, int(source), reflect, out)
+            continue
+        for k, channel in enumerate(mine):
+            column = starts[source] + theirs.index(channel)
+            flips = (channel in POSITION_CHANNELS and channel[0] == letter) or (
+                channel in ROTATION_CHANNELS and channel[0] != letter
+            )
+            out[:, starts[joint] + k] = -values[:, column] if flips else values[:, column]
+    ends_by_joint: dict[int, list[EndSite]] = {}
+    for end in skeleton.end_sites:
+        ends_by_joint.setdefault(end.parent, []).append(end)
+    ends = []
+    for end in skeleton.end_sites:
+        mates = ends_by_joint.get(int(partner[end.parent]), [])
+        position = ends_by_joint[end.parent].index(end)
+        offset = mates[position].offset if position < len(mates) else end.offset
+        ends.append(EndSite(end.parent, tuple(float(v) for v in np.asarray(offset) * reflect)))  # type: ignore[arg-type]
+    layout = Skeleton(
+        skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] * reflect, skeleton.channels, tuple(ends)
+    )
+    return Motion(layout, out, motion.frame_time, motion.source)
+
+
+def _mirror_converted(motion: Motion, joint: int, source: int, reflect: np.ndarray, out: np.ndarray) -> None:
+    """Mirror one joint whose partner lists its channels differently: through rotation matrices."""
+    skeleton = motion.skeleton
+    frames = motion.frame_count
+    reflection = np.diag(reflect)
+    rotation = motion.local_rotations()[:, source]
+    translation = motion.local_translations()[:, source] * reflect
+    mirrored = reflection @ rotation @ reflection
+    start = skeleton.channel_starts[joint]
+    order = skeleton.rotation_order(joint)
+    if order:
+        if len(order) != 3 or len(set(order)) != 3:
+            raise MotionDataError(f"cannot mirror {skeleton.joint_names[joint]!r}: rotation channels {order!r}")
+        angles = np.degrees(so3.to_euler(order, mirrored))
+    rotation_slot = 0
+    for k, channel in enumerate(skeleton.channels[joint]):
+        if channel in POSITION_CHANNELS:
+            out[:, start + k] = translation[:, POSITION_CHANNELS.index(channel)]
+        else:
+            out[:, start + k] = angles[:, rotation_slot] if frames else 0.0
+            rotation_slot += 1
+
+
+def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = None) -> Motion:
+    """The motion with the rotation channels of ``joints`` (default: every joint with three rotation channels)
+    listed in Euler ``order`` (e.g. ``"ZXY"``), their values converted (continuous over frames, nearest the old
+    triple's branch); the same rotations, so forward kinematics is unchanged to rounding."""
+    order = order.upper()
+    if len(order) != 3 or set(order) != set("XYZ"):
+        raise ArgumentError(f"an Euler order is a permutation of XYZ, e.g. ZXY; got {order!r}")
+    skeleton = motion.skeleton
+    chosen = set(skeleton.joint_names if joints is None else joints)
+    unknown = chosen - set(skeleton.joint_names)
+    if unknown:
+        raise ArgumentError(f"no joint named {', '.join(sorted(unknown))}")
+    channels = list(skeleton.channels)
+    for joint, names in enumerate(skeleton.channels):
+        if skeleton.joint_names[joint] in chosen and len(set(skeleton.rotation_order(joint))) == 3:
+            new = iter(f"{axis}rotation" for axis in order)
+            channels[joint] = tuple(next(new) if c in ROTATION_CHANNELS else c for c in names)
+    layout = replace(skeleton, channels=tuple(channels))
+    template = Motion(layout, np.zeros((motion.frame_count, layout.channel_count)), motion.frame_time, motion.source)
+    positions = motion.positions()
+    rotations = motion.rotations()
+    converted = template.with_pose(positions, rotations)
+    # joints left alone keep their exact values
+    values = converted.channel_values.copy()
+    for joint, names in enumerate(skeleton.channels):
+        if channels[joint] == names:
+            start, width = skeleton.channel_starts[joint], len(names)
+            values[:, start : start + width] = motion.channel_values[:, start : start + width]
+    return Motion(layout, values, motion.frame_time, motion.source)
+
+
+def renamed(motion: Motion, mapping: Mapping[str, str]) -> Motion:
+    """The motion with joints renamed by ``mapping`` (old to new; names not in it stay). Raises
+    :class:`MotionDataError` when a name would appear twice."""
+    names = tuple(mapping.get(n, n) for n in motion.skeleton.joint_names)
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise MotionDataError(f"{motion.source}: renaming gives two joints the name {', '.join(twice)}")
+    return replace(motion, skeleton=replace(motion.skeleton, joint_names=names))

@@ -1,0 +1,265 @@
+"""Joint maps: renaming a second skeleton's joints into the first's names (``{"theirs": "ours"}``).
+
+A map is a dict, a JSON file (an object of names) or a two-column CSV file (``theirs,ours``; a header row naming
+``theirs,ours`` is skipped), or a built-in preset naming a convention:
+
+=========== =========================================================================================
+``cmu-mb``   CMU, MotionBuilder-friendly release (cgspeed): ``LeftUpLeg``, ``LeftHandIndex1``/``LFingers``
+``cmu-max``  CMU, 3ds Max-friendly release: ``LeftHip``, ``LeftCollar``, ``lhand``, ``LFingers``
+``xia``      Xia et al. 2015, retargeted to the CMU skeleton (the ``cmu-mb`` names)
+``bandai``   Bandai-Namco Research motion datasets: ``UpperLeg_L``, ``Shoulder_L``, ``Chest``
+``lafan``    Ubisoft LaFAN1: ``LeftToe``, ``Spine2``
+``mixamo``   Adobe Mixamo: the ``mixamorig:`` prefix on LaFAN-like names (also accepted as ``mixamorig:``)
+=========== =========================================================================================
+
+A preset renames into its own convention: each joint of the second motion is recognized in whichever convention
+covers most of that motion's names (each convention is a table from a shared list of anatomical names), and takes
+the preset's name for it. Joints a convention does not know keep their names. ``auto`` tries every preset and
+picks one only when exactly one makes the two trees match (presets giving the same names count once).
+
+Public names: PRESETS, preset_map, load_joint_map, parse_joint_map, resolve_joint_map.
+"""
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..errors import ArgumentError, MotionDataError, SkeletonMismatchError
+from .correspondence import match_joints
+from .metric import read_name_table
+from .skeleton import Skeleton
+
+
+def _sided(table: dict[str, list[str]]) -> dict[str, list[str]]:
+    """Add the right side of every ``Left``-named entry (``Left`` -> ``Right``, ``_L`` -> ``_R``, ...)."""
+    swaps = (("Left", "Right"), ("_L", "_R"), ("LFingers", "RFingers"), ("LThumb", "RThumb"), ("lhand", "rhand"))
+    out = dict(table)
+    for key, names in table.items():
+        if "Left" in key:
+
+            def swap(name: str) -> str:
+                for a, b in swaps:
+                    name = name.replace(a, b)
+                return name
+
+            out[swap(key)] = [swap(n) for n in names]
+    return out
+
+
+# Anatomical names (the CMU MotionBuilder ones) -> each convention's names, the first of each list being the name
+# the preset writes; the rest are aliases met in real files.
+_CMU_MB = _sided(
+    {
+        "Hips": ["Hips"],
+        "LHipJoint": ["LHipJoint"],
+        "LeftUpLeg": ["LeftUpLeg"],
+        "LeftLeg": ["LeftLeg"],
+        "LeftFoot": ["LeftFoot"],
+        "LeftToeBase": ["LeftToeBase"],
+        "LowerBack": ["LowerBack"],
+        "Spine": ["Spine"],
+        "Spine1": ["Spine1"],
+        "Neck": ["Neck"],
+        "Neck1": ["Neck1"],
+        "Head": ["Head"],
+        "LeftShoulder": ["LeftShoulder"],
+        "LeftArm": ["LeftArm"],
+        "LeftForeArm": ["LeftForeArm"],
+        "LeftHand": ["LeftHand"],
+        "LeftFingerBase": ["LeftFingerBase"],
+        "LeftHandIndex1": ["LeftHandIndex1", "LFingers"],
+        "LeftThumb": ["LThumb"],
+    }
+)
+_CMU_MB["RHipJoint"] = ["RHipJoint"]
+_CMU_MAX = _sided(
+    {
+        "Hips": ["Hips"],
+        "LHipJoint": ["LHipJoint"],
+        "LeftUpLeg": ["LeftHip"],
+        "LeftLeg": ["LeftKnee"],
+        "LeftFoot": ["LeftAnkle"],
+        "LeftToeBase": ["LeftToe"],
+        "LowerBack": ["lowerback"],
+        "Spine": ["Chest"],
+        "Spine1": ["Chest2"],
+        "Neck": ["lowerneck"],
+        "Neck1": ["Neck"],
+        "Head": ["Head"],
+        "LeftShoulder": ["LeftCollar"],
+        "LeftArm": ["LeftShoulder"],
+        "LeftForeArm": ["LeftElbow"],
+        "LeftHand": ["LeftWrist"],
+        "LeftFingerBase": ["lhand"],
+        "LeftHandIndex1": ["LFingers"],
+        "LeftThumb": ["LThumb"],
+    }
+)
+_CMU_MAX["RHipJoint"] = ["RHipJoint"]
+_BANDAI = _sided(
+    {
+        "Hips": ["Hips"],
+        "Spine": ["Spine"],
+        "Spine1": ["Chest"],
+        "Neck": ["Neck"],
+        "Head": ["Head"],
+        "LeftShoulder": ["Shoulder_L"],
+        "LeftArm": ["UpperArm_L"],
+        "LeftForeArm": ["LowerArm_L"],
+        "LeftHand": ["Hand_L"],
+        "LeftUpLeg": ["UpperLeg_L"],
+        "LeftLeg": ["LowerLeg_L"],
+        "LeftFoot": ["Foot_L"],
+        "LeftToeBase": ["Toes_L"],
+    }
+)
+_LAFAN = _sided(
+    {
+        "Hips": ["Hips"],
+        "LowerBack": ["Spine"],
+        "Spine": ["Spine1"],
+        "Spine1": ["Spine2"],
+        "Neck": ["Neck"],
+        "Head": ["Head"],
+        "LeftShoulder": ["LeftShoulder"],
+        "LeftArm": ["LeftArm"],
+        "LeftForeArm": ["LeftForeArm"],
+        "LeftHand": ["LeftHand"],
+        "LeftUpLeg": ["LeftUpLeg"],
+        "LeftLeg": ["LeftLeg"],
+        "LeftFoot": ["LeftFoot"],
+        "LeftToeBase": ["LeftToe"],
+    }
+)
+_MIXAMO = {key: [f"mixamorig:{n}" for n in names] for key, names in _LAFAN.items()}
+for _side in ("Left", "Right"):
+    _MIXAMO[f"{_side}ToeBase"] = [f"mixamorig:{_side}ToeBase"]
+    _MIXAMO[f"{_side}HandIndex1"] = [f"mixamorig:{_side}HandIndex1"]
+    _MIXAMO[f"{_side}Thumb"] = [f"mixamorig:{_side}HandThumb1"]
+
+PRESETS: dict[str, dict[str, list[str]]] = {
+    "cmu-mb": _CMU_MB,
+    "cmu-max": _CMU_MAX,
+    "xia": _CMU_MB,
+    "bandai": _BANDAI,
+    "lafan": _LAFAN,
+    "mixamo": _MIXAMO,
+}
+_ALIASES = {"mixamorig:": "mixamo", "mixamorig": "mixamo"}
+
+
+def _convention_of(names: tuple[str, ...]) -> dict[str, list[str]] | None:
+    """The convention that knows most of ``names`` (None if none knows at least half of them)."""
+    best, best_count = None, 0
+    for table in PRESETS.values():
+        known = {n for names_ in table.values() for n in names_}
+        count = sum(n in known for n in names)
+        if count > best_count:
+            best, best_count = table, count
+    return best if best_count * 2 >= len(names) else None
+
+
+def preset_map(preset: str, names: tuple[str, ...]) -> dict[str, str]:
+    """The renaming of joints ``names`` into preset ``preset``'s convention (only the names that change)."""
+    target = PRESETS[_ALIASES.get(preset, preset)]
+    source = _convention_of(names)
+    if source is None:
+        return {}
+    into = {}
+    for key, theirs in source.items():
+        if key in target:
+            for name in theirs:
+                if name in names and name != target[key][0]:
+                    into[name] = target[key][0]
+    return into
+
+
+def load_joint_map(path: str | Path) -> dict[str, str]:
+    """A joint map from a JSON object ``{"theirs": "ours"}`` or a two-column CSV file (``theirs,ours``).
+
+    Raises :class:`MotionDataError` (exit 65) for a file that is not one, names that are empty or not text, or a
+    name mapped twice, and :class:`InputNotFoundError` (66) for a missing file.
+    """
+    rows = read_name_table(path, "joint map", '{"theirs": "ours"}')
+    if rows and rows[0][0] is not None and [str(c).lower() for c in rows[0][1:]] == ["theirs", "ours"]:
+        rows = rows[1:]  # a CSV header
+    mapping: dict[str, str] = {}
+    targets: dict[str, str] = {}
+    for line, theirs, ours in rows:
+        if not isinstance(theirs, str) or not isinstance(ours, str) or not theirs or not ours:
+            raise MotionDataError(f"{path}:{line}: joint names must be non-empty text, got {theirs!r}: {ours!r}")
+        if theirs in mapping:
+            raise MotionDataError(f"{path}:{line}: joint {theirs!r} is mapped twice")
+        if ours in targets:
+            raise MotionDataError(f"{path}:{line}: {theirs!r} and {targets[ours]!r} are both mapped to {ours!r}")
+        mapping[theirs], targets[ours] = ours, theirs
+    return mapping
+
+
+def parse_joint_map(value: str | Path | Mapping[str, str] | None) -> Mapping[str, str] | str | None:
+    """A joint map as given by a user: a preset's name or ``"auto"`` (returned as the name), else a map file,
+    loaded (:func:`load_joint_map`). Raises :class:`ArgumentError` for a name that is neither a preset nor a file
+    (exit 2) and :class:`InputNotFoundError` for a missing ``.json``/``.csv`` file (66)."""
+    if value is None or isinstance(value, Mapping):
+        return value
+    key = str(value)
+    if key == "auto" or _ALIASES.get(key, key) in PRESETS:
+        return _ALIASES.get(key, key)
+    if Path(key).exists() or Path(key).suffix.lower() in (".json", ".csv", ".txt"):
+        return load_joint_map(key)
+    raise ArgumentError(f"unknown joint map {key!r}: give a JSON or CSV file, 'auto', or one of {', '.join(PRESETS)}")
+
+
+def _trees_match(first: Skeleton, second: Skeleton, mapping: Mapping[str, str]) -> bool:
+    try:
+        match_joints(first, second, tuple(mapping.get(n, n) for n in second.joint_names))
+    except SkeletonMismatchError:
+        return False
+    return True
+
+
+def _auto(first: Skeleton, second: Skeleton, common_joints: bool) -> tuple[dict[str, str], str]:
+    """The one preset that makes the trees match (presets giving the same names count once); with
+    ``common_joints``, where none does, the one that leaves the most joint names in common. Raises
+    :class:`SkeletonMismatchError` saying which presets were tried when there is not exactly one."""
+    renamings: dict[tuple[tuple[str, str], ...], list[str]] = {}  # distinct renamings -> presets
+    for preset in PRESETS:
+        mapping = preset_map(preset, second.joint_names)
+        renamings.setdefault(tuple(sorted(mapping.items())), []).append(preset)
+    matching = [key for key in renamings if _trees_match(first, second, dict(key))]
+    if not matching and common_joints:
+        shared = {
+            key: len(set(first.joint_names) & {dict(key).get(n, n) for n in second.joint_names}) for key in renamings
+        }
+        matching = [key for key, count in shared.items() if count == max(shared.values())]
+    if len(matching) != 1:
+        found = "; ".join("/".join(renamings[key]) for key in matching) or "none"
+        raise SkeletonMismatchError(
+            f"--map auto: {'no preset' if not matching else 'more than one preset'} makes the trees match "
+            f"(tried {', '.join(PRESETS)}; matching: {found})"
+        )
+    return dict(matching[0]), renamings[matching[0]][0]
+
+
+def resolve_joint_map(
+    joint_map: Mapping[str, str] | str | Path | None, first: Skeleton, second: Skeleton, *, common_joints: bool = False
+) -> tuple[dict[str, str], str | None]:
+    """The renaming (theirs to ours) that ``joint_map`` asks for between two skeletons, and the preset's name.
+
+    ``joint_map`` is None, a dict, a preset name, ``"auto"`` or a map file's path. A dict or file naming a joint the
+    second skeleton lacks raises :class:`MotionDataError`; an unknown preset (that is no file either) raises
+    :class:`ArgumentError`; for ``auto`` see :func:`_auto`.
+    """
+    if joint_map is None:
+        return {}, None
+    if isinstance(joint_map, Mapping):
+        mapping = dict(joint_map)
+        missing = [name for name in mapping if name not in second.joint_names]
+        if missing:
+            raise MotionDataError(f"the joint map names joints the second skeleton does not have: {', '.join(missing)}")
+        return mapping, None
+    parsed = parse_joint_map(joint_map)
+    if not isinstance(parsed, str):
+        return resolve_joint_map(parsed, first, second)[0], None
+    if parsed == "auto":
+        return _auto(first, second, common_joints)
+    return preset_map(parsed, second.joint_names), parsed

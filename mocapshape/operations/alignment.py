@@ -1,0 +1,180 @@
+"""Time alignment: retime one motion onto another's frames by the optimal elastic warp.
+
+Public names: Alignment, align.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..elastic import Warp
+from ..errors import MotionDataError
+from ..feet.contacts import detect_contacts
+from ..feet.footplant import Footplants, enforce_footplants
+from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..io.bvh import as_motion
+from ..io.output import REPORT_VERSION
+from ..model.configuration import Configuration
+from ..model.correspondence import Matching, in_layout
+from ..model.metric import Metric
+from ..model.motion import Motion
+from .comparison import JointMap, compare_prepared, prepare_pair
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """``moving`` retimed onto ``reference`` (:func:`align`).
+
+    Attributes
+    ----------
+    motion : Motion
+        The moving motion on the reference's frames and frame time: its own raw channels resampled at the warp
+        (rotations on the geodesic between frames), whatever the geometry the warp was found in, written in the
+        reference's layout (:func:`~mocapshape.model.correspondence.in_layout`; unchanged when both share a skeleton),
+        or in its own with ``common_joints``. It is not turned by the heading angle.
+    frames_of_moving : ndarray, shape (reference frames,)
+        For each reference frame, the fractional frame of the moving motion shown there.
+    warp : Warp
+        The warp phi on [0, 1] (reference parameter to moving parameter).
+    before, after : float
+        The distance without warping (d_P) and with the warp (d_S, moving warped onto reference).
+    reference, moving : Motion
+        The inputs.
+    configuration : Configuration
+    angle : float
+        With a free heading, the rotation (radians, about the up axis) that turns the moving motion onto the
+        reference.
+    fallback : bool
+        The identity warp was cheaper than every grid path.
+    matching : Matching
+        How the moving motion's joints were matched to the reference's.
+    landmarks : tuple of Landmark
+        The frame pairs (reference, moving) the warp passes through.
+    residuals : tuple of float
+        Per landmark, the moving frame the warp shows at its reference frame minus its moving frame.
+    footplants : Footplants or None
+        What footplant enforcement did, when asked.
+    """
+
+    motion: Motion
+    frames_of_moving: np.ndarray
+    warp: Warp
+    before: float
+    after: float
+    reference: Motion
+    moving: Motion
+    configuration: Configuration
+    angle: float = 0.0
+    fallback: bool = False
+    matching: Matching = field(default_factory=Matching)
+    landmarks: tuple[Landmark, ...] = ()
+    residuals: tuple[float, ...] = ()
+    footplants: Footplants | None = None
+
+    def report(self) -> dict[str, Any]:
+        """JSON-ready description: the warp per reference frame and the distances before and after."""
+        return {
+            "version": REPORT_VERSION,
+            "reference": self.reference.source,
+            "moving": self.moving.source,
+            "reference_frames": self.reference.frame_count,
+            "moving_frames": self.moving.frame_count,
+            "frames_of_moving": self.frames_of_moving.tolist(),
+            "distance_before": self.before,
+            "distance_after": self.after,
+            "heading_angle_degrees": float(np.degrees(self.angle)),
+            "fallback": self.fallback,
+            "joints": self.matching.report(),
+            "settings": self.configuration.describe(),
+            "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
+            "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
+            "footplants": self.footplants.report() if self.footplants is not None else None,
+        }
+
+
+def align(
+    reference: Motion | str | Path,
+    moving: Motion | str | Path,
+    metric: Metric | None = None,
+    *,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
+    landmarks: LandmarkSpec = None,
+    footplants: bool = False,
+) -> Alignment:
+    """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal elastic warp.
+
+    ``reference`` and ``moving`` are Motions or BVH paths; ``metric`` (default ``Metric()``) says how the warp
+    is found; ``joint_map`` and ``common_joints`` say how their joints correspond (see :func:`distance`).
+    ``landmarks`` ("contacts", or (reference frame, moving frame) pairs) pin the warp
+    (:mod:`mocapshape.feet.landmarks`).
+    ``footplants`` holds the moving motion's planted feet still in the retimed motion
+    (:mod:`mocapshape.feet.footplant`),
+    its plants carried through the warp. Returns an :class:`Alignment`: the retimed motion, the warp and the
+    distance before and after.
+
+    Examples
+    --------
+    >>> import mocapshape
+    >>> walk = mocapshape.read("data/fixtures/cmu_131_01_walk.bvh")[1:300]
+    >>> aligned = mocapshape.align(walk, walk[::2])
+    >>> aligned.motion.frame_count == walk.frame_count and aligned.after <= aligned.before
+    True
+    """
+    reference, moving = as_motion(reference), as_motion(moving)
+    first, second, matching = prepare_pair(reference, moving, metric, joint_map=joint_map, common_joints=common_joints)
+    configuration = first.configuration
+    frames = reference.frame_count, moving.frame_count
+    marks = resolve_landmarks(landmarks, reference, moving)
+    comparison = compare_prepared(first, second, landmarks=landmark_parameters(marks, *frames))
+    warp = comparison.forward.warp
+    frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
+    if common_joints:  # the moving motion keeps its own skeleton (the reference's has joints it lacks)
+        shown = moving
+    else:  # in the reference's layout, read through the correspondence
+        shown = in_layout(second.motion, reference)
+    aligned = shown.sample(frames_of_moving, frame_time=reference.frame_time)
+    enforced = _retimed_footplants(aligned, shown, frames_of_moving) if footplants else None
+    return Alignment(
+        enforced.motion if enforced is not None else aligned,
+        frames_of_moving,
+        warp,
+        comparison.unaligned,
+        comparison.forward.distance,
+        reference,
+        moving,
+        configuration,
+        comparison.angle,
+        comparison.forward.fallback,
+        matching,
+        tuple(marks),
+        tuple(residuals(warp, marks, *frames)),
+        enforced,
+    )
+
+
+def _retimed_footplants(aligned: Motion, moving: Motion, frames_of_moving: np.ndarray) -> Footplants | None:
+    """Footplants on ``aligned`` from ``moving``'s own plants and lifts, shown at ``frames_of_moving`` (None when
+    the skeleton has no feet)."""
+    try:
+        found = detect_contacts(moving)
+    except MotionDataError:
+        return None
+    nearest = np.clip(np.rint(frames_of_moving).astype(np.int64), 0, moving.frame_count - 1)
+    source = np.arange(moving.frame_count)
+    plants = []
+    for foot in found.feet:
+        shown = foot.planted[nearest]
+        plant = np.cumsum(np.diff(np.concatenate([[0], foot.planted.astype(np.int8)])) > 0)[nearest]
+        shown[1:] &= plant[1:] == plant[:-1]  # a warp that jumps from one plant to the next leaves a gap
+        plants.append(shown)
+    return enforce_footplants(
+        aligned,
+        plants,
+        floor=found.floor,
+        clearances=[foot.clearance for foot in found.feet],
+        lift=[np.interp(frames_of_moving, source, foot.lift) for foot in found.feet],
+        legs=found.legs,
+    )

@@ -1,0 +1,320 @@
+"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (METHOD.md section 5).
+
+With ``r(u)`` the end of the curve with SRV u started at the identity (so ``r = c(1) c(0)^-1``), the closure
+error is ``phi(u) = 1/2 |log r(u)|^2`` over the closed factors, with the inner product of the metric
+(:mod:`mocapshape.model.configuration`; by default rotations weigh 1, translations 1/L^2). Its L2 gradient is the seed's
+``|u| a + <a, u/|u|> u`` with ``a = W^-1 (dphi/dstep)``; on SO(3) ``dphi/dstep_i = J_l(step_i)^T P_i^T log R``, P_i the
+product of the later factors, which is exact for the discrete curve. Steps: ``2 phi / <grad phi, grad>`` (exact
+for a linear isotropic residual; the minimum is 0), halved until Armijo's condition holds.
+
+Footplants (``footplants=True``, the default): after closing, the input's planted feet are held still in the loop
+and its feet put back at the input's heights and pitches (:mod:`mocapshape.feet.footplant`; the flow that closes the
+rotations and the root's height lets feet float, sink and tilt). Near the seam (``SEAM_SECONDS`` at each end) the
+closed motion is no longer the input, whose two ends need not be in one gait phase, so there every correction fades
+to nothing: the seam is the closed curve's own, and the loop has no foot pop when it repeats.
+
+What is closed (``root``): every joint rotation always, and for joints with position channels:
+``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
+``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
+joints) are left open.
+
+Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ArgumentError, MotionDataError, NotConvergedError
+from ..feet.contacts import detect_contacts
+from ..feet.footplant import Footplants, enforce_footplants
+from ..feet.footskate import measure_feet
+from ..geometry import so3
+from ..geometry.manifold import Curve, ProductSpace
+from ..geometry.srv import srv_inverse, srv_transform, weighted_norm
+from ..io.bvh import as_motion
+from ..model.configuration import Configuration
+from ..model.metric import Metric
+from ..model.motion import Motion
+from .prepared import configuration_for
+
+ROOT_MODES = ("travel", "closed", "free")
+
+
+def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray:
+    """Which algebra coordinates are closed, shape (dimension,): translations by ``root``, every rotation, and only
+    where the metric's weight is > 0."""
+    masks = []
+    for family in configuration.space.families:
+        closed = np.ones((family.count, 3), bool)
+        if family.kind == "R3" and root != "closed":
+            closed[:] = False
+            if root == "travel":
+                closed[:, up] = True
+        masks.append(closed.ravel())
+    return np.concatenate(masks) & (configuration.diagonal > 0)
+
+
+def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The norms |u_i| (N,) and the curve's steps ``u_i |u_i| / N`` (N, dimension)."""
+    norms = weighted_norm(u, diagonal)
+    return norms, u * norms[:, None] / len(u)
+
+
+def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
+    """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
+    (count, 3) per family: translations in file units, rotation vectors in radians."""
+    steps = _steps(u, diagonal)[1]
+    return [
+        family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
+        for family, columns, points in zip(space.families, space.slices, start.points)
+    ]
+
+
+def closure_error_and_gradient(
+    u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray, closed: np.ndarray
+) -> tuple[float, np.ndarray]:
+    """phi(u) and its Euclidean gradient d phi / d u, shape (N, dimension), closing the coordinates ``closed``.
+
+    Each family gives phi and ``d phi / d steps`` (:meth:`~mocapshape.geometry.manifold.Rotations.closure`); the chain
+    rule
+    through ``step_i = u_i |u_i| / N`` gives ``d phi / d u_i = (|u_i| g_i + W u_i <u_i, g_i> / |u_i|) / N``.
+    """
+    n = len(u)
+    norms, steps = _steps(u, diagonal)
+    twice_phi, step_gradient = 0.0, np.empty_like(u)
+    for family, columns, points in zip(space.families, space.slices, start.points):
+        shape = (n, family.count, 3)
+        _, part, gradient = family.closure(
+            steps[:, columns].reshape(shape),
+            points[0],
+            diagonal[columns].reshape(shape[1:]),
+            closed[columns].reshape(shape[1:]),
+        )
+        twice_phi += part
+        step_gradient[:, columns] = gradient.reshape(n, -1)
+    safe = np.where(norms > 0, norms, 1.0)
+    along = np.einsum("nk,nk->n", u, step_gradient)
+    gradient = (norms[:, None] * step_gradient + (diagonal * u) * (along / safe)[:, None]) / n
+    return 0.5 * twice_phi, gradient
+
+
+def _closed_rotations(rotations: np.ndarray) -> np.ndarray:
+    """Rotations (frames, joints, 3, 3) ramped to end where they start: ``R_f exp(t_f log(R_last^T R_0))``,
+    t_f = f / (frames - 1); the twist references of a loop on bone directions."""
+    correction = so3.log(np.swapaxes(rotations[-1], -1, -2) @ rotations[0])
+    ramp = np.linspace(0.0, 1.0, len(rotations))[:, None, None]
+    return rotations @ so3.exp(ramp * correction)
+
+
+SEAM_SECONDS = 0.35  # near the seam, a loop's feet pass from the input's targets to none
+
+
+def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
+    """Footplants on ``loop`` from ``source``'s plants, foot heights and pitches, applied fully inside the clip and
+    not at all at its two ends (see the module docstring); None when the skeleton has no feet."""
+    try:
+        found = detect_contacts(source)
+    except MotionDataError:
+        return None
+    frames = loop.frame_count
+    index = np.arange(frames)
+    x = np.clip(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS, 0.0, 1.0)
+    return enforce_footplants(
+        loop,
+        [foot.planted[:frames] for foot in found.feet],
+        floor=found.floor,
+        clearances=[foot.clearance for foot in found.feet],
+        lift=[foot.lift[:frames] for foot in found.feet],
+        pitch=[foot.pitch[:frames] for foot in found.feet],
+        target_weight=x * x * (3 - 2 * x),
+        legs=found.legs,
+        free_ends=True,
+    )
+
+
+@dataclass(frozen=True)
+class Closure:
+    """The closed motion and how the flow went (:func:`close`).
+
+    Attributes
+    ----------
+    motion : Motion
+    iterations : int
+    converged : bool
+    errors_before, errors_after : dict of str to float
+        End-to-start gap per factor: radians for rotations, file units for ``"<joint> position"`` (closed axes).
+    relative_change : float
+        ``||u - q0|| / ||q0||``: how far the SRV moved.
+    phi_history : list of float
+        The closure error phi after each iteration (the first is the input's).
+    footplants : Footplants or None
+        What footplant enforcement did (None when off, or when the skeleton has no feet).
+    source : Motion or None
+        The input motion (for the report's foot measurements).
+    """
+
+    motion: Motion
+    iterations: int
+    converged: bool
+    errors_before: dict[str, float]
+    errors_after: dict[str, float]
+    relative_change: float
+    phi_history: list[float]
+    footplants: Footplants | None = None
+    source: Motion | None = None
+
+    def report(self) -> dict[str, Any]:
+        """JSON-ready summary of the closing."""
+        return {
+            "iterations": self.iterations,
+            "converged": self.converged,
+            "relative_change": self.relative_change,
+            "max_rotation_error_before": max(v for k, v in self.errors_before.items() if "position" not in k),
+            "max_rotation_error_after": max(v for k, v in self.errors_after.items() if "position" not in k),
+            "closure_error_before": self.errors_before,
+            "closure_error_after": self.errors_after,
+            "phi_history": self.phi_history,
+            "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
+            "footplants": self.footplants.report() if self.footplants is not None else None,
+            "feet": self.feet(),
+        }
+
+    def feet(self) -> dict[str, Any] | None:
+        """Foot-skate, penetration and contact time of the input and of the loop (against the input's floor);
+        None without an input or without feet."""
+        if self.source is None:
+            return None
+        try:
+            before = measure_feet(self.source)
+            return {"input": before.to_dict(), "output": measure_feet(self.motion, before.floor).to_dict()}
+        except MotionDataError:
+            return None
+
+
+def close(
+    motion: Motion | str | Path,
+    metric: Metric | None = None,
+    *,
+    root: str = "travel",
+    up: int | None = None,
+    tolerance: float = 1e-7,
+    max_iterations: int = 2000,
+    keep_last: bool = False,
+    footplants: bool = True,
+) -> Closure:
+    """Close ``motion`` into a loop by gradient flow on its SRV.
+
+    Parameters
+    ----------
+    motion : Motion or path
+    metric : Metric, optional
+        The geometry closed and the inner product of the flow (joint weights, translation weight; excluded joints
+        stay open); default joint rotations (``Metric(geometry="rotations")``).
+    root : {"travel", "closed", "free"}
+        What is closed of joints with position channels (see the module docstring).
+    up : int, optional
+        Up axis (0 X, 1 Y, 2 Z) for "travel"; default ``motion.up_axis()``.
+    tolerance : float
+        Stop when every closed joint's rotation gap is at most this (radians) and every closed translation gap at
+        most ``tolerance`` body heights.
+    max_iterations : int
+    keep_last : bool
+        Keep the last frame (equal to the first on closed factors); by default it is dropped, so that playing the
+        frames in a loop repeats no pose.
+    footplants : bool
+        Hold the input's planted feet still in the loop (see the module docstring); False leaves the closed curve
+        as the flow made it.
+
+    Returns
+    -------
+    Closure
+
+    Raises
+    ------
+    NotConvergedError
+        When the tolerance is not reached in ``max_iterations``; its ``result`` is the Closure reached.
+
+    Examples
+    --------
+    >>> import mocapshape
+    >>> walk = mocapshape.read("data/fixtures/cmu_12_01_walk.bvh")[1:]
+    >>> loop = mocapshape.close(walk)
+    >>> loop.converged and loop.motion.frame_count == walk.frame_count - 1
+    True
+    """
+    motion = as_motion(motion)
+    if root not in ROOT_MODES:
+        raise ArgumentError(f"root must be one of {', '.join(ROOT_MODES)}, got {root!r}")
+    if up is not None and up not in (0, 1, 2):
+        raise ArgumentError(f"up must be 0, 1 or 2 (X, Y, Z), got {up!r}")
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ArgumentError(f"tolerance must be a positive number of radians, got {tolerance!r}")
+    if motion.frame_count < 3:
+        raise MotionDataError(f"{motion.source}: closing a loop needs at least 3 frames, has {motion.frame_count}")
+    configuration = configuration_for(motion, metric or Metric(geometry="rotations"))
+    curve = configuration.curve(motion)
+    space, diagonal = configuration.space, configuration.diagonal
+    with np.errstate(all="ignore"):
+        q0 = srv_transform(curve, space, diagonal)
+    if not np.all(np.isfinite(q0)):
+        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
+    start = curve.frames(slice(0, 1))
+    closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
+    closed_factors = closed.reshape(-1, 3).any(axis=1)
+    # rotations and directions in radians, translations in body heights
+    scale = np.ones(space.factor_count)
+    metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
+
+    def gaps(u):
+        """Each factor's gap (factors,): the norm of its closed coordinates' gap."""
+        vectors = np.concatenate([gap.reshape(-1) for gap in closure_errors(u, start, space, diagonal)])
+        translation = np.concatenate([np.full(3 * f.count, f.kind == "R3") for f in space.families])
+        vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
+        return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
+
+    def done(u):
+        return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
+
+    u = q0.copy()
+    phi, euclidean = closure_error_and_gradient(u, start, space, diagonal, closed)
+    history, iterations = [float(phi)], 0
+    while not done(u) and iterations < max_iterations:
+        direction = len(u) * metric_inverse * euclidean  # the L2 gradient
+        slope = float(np.sum(euclidean * direction))
+        if slope <= 0:
+            break
+        step = 2 * phi / slope  # closes a linear, isotropic residual in one step
+        while True:
+            trial = u - step * direction
+            trial_phi, trial_euclidean = closure_error_and_gradient(trial, start, space, diagonal, closed)
+            if trial_phi <= phi - 1e-4 * step * slope or step < 1e-12:
+                break
+            step *= 0.5
+        u, phi, euclidean = trial, trial_phi, trial_euclidean
+        history.append(float(phi))
+        iterations += 1
+    curve = srv_inverse(u, start, space, diagonal)
+    twists = _closed_rotations(motion.rotations())
+    if not keep_last:
+        curve, twists = curve.frames(slice(0, -1)), twists[:-1]
+    closed_motion = configuration.to_motion(
+        curve, motion, reference_frames=np.arange(curve.frame_count), reference_rotations=twists
+    )
+    enforced = _loop_footplants(closed_motion, motion) if footplants else None
+    if enforced is not None:
+        closed_motion = enforced.motion
+
+    def named(u):
+        return {name: float(v) for name, v in zip(space.names, gaps(u))}
+
+    moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
+    change = float(moved / max(float(size), 1e-300))
+    result = Closure(closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion)
+    if not result.converged:
+        raise NotConvergedError(
+            f"{motion.source}: closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations", result
+        )
+    return result

@@ -1,0 +1,3 @@
+"""Pictures: skeleton renders, GIFs and contact sheets (:mod:`.render`) and plots (:mod:`.plots`). The only package
+that imports matplotlib and Pillow.
+"""
