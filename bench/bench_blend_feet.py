@@ -8,7 +8,9 @@ contact; sliding: in contact and faster than 0.1 body heights/s; outputs against
 sliding % of contact frames, mean in-contact speed (body heights/s), penetration max and p95 (% of body height),
 contact time (%), and the checks of the footplant issue: sliding <= the larger input's, penetration <= 0.5 %,
 contact time within 20 % of the inputs' mean (and of their mean weighted by the blend fraction), bone lengths kept
-to 1e-9, weight 0 the first motion exactly.
+to 1e-9, weight 0 the first motion exactly; and the do-no-harm checks against the same blend with
+``footplants=False``: sliding, penetration and contact time no worse (a contact time within the inputs' range, 1 %
+of frames either side, is no harm; else no farther from their weighted one), knees no farther outside their range.
 """
 
 import argparse
@@ -22,6 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from mocapshape import Metric  # noqa: E402
+from mocapshape.feet.contacts import find_legs  # noqa: E402
+from mocapshape.feet.footplant import input_bounds, knee_flexion  # noqa: E402
 from mocapshape.feet.footskate import measure_feet  # noqa: E402
 from mocapshape.io.bvh import read_bvh  # noqa: E402
 from mocapshape.model.configuration import body_root  # noqa: E402
@@ -50,8 +54,10 @@ def bone_lengths(motion) -> np.ndarray:
     return np.linalg.norm(positions[:, links] - positions[:, parents[links]], axis=-1)
 
 
-def checks(feet, inputs, fraction, lengths_kept):
-    """The issue's checks for one blend: (sliding, penetration, contact, bones) passes."""
+def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside):
+    """The issue's checks for one blend: (sliding, penetration, contact, bones) passes; and do no harm: sliding,
+    penetration and contact time (its distance to the inputs' weighted mean) no worse than the same blend with
+    ``footplants=False`` (``unplanted``), knees within the inputs' flexion range plus the margin."""
     a, b = inputs
     mean = (a.contact_time + b.contact_time) / 2
     weighted = (1 - fraction) * a.contact_time + fraction * b.contact_time
@@ -59,9 +65,30 @@ def checks(feet, inputs, fraction, lengths_kept):
         "sliding": feet.sliding <= max(a.sliding, b.sliding),
         "penetration": feet.penetration_max <= 0.005,
         "contact vs mean": abs(feet.contact_time - mean) <= 0.2 * mean,
-        "contact vs weighted": abs(feet.contact_time - weighted) <= 0.2 * weighted,
         "bones": lengths_kept,
+        "no harm: sliding": feet.sliding <= unplanted.sliding + 1e-12,
+        "no harm: penetration": feet.penetration_max <= unplanted.penetration_max + 1e-12
+        and feet.penetration_p95 <= unplanted.penetration_p95 + 1e-12,
+        "no harm: contact": min(a.contact_time, b.contact_time) - 0.01
+        <= feet.contact_time
+        <= max(a.contact_time, b.contact_time) + 0.01
+        or abs(feet.contact_time - weighted) <= abs(unplanted.contact_time - weighted) + 0.01,
+        "no harm: knees": knees_inside,
+        "contact vs weighted": abs(feet.contact_time - weighted) <= 0.2 * weighted,
     }
+
+
+def knees_inside(held, unplanted, a, b) -> bool:
+    """Whether footplants kept every knee within its inputs' flexion range plus FLEXION_MARGIN_DEGREES, or no
+    farther outside it than the same blend without footplants (``unplanted``) already was."""
+    legs = find_legs(a)
+    lo, hi = np.array(input_bounds((a, b), legs, (0.0, 0.0)).flexion).T
+
+    def outside(motion) -> np.ndarray:
+        flexion = knee_flexion(motion, legs)
+        return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
+
+    return bool(np.all(outside(held) <= outside(unplanted) + 1e-9))
 
 
 def main() -> None:
@@ -73,7 +100,7 @@ def main() -> None:
         print(f"skipped: {SHARED} is not there (this benchmark reads the real-capture corpus)")
         return
     metric = Metric(geometry=arguments.geometry)
-    rows, failures = [], []
+    rows, failures, released = [], [], 0
     started = time.perf_counter()
     for kind, first, second, skip in PAIRS:
         a, b = read_bvh(SHARED / first)[skip:], read_bvh(SHARED / second)
@@ -84,9 +111,12 @@ def main() -> None:
         for w in WEIGHTS:
             plain = blend_with_plan(before, w, footplants=False)
             held = blend_with_plan(after, w)
+            unplanted = blend_with_plan(after, w, footplants=False)
             measured = [measure_feet(r.motion, r.floor) for r in (plain, held)]
             kept = float(np.abs(bone_lengths(held.motion) - reference).max()) <= 1e-9
-            passed = checks(measured[1], inputs, w, kept)
+            knees = knees_inside(held.motion, unplanted.motion, a, after.second.motion)
+            passed = checks(measured[1], inputs, w, kept, measure_feet(unplanted.motion, unplanted.floor), knees)
+            released += len(held.footplants.released) if held.footplants else 0
             failures += [(kind, Path(first).stem, Path(second).stem, w, name) for name, ok in passed.items() if not ok]
             rows.append((kind, Path(first).stem, Path(second).stem, w, inputs, measured, passed, held, after))
     elapsed = time.perf_counter() - started
@@ -152,6 +182,7 @@ def main() -> None:
         f"{100 * before[:, 1].max():.2f} %, after {100 * after[:, 1].max():.2f} % of body height"
     )
     print(f"\ngeometry {arguments.geometry}: {len(rows)} blends in {elapsed:.1f} s")
+    print(f"plants released because correcting them would harm: {released}")
     print(f"failed checks (the weighted-mean one is for information): {failures or 'none'}")
 
 

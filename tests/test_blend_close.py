@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape import Metric, distance, so3
+from mocapshape import Metric, distance
+from mocapshape.geometry import so3
 from mocapshape.geometry.srv import srv_transform
 from mocapshape.io.bvh import read_bvh
 from mocapshape.operations.blending import blend_series

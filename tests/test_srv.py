@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from mocapshape import Metric, so3
+from mocapshape import Metric
 from mocapshape.elastic import elastic_distance, parametrized_distance
+from mocapshape.geometry import so3
 from mocapshape.geometry.manifold import Curve, Euclidean, ProductSpace, Rotations, cumulative_product
 from mocapshape.geometry.srv import srv_inverse, srv_transform
 from mocapshape.io.bvh import read_bvh

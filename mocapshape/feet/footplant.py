@@ -9,8 +9,9 @@ so that the ankle lands where the corrected foot is:
   centred, so the foot stays where the motion puts it on average over the plant;
 - *vertically*, at every frame, the pivot is put at a given height above its ground level (``lift``; blends pass
   their inputs' interpolated lift, so a foot that floats or sinks comes back to where its inputs had it, and heel
-  strike, toe-off and the swing keep their inputs' heights), with ``ground_plants`` on its ground level over a
-  plant (the two fade into each other over the ramps); without ``lift`` heights are left alone;
+  strike, toe-off and the swing keep their inputs' heights), with ``plant_lift`` over a plant (blends pass the
+  lower of their inputs' lifts; the two fade into each other over the ramps); without ``lift`` heights are left
+  alone;
 - *pitch*: with ``pitch``, over the plants (and their ramps) the foot is first turned (about a horizontal axis,
   its heading kept) so that it slopes from ankle to toe as given (blends pass their inputs' interpolated pitch: a
   blend of joint rotations can tilt a planted foot by tens of degrees, as its integrated rotations drift); a
@@ -32,7 +33,9 @@ rotations of hip, knee and ankle and the carrier's position channels change: off
 untouched, and frames without a correction keep their channel values bit for bit. Vectorized over frames; the loops
 run over the two legs and the joints of the FK.
 
-Public names: enforce_footplants, Footplants, two_bone_ik, IKResult, RAMP_SECONDS, REACH.
+Public names: enforce_footplants, Footplants, Bounds, input_bounds, FootTarget, carried_target, sampled_points,
+knee_flexion, two_bone_ik, IKResult,
+RAMP_SECONDS, REACH, NEGLIGIBLE, FLEXION_MARGIN_DEGREES.
 """
 
 from collections.abc import Sequence
@@ -46,10 +49,17 @@ from ..geometry import so3
 from ..geometry.manifold import Directions
 from ..model.configuration import body_root
 from ..model.motion import Motion
-from .contacts import Leg, find_legs, intervals_of
+from .contacts import FootContacts, Leg, find_legs, intervals_of
+from .footskate import foot_frames
 
 RAMP_SECONDS = 0.2  # fade-out of a correction after a plant, and fade-in before one
 REACH = 0.999  # of thigh + shin: the farthest a target may be from the hip before the body is lowered
+NEGLIGIBLE = 1e-9  # a correction smaller than this (body heights, or radians of foot turn) is not applied
+FLEXION_MARGIN_DEGREES = 10.0  # a corrected knee may bend this much beyond the range its inputs show
+CONTACT_TIME_TOLERANCE = 0.01  # contact time (share of a leg's frames) within which two motions count as the same:
+# the contact band's edge (2.5 % of body height) flickers by about this much between blends of the same inputs
+MAX_RELEASE_PASSES = 6  # passes of releasing the parts of harmful plants (hold, targets, all) before the legs
+RELEASED_PARTS = ("hold", "targets", "all")  # what a release takes away, each with those before it
 HINT_BELOW_DEGREES = 5.0  # knees bent less than this take the clip's own knee axis as their hinge
 _EPS = 1e-12
 
@@ -226,6 +236,9 @@ class Footplants:
         Frames in which the body was lowered.
     unreachable_frames : int
         Foot-frames whose target stayed out of reach after lowering.
+    released : tuple of dict
+        The plants left uncorrected because correcting them would harm (leg side, first frame, end frame
+        exclusive, in the motion's frames, and the reason).
     """
 
     motion: Motion
@@ -234,6 +247,7 @@ class Footplants:
     max_root_drop: float
     lowered_frames: int
     unreachable_frames: int
+    released: tuple[dict[str, Any], ...] = ()
 
     def report(self) -> dict[str, Any]:
         """JSON-ready summary (lengths in body heights)."""
@@ -243,7 +257,234 @@ class Footplants:
             "max_root_drop_body_heights": self.max_root_drop,
             "lowered_frames": self.lowered_frames,
             "unreachable_foot_frames": self.unreachable_frames,
+            "released_plants": list(self.released),
         }
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """What the inputs of an operation show, which a footplant correction may not go beyond.
+
+    Attributes
+    ----------
+    flexion : tuple of (float, float)
+        Per leg, the least and largest knee flexion (radians, 0 for a straight leg) the inputs show, widened by
+        ``FLEXION_MARGIN_DEGREES``.
+    lowest_carrier : float
+        The lowest height (file units along the up axis) of the joint carrying the body in the inputs.
+    contact_time : float
+        The inputs' fraction of foot-frames in contact (:func:`~mocapshape.feet.footskate.measure_feet`, both
+        feet), weighted as the operation weights its inputs.
+    contact_range : (float, float)
+        The least and largest of the inputs' contact times: a contact time between them is no harm.
+    """
+
+    flexion: tuple[tuple[float, float], ...]
+    lowest_carrier: float
+    contact_time: float
+    contact_range: tuple[float, float]
+
+
+def knee_flexion(motion: Motion, legs: Sequence[Leg]) -> np.ndarray:
+    """Each leg's knee flexion (frames, legs), radians: the angle between thigh and shin, 0 when straight."""
+    joints = motion.world_transforms()[0]
+    angles = []
+    for leg in legs:
+        thigh, shin = joints[:, leg.knee] - joints[:, leg.hip], joints[:, leg.ankle] - joints[:, leg.knee]
+        angles.append(np.arctan2(np.linalg.norm(np.cross(thigh, shin), axis=-1), np.einsum("fi,fi->f", thigh, shin)))
+    return np.stack(angles, axis=1)
+
+
+def input_bounds(inputs: Sequence[Motion], legs: Sequence[Leg], floors: Sequence[float], weight: float = 0.0) -> Bounds:
+    """The :class:`Bounds` of an operation's inputs (each in the output's joint layout, so ``legs`` apply to all;
+    ``floors`` their floors). Contact times are weighted ``1 - weight``, ``weight`` for two inputs."""
+
+    margin = np.radians(FLEXION_MARGIN_DEGREES)
+    flexion = np.concatenate([knee_flexion(motion, legs) for motion in inputs])
+    carrier = body_root(inputs[0])[-1]
+    up = inputs[0].up_axis()
+    lowest = min(float(motion.world_transforms()[0][:, carrier, up].min()) for motion in inputs)
+    contact = [float(foot_frames(motion, floor, tuple(legs))[0].mean()) for motion, floor in zip(inputs, floors)]
+    shares = [1.0] if len(inputs) == 1 else [1.0 - weight, weight]
+    return Bounds(
+        tuple((float(lo) - margin, float(hi) + margin) for lo, hi in zip(flexion.min(axis=0), flexion.max(axis=0))),
+        lowest,
+        float(sum(share * c for share, c in zip(shares, contact))),
+        (min(contact), max(contact)),
+    )
+
+
+def sampled_points(motion: Motion, frames: np.ndarray) -> np.ndarray:
+    """World positions of every point (joints, then End Sites) at fractional ``frames`` (n,), shape (n, points, 3),
+    linear between frames."""
+    points = motion.world_positions()
+    position = np.clip(np.asarray(frames, dtype=float), 0.0, motion.frame_count - 1)
+    low = np.minimum(np.floor(position).astype(np.int64), motion.frame_count - 1)
+    high = np.minimum(low + 1, motion.frame_count - 1)
+    t = (position - low)[:, None, None]
+    return (1 - t) * points[low] + t * points[high]
+
+
+@dataclass(frozen=True)
+class FootTarget:
+    """What a foot's correction follows (:func:`carried_target`): per output frame, the horizontal step of each
+    of the input's foot points while the input's foot is planted (steps, shape (frames, foot points, 3), file
+    units; 0 elsewhere and at the first frame) and the lowest height of the input's foot (lowest, shape (frames,),
+    file units along the up axis)."""
+
+    steps: np.ndarray
+    lowest: np.ndarray
+
+    def mixed(self, other: "FootTarget", weight: np.ndarray) -> "FootTarget":
+        """The weighted mean ``(1 - weight) self + weight other`` (weight (frames,) in [0, 1])."""
+        return FootTarget(
+            (1 - weight)[:, None, None] * self.steps + weight[:, None, None] * other.steps,
+            (1 - weight) * self.lowest + weight * other.lowest,
+        )
+
+
+def carried_target(motion: Motion, foot: FootContacts, frames: np.ndarray, frame_time: float) -> FootTarget:
+    """An input's own foot motion carried through a time map: at the output frames shown at fractional
+    ``frames`` (n,) of ``motion``, each foot point's step at the input's own speed times the output's
+    ``frame_time`` (seconds), over the input's plants only (a swinging input is no target), 0 where the map
+    pauses the input; at the input's own timing, its frame-to-frame displacements over its plants. A foot that
+    drifts in its input's plant then drifts the same in the output (the correction follows the output's own
+    pivot point, heel or toe, through these steps)."""
+    points = motion.world_positions()[:, list(foot.leg.foot_points)]
+    up, count = motion.up_axis(), motion.frame_count
+    own = np.zeros_like(points)
+    own[1:] = np.diff(points, axis=0)  # into frame k
+    own[..., up] = 0.0
+    position = np.clip(np.asarray(frames, dtype=float), 0.0, count - 1)
+    # the input interval each output frame ends in (a frame within 1e-6 of a whole frame is that frame)
+    into = np.clip(np.ceil(position - 1e-6).astype(np.int64), 1, count - 1)
+    elapsed = np.concatenate([[0.0], np.diff(position)]) * motion.frame_time
+    rate = frame_time / motion.frame_time
+    planted = foot.planted[into] & foot.planted[into - 1]
+    steps = np.where(((elapsed > 0) & planted)[:, None, None], own[into] * rate, 0.0)
+    return FootTarget(steps, sampled_points(motion, position)[:, list(foot.leg.foot_points), up].min(axis=1))
+
+
+def _share(slides: np.ndarray, touches: np.ndarray) -> float:
+    """Sliding frames as a share of contact frames (0 without contact)."""
+    return float(slides.sum() / touches.sum()) if touches.any() else 0.0
+
+
+def _worse(corrected: np.ndarray, plain: np.ndarray) -> bool:
+    return bool(corrected > plain + 1e-12)
+
+
+def _released_where_harmful(
+    motion: Motion,
+    plants: list[np.ndarray],
+    result: Footplants,
+    bounds: Bounds,
+    settings: dict[str, Any],
+) -> Footplants:
+    """Release (see :func:`enforce_footplants`) the plants whose correction harms, pass by pass, then whole legs,
+    then everything."""
+    legs, floor = settings["legs"], settings["floor"]
+    ramp = max(round(settings["ramp"] / motion.frame_time), 1)
+    frames = motion.frame_count
+    before = foot_frames(motion, floor, legs)[:3]
+    contact0, sliding0, depth0 = before
+    lo, hi = np.array(bounds.flexion).T
+
+    def excess(flexion: np.ndarray) -> np.ndarray:
+        return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
+
+    excess0 = excess(knee_flexion(motion, legs))
+    released: list[dict[str, Any]] = []
+    # released frames per leg, by what was released: the horizontal hold, the height and pitch targets too, all
+    masks = {part: [np.zeros(frames, bool) for _ in legs] for part in RELEASED_PARTS}
+    off = masks["all"]
+
+    def again() -> Footplants:
+        def keep(part: str) -> list[np.ndarray]:
+            return [1.0 - _ramped(np.ones((frames, 1)), mask, ramp, False)[:, 0] for mask in masks[part]]
+
+        return _enforce_once(
+            motion, plants, keep=keep("all"), keep_hold=keep("hold"), keep_targets=keep("targets"), **settings
+        )
+
+    def release(k: int, start: int, stop: int, reason: str, part: str = "all") -> None:
+        for level in RELEASED_PARTS[: RELEASED_PARTS.index(part) + 1]:
+            masks[level][k][start:stop] = True
+        released.append({"leg": legs[k].side, "start": int(start), "stop": int(stop), "reason": reason, "part": part})
+
+    for _ in range(MAX_RELEASE_PASSES):  # plants that bend a knee too far
+        bent = excess(knee_flexion(result.motion, legs)) > excess0 + 1e-9
+        found = False
+        for k in range(len(legs)):
+            for start, stop in intervals_of(plants[k] & ~off[k]):
+                near = slice(max(start - ramp, 0), min(stop + ramp, frames))
+                if bent[near, k].any():  # the hold first, then the targets, then the floor too
+                    part = next(p for p in RELEASED_PARTS if not masks[p][k][start:stop].all())
+                    release(k, start, stop, "knee outside the inputs' flexion range", part)
+                    found = True
+        if not found:
+            break
+        result = again()
+    if _feet_worse(result.motion, floor, legs, slice(None), bounds, before):  # first the plants that make it so
+        contact, sliding, depth, _ = foot_frames(result.motion, floor, legs)
+        for k in range(len(legs)):
+            for start, stop in intervals_of(plants[k] & ~off[k]):
+                near = slice(max(start - ramp, 0), min(stop + ramp, frames))
+                if _share(sliding[near, k], contact[near, k]) > _share(sliding0[near, k], contact0[near, k]) + 1e-12:
+                    release(k, start, stop, "more sliding", "hold")
+                elif _worse(depth[near, k].max(), depth0[near, k].max()):
+                    release(k, start, stop, "deeper in the floor")
+        result = again()
+    if _feet_worse(result.motion, floor, legs, slice(None), bounds, before):  # then the legs that make it so
+        for k in range(len(legs)):
+            if _feet_worse(result.motion, floor, legs, [k], bounds, before):
+                for start, stop in intervals_of(plants[k] & ~off[k]):
+                    release(k, start, stop, "the leg's feet would be worse")
+        result = again()
+    if _feet_worse(result.motion, floor, legs, slice(None), bounds, before):
+        for k in range(len(legs)):
+            for start, stop in intervals_of(plants[k] & ~off[k]):
+                release(k, start, stop, "the feet would be worse")
+        result = Footplants(motion, {leg.side: 0 for leg in legs}, 0.0, 0.0, 0, 0)
+    return Footplants(
+        result.motion,
+        result.corrected_frames,
+        result.max_correction,
+        result.max_root_drop,
+        result.lowered_frames,
+        result.unreachable_frames,
+        tuple(sorted(released, key=lambda r: (r["leg"], r["start"]))),
+    )
+
+
+def _feet_worse(
+    corrected: Motion,
+    floor: float | np.ndarray,
+    legs: tuple[Leg, ...],
+    columns: slice | list[int],
+    bounds: Bounds,
+    before: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> bool:
+    """Whether the feet ``columns`` (legs) of ``corrected`` are worse than ``before`` (contact, sliding and depth
+    of the uncorrected motion, :func:`~mocapshape.feet.footskate.foot_frames`): their sliding (share of contact
+    frames), penetration (max and 95th percentile), or, for both feet, contact time (outside the inputs' range
+    and farther from their weighted one, by more than ``CONTACT_TIME_TOLERANCE``)."""
+    contact, sliding, depth, _ = (values[:, columns] for values in foot_frames(corrected, floor, legs))
+    contact0, sliding0, depth0 = (values[:, columns] for values in before)
+    tolerance = max(CONTACT_TIME_TOLERANCE, 1.0 / contact.size)
+    time = float(contact.mean())
+    least, most = bounds.contact_range
+    both = contact.shape[1] == len(legs)
+    return (
+        _share(sliding, contact) > _share(sliding0, contact0) + 1e-12
+        or _worse(depth.max(), depth0.max())
+        or _worse(np.percentile(depth, 95), np.percentile(depth0, 95))
+        or (
+            both
+            and not least - tolerance <= time <= most + tolerance
+            and abs(time - bounds.contact_time) > abs(float(contact0.mean()) - bounds.contact_time) + tolerance
+        )
+    )
 
 
 def _root_drop(
@@ -282,13 +523,28 @@ def enforce_footplants(
     lift: Sequence[np.ndarray] | None = None,
     pitch: Sequence[np.ndarray] | None = None,
     target_weight: np.ndarray | None = None,
-    ground_plants: bool = False,
+    plant_lift: Sequence[np.ndarray] | None = None,
     strength: np.ndarray | None = None,
     legs: tuple[Leg, ...] | None = None,
     ramp: float = RAMP_SECONDS,
     free_ends: bool = False,
+    targets: Sequence[FootTarget] | None = None,
+    bounds: "Bounds | None" = None,
 ) -> Footplants:
-    """Hold each leg's foot still over its plants (see the module docstring).
+    """Hold each leg's foot over its plants (see the module docstring), releasing the plants that would harm.
+
+    Parameters are those of the single pass (below) and ``bounds``: what the inputs show (:func:`input_bounds`).
+    With ``bounds``, the body is never lowered below the inputs' lowest carrier (a target then out of reach gets a
+    leg stretched towards it), and every plant whose correction bends a knee farther outside the inputs' flexion
+    range (plus ``FLEXION_MARGIN_DEGREES``) than the uncorrected motion is released (its horizontal hold first, then
+    its whole correction, ramped out) and listed in :attr:`Footplants.released`. Then, where the feet's sliding
+    (share of contact frames), penetration (max, 95th percentile) or contact time (outside the inputs' range and
+    farther from their weighted one) is worse than uncorrected, the plants around which a foot slides more or sinks
+    deeper are released, then each leg whose own sliding or penetration is worse; if the motion is still worse it is
+    returned uncorrected. So the result is never worse than ``motion`` by those measures
+    (:mod:`mocapshape.feet.footskate`).
+
+    Single pass:
 
     Parameters
     ----------
@@ -309,10 +565,11 @@ def enforce_footplants(
     target_weight : ndarray, shape (frames,), optional
         How much of the ``lift`` and ``pitch`` targets to apply per frame, in [0, 1] (default 1; a loop passes 0
         near its seam, where the input's targets no longer describe the loop).
-    ground_plants : bool
-        Put a planted pivot on its ground level whatever ``lift`` says there (fading over the ramps): a blend's
-        interpolated lift can leave a plant in the air where one input is still on the ground and the other
-        already lifting.
+    plant_lift : sequence of ndarray, shape (frames,), optional
+        Per leg, the pivot's height over a plant in place of ``lift`` (fading over the ramps), body heights: a
+        blend's interpolated lift can leave a plant in the air where one input is still on the ground and the
+        other already lifting, so blends pass the lower of their inputs' lifts (for a motion blended with itself,
+        its own).
     strength : ndarray, shape (frames,), optional
         Scale of the corrections in [0, 1] per frame (default 1).
     legs : tuple of Leg, optional
@@ -322,7 +579,60 @@ def enforce_footplants(
     free_ends : bool
         Fade the horizontal hold to 0 at the clip's first and last frames (a loop, whose plants may run across the
         seam: with periodic ``lift`` and ``pitch`` targets every other correction is periodic too).
+    targets : sequence of FootTarget, optional
+        Per leg, the inputs' own foot motion carried through the time map and the weights (:func:`carried_target`,
+        :meth:`FootTarget.mixed`). Over a plant the pivot then steps horizontally as the same point of the inputs'
+        feet does, so a
+        foot that drifts in its input drifts the same and only the slide the operation added is removed (a motion
+        blended with itself gets no correction); and no foot is raised above the floor where its inputs' foot is
+        as deep. Default: held still, and every foot above the floor.
+    bounds : Bounds, optional
+        What the inputs show (see above); default no releases.
     """
+    legs = legs or find_legs(motion)
+    settings: dict[str, Any] = {
+        "floor": floor,
+        "clearances": clearances,
+        "lift": lift,
+        "pitch": pitch,
+        "target_weight": target_weight,
+        "plant_lift": plant_lift,
+        "strength": strength,
+        "legs": legs,
+        "ramp": ramp,
+        "free_ends": free_ends,
+        "targets": targets,
+        "lowest_carrier": None if bounds is None else bounds.lowest_carrier,
+    }
+    result = _enforce_once(motion, plants, **settings)
+    if bounds is None or not any(result.corrected_frames.values()):
+        return result
+    return _released_where_harmful(motion, [np.asarray(p, bool) for p in plants], result, bounds, settings)
+
+
+def _enforce_once(
+    motion: Motion,
+    plants: Sequence[np.ndarray],
+    *,
+    floor: float | np.ndarray,
+    clearances: Sequence[np.ndarray],
+    lift: Sequence[np.ndarray] | None,
+    pitch: Sequence[np.ndarray] | None,
+    target_weight: np.ndarray | None,
+    plant_lift: Sequence[np.ndarray] | None,
+    strength: np.ndarray | None,
+    legs: tuple[Leg, ...],
+    ramp: float,
+    free_ends: bool,
+    targets: Sequence[FootTarget] | None,
+    lowest_carrier: float | None,
+    keep: Sequence[np.ndarray] | None = None,
+    keep_hold: Sequence[np.ndarray] | None = None,
+    keep_targets: Sequence[np.ndarray] | None = None,
+) -> Footplants:
+    """One pass of :func:`enforce_footplants`, each leg's corrections scaled by ``keep`` (frames,) in [0, 1]
+    (default 1; 0 over released plants, ramped), its horizontal hold also by ``keep_hold`` and its height and
+    pitch targets also by ``keep_targets``."""
     legs = legs or find_legs(motion)
     skeleton = motion.skeleton
     frames = motion.frame_count
@@ -337,16 +647,18 @@ def enforce_footplants(
     corrections, corrected = [], {}
     for k, leg in enumerate(legs):
         feet = points[:, list(leg.foot_points)]  # (frames, foot points, 3)
-        inside = np.asarray(plants[k], bool) & (strength > 0)
+        leg_strength = strength if keep is None else strength * keep[k]
+        inside = np.asarray(plants[k], bool) & (leg_strength > 0)
         planted_weight = _ramped(np.ones((frames, 1)), inside, ramp_frames, False)[:, 0]  # 1 in a plant, fading
-        near = planted_weight * strength
+        near = planted_weight * leg_strength
         turn = np.broadcast_to(np.eye(3), (frames, 3, 3))
         if pitch is not None:
             foot = points[:, leg.toe] - points[:, leg.ankle]
             heading = _unit(foot - (foot @ up)[:, None] * up)
             wanted = np.asarray(pitch[k], dtype=float)[:, None]
             aim = np.cos(wanted) * heading + np.sin(wanted) * up
-            rotvec = Directions(1).log(_unit(foot)[:, None], aim[:, None])[:, 0] * (near * weight)[:, None]
+            aimed = near * weight * (1.0 if keep_targets is None else keep_targets[k])
+            rotvec = Directions(1).log(_unit(foot)[:, None], aim[:, None])[:, 0] * aimed[:, None]
             turn = so3.exp(np.where((np.linalg.norm(heading, axis=-1) > 0)[:, None], rotvec, 0.0))
             ankle = points[:, leg.ankle][:, None]
             feet = ankle + np.einsum("fij,fpj->fpi", turn, feet - ankle)
@@ -355,6 +667,8 @@ def enforce_footplants(
         index = np.arange(frames)
         step = np.zeros((frames, 3))
         step[1:] = feet[index[1:], pivot[1:]] - feet[index[1:] - 1, pivot[1:]]  # the pivot's own displacement
+        if targets is not None:  # ... less the inputs' own step of that point
+            step[1:] -= targets[k].steps[index[1:], pivot[1:]]
         step[:, up_axis] = 0.0
         runs = intervals_of(inside)
         correction = np.zeros((frames, 3))
@@ -368,16 +682,22 @@ def enforce_footplants(
             means = sums / (runs[:, 1] - runs[:, 0])[:, None]
             correction = np.where(inside[:, None], correction - means[run_of.clip(0)], 0.0)  # ... then centred
         correction = _ramped(correction, inside, ramp_frames, free_ends)
+        if keep_hold is not None:
+            correction *= keep_hold[k][:, None]
         if lift is not None:
             wanted = np.asarray(lift[k], dtype=float)
-            if ground_plants:  # a planted pivot on the ground, whatever the targets say there
-                wanted = (1 - planted_weight) * wanted
-            correction[:, up_axis] = (wanted - above[index, pivot]) * scale * weight
-        correction *= strength[:, None]
+            if plant_lift is not None:  # a planted pivot as low as its lower input's
+                wanted = (1 - planted_weight) * wanted + planted_weight * np.asarray(plant_lift[k], dtype=float)
+            lifted = weight if keep_targets is None else weight * keep_targets[k]
+            correction[:, up_axis] = (wanted - above[index, pivot]) * scale * lifted
+        correction *= leg_strength[:, None]
         lowest = (feet[..., up_axis] + correction[:, None, up_axis]).min(axis=1)
-        correction[:, up_axis] += np.maximum(floor_line - lowest, 0.0) * strength  # no foot below the floor
-        turned = np.abs(turn - np.eye(3)).max(axis=(1, 2)) > 1e-12
-        moved = (np.linalg.norm(correction, axis=-1) > 1e-12 * scale) | turned
+        ground = floor_line
+        if targets is not None:  # no foot below the floor, unless its inputs' is as deep
+            ground = np.minimum(floor_line, targets[k].lowest)
+        correction[:, up_axis] += np.maximum(ground - lowest, 0.0) * leg_strength
+        turned = np.abs(turn - np.eye(3)).max(axis=(1, 2)) > NEGLIGIBLE
+        moved = (np.linalg.norm(correction, axis=-1) > NEGLIGIBLE * scale) | turned
         corrected[leg.side] = int(moved.sum())
         corrections.append((leg, correction, moved, turn))
     if not any(moved.any() for _, _, moved, _ in corrections):
@@ -412,6 +732,10 @@ def enforce_footplants(
         if free_ends:
             edge = np.minimum(np.arange(frames), frames - 1 - np.arange(frames))
             drop = drop * _smoothstep(edge / ramp_frames)
+    if drop is not None and lowest_carrier is not None:  # never below the lowest the inputs put the body
+        drop = np.minimum(drop, np.maximum(joints[:, carrier] @ up - lowest_carrier, 0.0))
+    if drop is not None:
+        drop = np.where(drop > NEGLIGIBLE * scale, drop, 0.0)
     if drop is not None and np.any(drop > 0):
         slot = list(skeleton.position_joints).index(carrier)
         parent = skeleton.parents[carrier]
@@ -456,6 +780,7 @@ def enforce_footplants(
     result_motion = type(motion)(skeleton, values, motion.frame_time, motion.source)
     largest = max(float(np.linalg.norm(c, axis=-1).max()) for _, c, _, _ in corrections) / scale
     lowered = drop if drop is not None else np.zeros(frames)
-    return Footplants(
+    footplants = Footplants(
         result_motion, corrected, largest, float(lowered.max()) / scale, int(np.sum(lowered > 0)), unreachable
     )
+    return footplants

@@ -16,7 +16,7 @@ enforcement rather than repeating it:
 The floor is :func:`~mocapshape.feet.contacts.floor_height` of the motion unless given: a blend or a loop is measured
 against its inputs' floors, so that a foot sunk into the floor everywhere is not taken for a lower floor.
 
-Public names: FootQuality, measure_feet, CONTACT_HEIGHT, SLIDING_SPEED.
+Public names: FootQuality, measure_feet, foot_frames, CONTACT_HEIGHT, SLIDING_SPEED.
 """
 
 from dataclasses import dataclass
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..model.motion import Motion
-from .contacts import find_legs, floor_height
+from .contacts import Leg, find_legs, floor_height
 
 CONTACT_HEIGHT = 0.025  # body heights
 SLIDING_SPEED = 0.1  # body heights per second
@@ -73,19 +73,13 @@ class FootQuality:
         }
 
 
-def measure_feet(motion: Motion, floor: float | np.ndarray | None = None) -> FootQuality:
-    """Foot-skate, penetration and contact time of ``motion`` (see the module docstring).
-
-    Parameters
-    ----------
-    motion : Motion
-    floor : float or ndarray, shape (frames,), optional
-        Floor height (file units along the up axis), constant or per frame; default the motion's own
-        :func:`~mocapshape.feet.contacts.floor_height`.
-    """
-    legs = find_legs(motion)
+def foot_frames(
+    motion: Motion, floor: float | np.ndarray, legs: tuple[Leg, ...] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per frame and leg (frames, legs): in contact, sliding, depth below the floor (body heights) and the lowest
+    point's horizontal speed (body heights per second), by the definitions of the module docstring."""
+    legs = legs or find_legs(motion)
     scale = motion.body_height()
-    level = floor_height(motion, legs) if floor is None else floor
     positions = motion.world_positions()
     up = motion.up_axis()
     horizontal = [a for a in range(3) if a != up]
@@ -99,10 +93,24 @@ def measure_feet(motion: Motion, floor: float | np.ndarray | None = None) -> Foo
         lowest_heights.append(points[frames, lowest, up])
         speeds.append(np.linalg.norm(velocity[frames, lowest], axis=-1) / (motion.frame_time * scale))
     heights, speed = np.stack(lowest_heights, axis=1), np.stack(speeds, axis=1)
-    above = (heights - np.asarray(level, dtype=float).reshape(-1, 1)) / scale
+    above = (heights - np.asarray(floor, dtype=float).reshape(-1, 1)) / scale
     contact = np.abs(above) <= CONTACT_HEIGHT
-    sliding = contact & (speed > SLIDING_SPEED)
-    depth = np.maximum(-above, 0.0)
+    return contact, contact & (speed > SLIDING_SPEED), np.maximum(-above, 0.0), speed
+
+
+def measure_feet(motion: Motion, floor: float | np.ndarray | None = None) -> FootQuality:
+    """Foot-skate, penetration and contact time of ``motion`` (see the module docstring).
+
+    Parameters
+    ----------
+    motion : Motion
+    floor : float or ndarray, shape (frames,), optional
+        Floor height (file units along the up axis), constant or per frame; default the motion's own
+        :func:`~mocapshape.feet.contacts.floor_height`.
+    """
+    legs = find_legs(motion)
+    level = floor_height(motion, legs) if floor is None else floor
+    contact, sliding, depth, speed = foot_frames(motion, level, legs)
 
     def summary(columns) -> dict[str, float]:
         touching = contact[:, columns]

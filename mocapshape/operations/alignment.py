@@ -12,7 +12,7 @@ import numpy as np
 from ..elastic import Warp
 from ..errors import MotionDataError
 from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, enforce_footplants
+from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
@@ -177,4 +177,6 @@ def _retimed_footplants(aligned: Motion, moving: Motion, frames_of_moving: np.nd
         clearances=[foot.clearance for foot in found.feet],
         lift=[np.interp(frames_of_moving, source, foot.lift) for foot in found.feet],
         legs=found.legs,
+        targets=[carried_target(moving, foot, frames_of_moving, aligned.frame_time) for foot in found.feet],
+        bounds=input_bounds((moving,), found.legs, (found.floor,)),
     )

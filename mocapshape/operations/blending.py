@@ -56,7 +56,7 @@ import numpy as np
 from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import Contacts, detect_contacts
-from ..feet.footplant import RAMP_SECONDS, Footplants, enforce_footplants
+from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_footplants, input_bounds
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry import so3
@@ -237,6 +237,16 @@ def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedM
     return replace(b, motion=moved, raw=b.configuration.curve(moved))
 
 
+def _same_motion(a: Motion, b: Motion) -> bool:
+    """Whether two motions of one layout are the same samples (a blend of a motion with itself is the motion)."""
+    return (
+        a.frame_time == b.frame_time
+        and a.channel_values.shape == b.channel_values.shape
+        and np.array_equal(a.channel_values, b.channel_values)
+        and np.array_equal(a.skeleton.offsets, b.skeleton.offsets)
+    )
+
+
 def _contacts_or_none(motion: Motion) -> Contacts | None:
     try:
         return detect_contacts(motion)
@@ -270,7 +280,7 @@ def plan_blend(
     frames = first.frame_count, second.frame_count
     comparison = compare_prepared(a, b, landmarks=landmark_parameters(marks, *frames))
     warp = comparison.forward.warp
-    if configuration.metric.heading == "free":
+    if configuration.metric.heading == "free" and not _same_motion(first, second):
         b = _registered(a, b, comparison.angle)
     theta, phi = path_nodes(warp, first.frame_count, second.frame_count)
     lengths = np.diff(theta) + np.diff(phi)
@@ -436,14 +446,24 @@ def blend_with_plan(
     _check_timing(frames, frame_time)
     first = plan.first.motion
     floors = [c.floor if c is not None else 0.0 for c in plan.contacts]
-    if (
-        isinstance(fraction, float)
-        and fraction == 0.0
+    second = plan.second.motion
+    same = _same_motion(first, second)
+    if (  # the first motion itself, its channel values unchanged (so is any blend of a motion with itself)
+        (same or (isinstance(fraction, float) and fraction == 0.0))
         and frames in (None, first.frame_count)
         and frame_time in (None, first.frame_time)
     ):
-        count = first.frame_count  # the first motion itself, its channel values unchanged
+        count = first.frame_count
         return BlendResult(first, fraction, None, np.full(count, floors[0]), np.zeros(count))
+    if (  # the second motion itself (turned to the first's heading), where it plays at the first's frame rate
+        isinstance(fraction, float)
+        and fraction == 1.0
+        and second.frame_time == first.frame_time
+        and frames in (None, second.frame_count)
+        and frame_time in (None, first.frame_time)
+    ):
+        count = second.frame_count
+        return BlendResult(second, fraction, None, np.full(count, floors[1]), np.ones(count))
     configuration = plan.first.configuration
     durations = first.duration, plan.second.motion.duration
     step = first.frame_time if frame_time is None else frame_time
@@ -530,7 +550,7 @@ def _blend_footplants(
     motion_a, motion_b = plan.first.motion, plan.second.motion
     frames_a, frames_b = motion_a.frame_count, motion_b.frame_count
     node_index = np.arange(len(plan.theta), dtype=float)
-    plants, lifts, pitches, clearances = [], [], [], []
+    plants, lifts, plant_lifts, pitches, clearances = [], [], [], [], []
     weight = float(np.mean(fraction))
     partners = [next((f for f in contacts_b.feet if f.leg.ankle == foot.leg.ankle), None) for foot in contacts_a.feet]
     if any(partner is None for partner in partners):  # the legs found differ (extreme poses): nothing to pair
@@ -554,6 +574,7 @@ def _blend_footplants(
         lift_a = np.interp(theta, np.arange(frames_a), foot_a.lift)
         lift_b = np.interp(phi, np.arange(frames_b), foot_b.lift)
         lifts.append((1 - fraction) * lift_a + fraction * lift_b)
+        plant_lifts.append(np.minimum(lift_a, lift_b))
         pitch_a = np.interp(theta, np.arange(frames_a), foot_a.pitch)
         pitch_b = np.interp(phi, np.arange(frames_b), foot_b.pitch)
         pitches.append((1 - fraction) * pitch_a + fraction * pitch_b)
@@ -573,16 +594,27 @@ def _blend_footplants(
         strength = np.where(blending, x * x * (3 - 2 * x), 0.0)
     else:
         strength = np.ones(len(blending))
+    # the target follows both inputs' own feet through the warp and the weights, so only added slide is removed
+    targets = [
+        carried_target(motion_a, foot_a, theta, motion.frame_time).mixed(
+            carried_target(motion_b, foot_b, phi, motion.frame_time), fraction
+        )
+        for foot_a, foot_b in zip(contacts_a.feet, partners)
+        if foot_b is not None
+    ]
+    legs = contacts_a.legs
     return enforce_footplants(
         motion,
         plants,
         floor=floor,
         clearances=clearances,
         lift=lifts,
+        plant_lift=plant_lifts,
         pitch=pitches,
-        ground_plants=True,
         strength=strength,
-        legs=contacts_a.legs,
+        legs=legs,
+        targets=targets,
+        bounds=input_bounds((motion_a, motion_b), legs, (contacts_a.floor, contacts_b.floor), weight),
     )
 
 

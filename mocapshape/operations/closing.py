@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
 from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, enforce_footplants
+from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
 from ..feet.footskate import measure_feet
 from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
@@ -122,6 +122,7 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
     frames = loop.frame_count
     index = np.arange(frames)
     x = np.clip(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS, 0.0, 1.0)
+    own = np.arange(frames, dtype=float)  # the loop's frames are the input's, frame for frame
     return enforce_footplants(
         loop,
         [foot.planted[:frames] for foot in found.feet],
@@ -132,6 +133,8 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         target_weight=x * x * (3 - 2 * x),
         legs=found.legs,
         free_ends=True,
+        targets=[carried_target(source, foot, own, loop.frame_time) for foot in found.feet],
+        bounds=input_bounds((source,), found.legs, (found.floor,)),
     )
 
 
