@@ -17,7 +17,7 @@ def full_table(q0, q1, weights, max_step):
     """The DP's cost table over the whole grid of node SRVs q0 (N0 + 1, d), q1 (N1 + 1, d)."""
     n0, n1 = len(q0) - 1, len(q1) - 1
     lower, upper = np.zeros(n0 + 1, int), np.full(n0 + 1, n1)
-    cost, choice, steps = elastic._dp_cost_table(q0, q1, weights, max_step, lower, upper)
+    cost, choice, steps = elastic.table._dp_cost_table(q0, q1, weights, max_step, lower, upper)
     return cost, choice, lower, steps
 
 
@@ -35,7 +35,7 @@ def test_slope_set_is_the_coprime_steps():
 def test_stencil_weights_integrate_products_of_hat_functions():
     """sum of a stencil's weights is int_0^1 1 d tau = 1, and it reproduces a product of two linear functions."""
     for a, b in elastic.slopes(5):
-        dk, dl, weight = elastic._stencil(a, b)
+        dk, dl, weight = elastic.table._stencil(a, b)
         assert weight.sum() == pytest.approx(1.0, abs=1e-12)
         f, g = np.arange(a + 1) * 0.3 + 1, np.arange(b + 1) * -0.2 + 2  # node values of two linear functions
         alpha, beta = 0.3 * a, -0.2 * b  # f = 1 + alpha tau, g = 2 + beta tau on [0, 1]
@@ -47,7 +47,7 @@ def test_dp_table_value_equals_exact_cost_of_its_warp():
     rng = np.random.default_rng(1)
     q0, q1, weights = rng.normal(size=(41, 6)), rng.normal(size=(56, 6)), rng.uniform(0.5, 2, 6)
     cost, choice, lower, steps = full_table(q0, q1, weights, 7)
-    path_i, path_j = elastic._backtrack(choice, lower, steps)
+    path_i, path_j = elastic._kernel._backtrack(choice, lower, steps)
     exact = warp_cost(q0, q1, weights, Warp(path_i / 40, path_j / 55)).sum()
     assert cost[40, 55] == pytest.approx(exact, rel=1e-12)
 

@@ -29,7 +29,7 @@ def plain_gram(q0w, q1, first, last):
 
 def plain_tables(gram, first, energy0, energy1, max_step, lower, upper):
     """The DP's cost and choice tables by plain loops: each cell, each slope in order, its stencil summed in order."""
-    steps, start, rows, columns, weights = elastic._stencil_terms(max_step)
+    steps, start, rows, columns, weights = elastic.table._stencil_terms(max_step)
     n0, n1 = len(energy0) - 1, len(energy1) - 1
     slope_count = len(steps)
     width = int(np.max(upper - lower)) + 1
@@ -88,10 +88,10 @@ def test_kernel_tables_equal_plain_loops_bit_for_bit(max_step, banded):
         lower, upper = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
         if banded:  # a band around a bent path, as the coarse-to-fine scheme builds them
             t = np.linspace(0, 1, 9)
-            lower, upper = elastic._band_around(t, t**1.3, n0, n1, 3)
-        curves = elastic._Curves.of(q0, q1, diagonal)
-        cost, choice, _ = elastic._dp_table(curves, max_step, lower, upper)
-        first, last = elastic._gram_columns(lower, upper, max_step, n1)
+            lower, upper = elastic.band._band_around(t, t**1.3, n0, n1, 3)
+        curves = elastic.table._Curves.of(q0, q1, diagonal)
+        cost, choice, _ = elastic.table._dp_table(curves, max_step, lower, upper)
+        first, last = elastic._kernel._gram_columns(lower, upper, max_step, n1)
         gram = plain_gram(curves.q0w, curves.q1, first, last)
         if not banded:
             gram = curves.q0w @ curves.q1.T  # the full table uses the matrix product
@@ -106,10 +106,10 @@ def test_gram_band_equals_a_plain_dot_product_and_the_matrix_product():
     for q0, q1, diagonal in cases():
         n0, n1 = len(q0) - 1, len(q1) - 1
         t = np.linspace(0, 1, 5)
-        lower, upper = elastic._band_around(t, t**0.8, n0, n1, 2)
-        curves = elastic._Curves.of(q0, q1, diagonal)
-        first, last = elastic._gram_columns(lower, upper, 7, n1)
-        gram = elastic._gram_band(curves.q0w, curves.q1t, first, last)
+        lower, upper = elastic.band._band_around(t, t**0.8, n0, n1, 2)
+        curves = elastic.table._Curves.of(q0, q1, diagonal)
+        first, last = elastic._kernel._gram_columns(lower, upper, 7, n1)
+        gram = elastic._kernel._gram_band(curves.q0w, curves.q1t, first, last)
         np.testing.assert_array_equal(gram, plain_gram(curves.q0w, curves.q1, first, last))
         product = curves.q0w @ curves.q1.T
         for r in range(n0 + 1):
@@ -122,13 +122,13 @@ def test_chunks_of_rows_do_not_change_the_tables(monkeypatch):
     q0, q1, diagonal = real_srvs((0, 60), (30, 95))
     n0, n1 = len(q0) - 1, len(q1) - 1
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
-    curves = elastic._Curves.of(q0, q1, diagonal)
-    reference = elastic._dp_table(curves, 7, *full)
-    slope_steps, *terms = elastic._stencil_terms(7)
+    curves = elastic.table._Curves.of(q0, q1, diagonal)
+    reference = elastic.table._dp_table(curves, 7, *full)
+    slope_steps, *terms = elastic.table._stencil_terms(7)
     gram = curves.q0w @ curves.q1.T
     energies = curves.energy0, curves.energy1
     for lanes in (1, 70, 500):
-        cost, choice = elastic._dp_kernel(
+        cost, choice = elastic._kernel._dp_kernel(
             gram, np.zeros(n0 + 1, np.int64), *energies, slope_steps, *terms, *full, lanes
         )
         np.testing.assert_array_equal(cost, reference[0])
@@ -141,12 +141,12 @@ def test_prefix_energy_and_coarse_nodes_equal_their_array_formulas():
         squares = np.einsum("nk,k,nk->n", q, diagonal, q)
         products = np.einsum("nk,k,nk->n", q[:-1], diagonal, q[1:])
         energy = np.concatenate(([0.0], np.cumsum((squares[:-1] + products + squares[1:]) / (3 * (len(q) - 1)))))
-        np.testing.assert_allclose(elastic._prefix_energy(q, diagonal), energy, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(elastic._kernel._prefix_energy(q, diagonal), energy, rtol=1e-13, atol=1e-15)
         n = len(q) - 1
         coarse = (n + 1) // 2
-        node, fraction = elastic._hats(np.arange(coarse + 1) * (n / coarse), n)
+        node, fraction = elastic.warp._hats(np.arange(coarse + 1) * (n / coarse), n)
         half = (1 - fraction)[:, None] * q[node] + fraction[:, None] * q[node + 1]
-        np.testing.assert_array_equal(elastic._coarsen(q), half)
+        np.testing.assert_array_equal(elastic._kernel._coarsen(q), half)
 
 
 def test_heading_rotation_equals_the_rotation_of_each_coordinate_pair():

@@ -134,7 +134,7 @@ def corpus_groups():
 @pytest.mark.slow
 def test_coarse_to_fine_is_within_one_percent_of_the_full_table_and_symmetric(monkeypatch, capsys):
     """Over 511 real pairs, with coarse-to-fine forced on every table it can split (threshold 0 cells)."""
-    monkeypatch.setattr(elastic, "FULL_TABLE_CELLS", 0)
+    monkeypatch.setattr(elastic.band, "FULL_TABLE_CELLS", 0)
     worst, asymmetry, pairs = (0.0, None), 0.0, 0
     for paths in corpus_groups():
         motions = [mocapshape.read(p, warnings=[]) for p in paths]
