@@ -29,14 +29,23 @@ the band's edge, the band is doubled around it and the problem solved again, unt
 band is the whole table). Landmarks (pairs of grid points the warp must pass through) split the problem into
 independent pieces.
 
-Public names: Warp, ElasticResult, slopes, elastic_distance, warp_cost, warp_distance, parametrized_distance,
-warp_pieces, turning_sums, interpolate, pinned, FULL_TABLE_CELLS, BAND.
+Boundary conditions (:class:`Ends`, METHOD.md section 13) are fixed by default: phi(0) = 0 and phi(1) = 1. Freeing
+both ends of one curve's axis finds the best window of it for the other (subsequence matching): in the DP, every
+cell of that axis's first line starts a path at cost 0 and the path ends at the cheapest cell of its last line.
+
+The modules: :mod:`.warp` (Warp, Ends, exact pricing), :mod:`.table` (slopes, stencils, one table),
+:mod:`._kernel` (the compiled DP), :mod:`.band` (coarse-to-fine), :mod:`.driver` (landmarks, the distance).
+
+Public names: Warp, Ends, FIXED, ElasticResult, slopes, elastic_distance, warp_cost, warp_distance,
+parametrized_distance, warp_pieces, turning_sums, interpolate, pinned, FULL_TABLE_CELLS, BAND.
 """
 
 from .band import BAND, FULL_TABLE_CELLS
 from .driver import ElasticResult, elastic_distance
 from .table import slopes
 from .warp import (
+    FIXED,
+    Ends,
     Warp,
     interpolate,
     parametrized_distance,
@@ -49,8 +58,10 @@ from .warp import (
 
 __all__ = [
     "BAND",
+    "FIXED",
     "FULL_TABLE_CELLS",
     "ElasticResult",
+    "Ends",
     "Warp",
     "elastic_distance",
     "interpolate",

@@ -313,12 +313,27 @@ def _fill_windows(windows, plane, gram, gram_first, lower, first_row, window_sta
 
 @cached_njit
 def _dp_kernel(
-    gram, gram_first, energy0, energy1, steps, term_start, term_row, term_column, term_weight, lower, upper, chunk_lanes
+    gram,
+    gram_first,
+    energy0,
+    energy1,
+    steps,
+    term_start,
+    term_row,
+    term_column,
+    term_weight,
+    lower,
+    upper,
+    chunk_lanes,
+    start_free0=False,
+    start_free1=False,
 ):
     """The DP table inside the band lower[i] <= j <= upper[i], compiled.
 
-    cost[i, j - lower[i]] is the least cost of a path from (0, 0) to (i, j); choice holds its last step: s < S is
-    slope s, S the flat step (1, 0), S + 1 the step (0, 1). Row by row (a row depends on earlier rows and, through
+    cost[i, j - lower[i]] is the least cost of a path from a start cell to (i, j); choice holds its last step: s < S
+    is slope s, S the flat step (1, 0), S + 1 the step (0, 1), and -1 marks a start cell (or a cell no path reaches).
+    The start cells: (0, 0); with ``start_free1`` (phi(0) free) every cell of row 0, with ``start_free0`` (the first
+    curve's start free) every cell of column 0, each at cost 0. Row by row (a row depends on earlier rows and, through
     (0, 1), on itself from left to right); within a row, slope by slope in order, a step's cost is
     ``cost[pi, pj] + E0 + E1 - scale * cross`` and replaces the best so far only when strictly lower.
 
@@ -338,10 +353,14 @@ def _dp_kernel(
         width = max(width, upper[i] - lower[i] + 1)
     cost = np.full((n0 + 1, width), np.inf)
     choice = np.full((n0 + 1, width), -1, dtype=np.int16)
-    cost[0, 0] = 0.0
-    for k in range(1, upper[0] + 1):  # row 0 (lower[0] == 0): passing over the start of q1
-        cost[0, k] = cost[0, k - 1] + energy1[k] - energy1[k - 1]
-        choice[0, k] = slope_count + 1
+    if start_free1:  # every cell of row 0 starts a path
+        for k in range(upper[0] - lower[0] + 1):
+            cost[0, k] = 0.0
+    else:
+        cost[0, 0] = 0.0
+        for k in range(1, upper[0] + 1):  # row 0 (lower[0] == 0): passing over the start of q1
+            cost[0, k] = cost[0, k - 1] + energy1[k] - energy1[k - 1]
+            choice[0, k] = slope_count + 1
     scales = np.empty(slope_count)
     for s in range(slope_count):
         a, b = steps[s, 0], steps[s, 1]
@@ -377,6 +396,8 @@ def _dp_kernel(
         for i in range(first_row, first_row + rows):
             low, high = lower[i], upper[i]
             best[:] = np.inf
+            if start_free0 and low == 0:  # (i, 0) starts a path; only (1, 0) reaches it, never below cost 0
+                best[0] = 0.0
             row_choice = choice[i]
             window = window_start[i - first_row]
             for s in range(slope_count):
@@ -422,16 +443,22 @@ def _dp_kernel(
 
 @cached_njit
 def _backtrack(choice, lower, steps):
-    """Grid points (i, j) of the optimal path from (0, 0) to the table's last cell (N0, N1)."""
+    """Grid points (i, j) of the optimal path to the table's last cell (N0, N1), from where it starts."""
     i = choice.shape[0] - 1
     j = lower[i] + choice.shape[1] - 1
     while j - lower[i] >= choice.shape[1] or choice[i, j - lower[i]] < 0:  # N1 is the last cell of row N0
         j -= 1
-    path_i = np.empty(choice.shape[0] + j + 1, np.int64)
-    path_j = np.empty(choice.shape[0] + j + 1, np.int64)
+    return _trace(choice, lower, steps, i, j)
+
+
+@cached_njit
+def _trace(choice, lower, steps, i, j):
+    """Grid points (i, j) of the optimal path to the cell (i, j), from its start cell (the first without a step)."""
+    path_i = np.empty(i + j + 1, np.int64)
+    path_j = np.empty(i + j + 1, np.int64)
     count = 0
     path_i[0], path_j[0] = i, j
-    while i > 0 or j > 0:
+    while choice[i, j - lower[i]] >= 0:
         s = choice[i, j - lower[i]]
         i, j = i - steps[s, 0], j - steps[s, 1]
         count += 1

@@ -6,8 +6,9 @@ Public names: FULL_TABLE_CELLS, BAND.
 
 import numpy as np
 
-from ._kernel import _backtrack, _coarsen
-from .table import _Curves, _dp_table
+from ._kernel import _coarsen
+from .table import _Curves, _optimal_path
+from .warp import FIXED, Ends
 
 FULL_TABLE_CELLS = 160 * 160  # above this many grid cells the coarse-to-fine scheme is used (when allowed)
 COARSE_MAX_STEP = 4  # slopes of the half-resolution levels of a guide too large to solve whole
@@ -22,11 +23,12 @@ MAX_REFINEMENTS = 8  # band doublings before the full table is solved
 BAND = 16
 
 
-def _band_around(path_t, path_phi, n0, n1, band):
+def _band_around(path_t, path_phi, n0, n1, band, ends: Ends = FIXED):
     """For rows 0..n0, the column range within ``band`` cells of the path (t, phi) scaled to the grid.
 
     The bounds are non-decreasing and consecutive rows overlap, so the band always holds a path of flat steps from
-    (0, 0) to (n0, n1).
+    a start cell of ``ends`` to an end cell: row 0 reaches column 0 and row n0 column n1 unless the second curve's
+    start or end is free (then the band is around the path there too, and a path on its edge widens it).
     """
     centre = np.interp(np.arange(n0 + 1) / n0, path_t, path_phi) * n1
     # the path between rows can move faster than one column per row: widen by the local slope too
@@ -34,7 +36,10 @@ def _band_around(path_t, path_phi, n0, n1, band):
     lower = np.clip(np.floor(centre - spread), 0, n1).astype(np.int64)
     upper = np.clip(np.ceil(centre + spread), 0, n1).astype(np.int64)
     lower, upper = np.minimum.accumulate(lower[::-1])[::-1], np.maximum.accumulate(upper)
-    lower[0], upper[-1] = 0, n1
+    if not ends.start_free[1]:
+        lower[0] = 0
+    if not ends.end_free[1]:
+        upper[-1] = n1
     lower[1:] = np.minimum(lower[1:], upper[:-1])
     return lower, upper
 
@@ -45,7 +50,7 @@ def _touches_edge(path_i, path_j, lower, upper, n1) -> bool:
     return bool(np.any((path_j == low) & (low > 0)) or np.any((path_j == high) & (high < n1)))
 
 
-def _guides(q0, q1, diagonal, band):
+def _guides(q0, q1, diagonal, band, ends: Ends = FIXED):
     """Paths (t, phi) to build the band on, from the curves with half the nodes, found in two ways that fail
     differently: with the slopes of the coarse levels, coarse-to-fine again (recursively); and over the whole
     half-size table with the guide's few steps (slopes with a, b <= ``GUIDE_MAX_STEP`` and the flat steps), which
@@ -54,19 +59,18 @@ def _guides(q0, q1, diagonal, band):
     table is 2.0 % with the first guide alone, 3.6 % with the second alone and 0.61 % with both)."""
     half0, half1 = _coarsen(q0), _coarsen(q1)
     curves = _Curves.of(half0, half1, diagonal)
-    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves)
+    coarse_i, coarse_j, _ = _solve(half0, half1, diagonal, COARSE_MAX_STEP, band, True, curves, ends)
     m0, m1 = len(half0) - 1, len(half1) - 1
     guides = [(coarse_i / m0, coarse_j / m1)]
     if (m0 + 1) * (m1 + 1) <= GUIDE_TABLE_CELLS:
         full = np.zeros(m0 + 1, np.int64), np.full(m0 + 1, m1, np.int64)
-        _, choice, steps = _dp_table(curves, GUIDE_MAX_STEP, *full)
-        guide_i, guide_j = _backtrack(choice, full[0], steps)
+        guide_i, guide_j = _optimal_path(curves, GUIDE_MAX_STEP, *full, ends)
         guides.append((guide_i / m0, guide_j / m1))
     return guides
 
 
-def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine, curves=None):
-    """Grid path (i, j) of the optimal warp and the number of band refinements.
+def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine, curves=None, ends: Ends = FIXED):
+    """Grid path (i, j) of the optimal warp with the boundary conditions ``ends`` and the number of band refinements.
 
     Small tables (or ``coarse_to_fine`` off) are solved whole. Large ones: guide paths (:func:`_guides`), then the
     full problem in the band around them; where the optimum touches the band's edge, the band is widened around it (its
@@ -76,19 +80,16 @@ def _solve(q0, q1, diagonal, max_step, band, coarse_to_fine, curves=None):
     curves = curves or _Curves.of(q0, q1, diagonal)
     full = np.zeros(n0 + 1, np.int64), np.full(n0 + 1, n1, np.int64)
     if not coarse_to_fine or (n0 + 1) * (n1 + 1) <= FULL_TABLE_CELLS or min(n0, n1) <= 4 * max_step:
-        _, choice, steps = _dp_table(curves, max_step, *full)
-        return (*_backtrack(choice, full[0], steps), 0)
-    bands = [_band_around(t, phi, n0, n1, band) for t, phi in _guides(q0, q1, diagonal, band)]
+        return (*_optimal_path(curves, max_step, *full, ends), 0)
+    bands = [_band_around(t, phi, n0, n1, band, ends) for t, phi in _guides(q0, q1, diagonal, band, ends)]
     lower, upper = np.min([b[0] for b in bands], axis=0), np.max([b[1] for b in bands], axis=0)
     width = band
     for refinements in range(MAX_REFINEMENTS + 1):
-        _, choice, steps = _dp_table(curves, max_step, lower, upper)
-        path_i, path_j = _backtrack(choice, lower, steps)
+        path_i, path_j = _optimal_path(curves, max_step, lower, upper, ends)
         whole = np.all(lower == 0) and np.all(upper == n1)
         if whole or not _touches_edge(path_i, path_j, lower, upper, n1):
             return path_i, path_j, refinements
         width *= 2
-        wider = _band_around(path_i / n0, path_j / n1, n0, n1, width)
+        wider = _band_around(path_i / n0, path_j / n1, n0, n1, width, ends)
         lower, upper = np.minimum(lower, wider[0]), np.maximum(upper, wider[1])
-    _, choice, steps = _dp_table(curves, max_step, *full)
-    return (*_backtrack(choice, full[0], steps), MAX_REFINEMENTS + 1)
+    return (*_optimal_path(curves, max_step, *full, ends), MAX_REFINEMENTS + 1)

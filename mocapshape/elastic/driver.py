@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import ArgumentError
 from .band import BAND, _solve
-from .warp import Warp, warp_cost
+from .warp import FIXED, Ends, Warp, warp_cost
 
 
 @dataclass(frozen=True)
@@ -22,7 +22,7 @@ class ElasticResult:
     distance : float
         ``|| q0 - (q1 o phi) sqrt(phi') ||`` for ``warp``, evaluated exactly.
     warp : Warp
-        The optimal warp found, acting on the second curve.
+        The optimal warp found, acting on the second curve; with free ends its :meth:`Warp.window` is the window.
     per_coordinate : ndarray, shape (d,)
         The squared distance split by coordinate (it sums to ``distance ** 2``).
     refinements : int
@@ -39,32 +39,42 @@ class ElasticResult:
     fallback: bool = False
 
 
-def _pins(landmarks, n0: int, n1: int) -> list[tuple[int, int]]:
-    """(0, 0), the landmark grid points sorted, (n0, n1); they must rise in both coordinates (ties allowed)."""
+def _pins(landmarks, n0: int, n1: int, ends: Ends = FIXED) -> tuple[list[tuple[int, int]], list[Ends]]:
+    """(0, 0), the landmark grid points sorted, (n0, n1), and the ends of each piece between consecutive ones.
+
+    The points must rise in both coordinates (ties allowed). The first piece has the free start of ``ends`` and the
+    last its free end (there (0, 0) and (n0, n1) bound the piece but do not pin it), unless a landmark is (0, 0) or
+    (n0, n1): it fixes that end.
+    """
     points = sorted({(int(i), int(j)) for i, j in (landmarks or ())})
     pins = [(0, 0)] + [p for p in points if p not in ((0, 0), (n0, n1))] + [(n0, n1)]
     for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
         if not (0 <= ia <= ib <= n0 and 0 <= ja <= jb <= n1):
             raise ArgumentError(f"landmarks {(ia, ja)} and {(ib, jb)} cross: a warp cannot pass through both")
-    return pins
+    none = (False, False)
+    ends = Ends(none if (0, 0) in points else ends.start_free, none if (n0, n1) in points else ends.end_free)
+    return pins, [ends.piece(k == 0, k == len(pins) - 2) for k in range(len(pins) - 1)]
 
 
-def _solve_piece(q0, q1, diagonal, n0, n1, max_step, band, coarse_to_fine):
+def _solve_piece(q0, q1, diagonal, n0, n1, max_step, band, coarse_to_fine, ends: Ends = FIXED):
     """The optimal path through one piece between landmarks, in the piece's grid, and its refinements.
 
     A piece spanning m0 of q0's n0 intervals and m1 of q1's n1 is the whole problem for its own curves with q1
     scaled by ``sqrt((m1 / n1) / (m0 / n0))`` (the cost scales by m0 / n0), so it is solved like one; ``q0`` and
-    ``q1`` are the piece's node values (m0 + 1, d) and (m1 + 1, d).
+    ``q1`` are the piece's node values (m0 + 1, d) and (m1 + 1, d); ``ends`` its boundary conditions.
     """
     m0, m1 = len(q0) - 1, len(q1) - 1
     if m0 == 0 or m1 == 0:  # a pure pause or pass-over
-        return (
-            np.zeros(m1 + 1, np.int64) if m0 == 0 else np.arange(m0 + 1),
-            np.arange(m1 + 1) if m0 == 0 else np.zeros(m0 + 1, np.int64),
-            0,
-        )
+        path_i = np.zeros(m1 + 1, np.int64) if m0 == 0 else np.arange(m0 + 1)
+        path_j = np.arange(m1 + 1) if m0 == 0 else np.zeros(m0 + 1, np.int64)
+        axis = 1 if m0 == 0 else 0  # the axis it moves along: free ends there make it a single point, at cost 0
+        if ends.start_free[axis] or ends.end_free[axis]:
+            keep = slice(-1, None) if ends.start_free[axis] else slice(0, 1)
+            path_i, path_j = path_i[keep], path_j[keep]
+        return path_i, path_j, 0
     ratio = (m1 / n1) / (m0 / n0)
-    return _solve(q0, q1 if ratio == 1.0 else q1 * np.sqrt(ratio), diagonal, max_step, band, coarse_to_fine)
+    scaled = q1 if ratio == 1.0 else q1 * np.sqrt(ratio)
+    return _solve(q0, scaled, diagonal, max_step, band, coarse_to_fine, ends=ends)
 
 
 def elastic_distance(
@@ -77,6 +87,7 @@ def elastic_distance(
     band: int = BAND,
     identity_cost: np.ndarray | None = None,
     landmarks: list[tuple[int, int]] | None = None,
+    ends: Ends = FIXED,
 ) -> ElasticResult:
     """The elastic distance from q0 (N0, d) to q1 (N1, d), the warp acting on q1.
 
@@ -96,6 +107,10 @@ def elastic_distance(
         ``warp_cost`` of the identity warp, if already known.
     landmarks : list of (i, j), optional
         Grid points (nodes i of q0 and j of q1) the warp must pass through.
+    ends : Ends
+        Which ends are free (default all fixed: phi(0) = 0, phi(1) = 1). ``Ends.window()`` frees both ends of
+        q1's axis: the best window [a, b] of q1 for q0, ``result.warp.window()``. The parts of the curves outside
+        the window cost nothing; the window's length is not bounded (see :class:`Ends`).
 
     Returns
     -------
@@ -105,13 +120,14 @@ def elastic_distance(
     """
     q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
     n0, n1 = len(q0) - 1, len(q1) - 1
-    pins = _pins(landmarks, n0, n1)
-    path_i, path_j, refinements = [np.zeros(1, np.int64)], [np.zeros(1, np.int64)], 0
-    for (ia, ja), (ib, jb) in zip(pins[:-1], pins[1:]):
+    pins, piece_ends = _pins(landmarks, n0, n1, ends)
+    path_i, path_j, refinements = [], [], 0
+    for k, ((ia, ja), (ib, jb)) in enumerate(zip(pins[:-1], pins[1:])):
         piece = q0[ia : ib + 1], q1[ja : jb + 1]
-        piece_i, piece_j, refined = _solve_piece(*piece, diagonal, n0, n1, max_step, band, coarse_to_fine)
-        path_i.append(piece_i[1:] + ia)
-        path_j.append(piece_j[1:] + ja)
+        settings = max_step, band, coarse_to_fine
+        piece_i, piece_j, refined = _solve_piece(*piece, diagonal, n0, n1, *settings, ends=piece_ends[k])
+        path_i.append(piece_i[k > 0 :] + ia)  # each piece after the first starts where the last one ended
+        path_j.append(piece_j[k > 0 :] + ja)
         refinements += refined
     found = Warp(np.concatenate(path_i) / n0, np.concatenate(path_j) / n1)
     per_coordinate = warp_cost(q0, q1, diagonal, found)

@@ -11,7 +11,8 @@ from math import gcd
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
-from ._kernel import CHUNK_LANES, _dp_kernel, _gram_band, _gram_columns, _prefix_energy
+from ._kernel import CHUNK_LANES, _backtrack, _dp_kernel, _gram_band, _gram_columns, _prefix_energy, _trace
+from .warp import FIXED, Ends
 
 
 @cache
@@ -102,9 +103,9 @@ def _dp_cost_table(q0, q1, diagonal, max_step, lower, upper):
     return _dp_table(_Curves.of(q0, q1, diagonal), max_step, lower, upper)
 
 
-def _dp_table(curves: _Curves, max_step, lower, upper):
-    """:func:`_dp_cost_table` on prepared curves. Only the Gram entries the band's stencils touch are computed
-    (:func:`_gram_columns`); a full band uses one matrix product instead."""
+def _dp_table(curves: _Curves, max_step, lower, upper, ends: Ends = FIXED):
+    """:func:`_dp_cost_table` on prepared curves, with the start cells of ``ends``. Only the Gram entries the band's
+    stencils touch are computed (:func:`_gram_columns`); a full band uses one matrix product instead."""
     n1 = len(curves.q1) - 1
     slope_steps, *stencils = _stencil_terms(max_step)
     lower, upper = lower.astype(np.int64), upper.astype(np.int64)
@@ -115,9 +116,31 @@ def _dp_table(curves: _Curves, max_step, lower, upper):
     else:
         gram = _gram_band(curves.q0w, curves.q1t, first, last)
     energies = curves.energy0, curves.energy1
-    bounds = lower, upper
-    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds, CHUNK_LANES)  # type: ignore[call-arg]
+    bounds, starts = (lower, upper), ends.start_free
+    cost, choice = _dp_kernel(gram, first, *energies, slope_steps, *stencils, *bounds, CHUNK_LANES, *starts)  # type: ignore[call-arg]
     return cost, choice, _all_steps(max_step)
+
+
+def _optimal_path(curves: _Curves, max_step, lower, upper, ends: Ends = FIXED):
+    """Grid points (i, j) of the optimal path in the band, from its start cell to its end cell (:func:`_end_cell`)."""
+    cost, choice, steps = _dp_table(curves, max_step, lower, upper, ends)
+    if not any(ends.end_free):
+        return _backtrack(choice, lower, steps)
+    return _trace(choice, lower, steps, *_end_cell(cost, lower, upper, len(curves.q1) - 1, ends))
+
+
+def _end_cell(cost, lower, upper, n1: int, ends: Ends) -> tuple[int, int]:
+    """The cell the optimal path ends in: (N0, N1), or with free ends the cheapest of row N0 (the second curve's
+    end free) and of column N1 (the first's), the first of equal ones in that order."""
+    n0 = len(cost) - 1
+    cells = [(n0, n1)]
+    if ends.end_free[1]:
+        cells = [(n0, j) for j in range(lower[n0], upper[n0] + 1)]
+    if ends.end_free[0]:
+        cells += [(i, n1) for i in range(n0 + 1) if upper[i] == n1 and not (i == n0 and ends.end_free[1])]
+    values = [cost[i, j - lower[i]] for i, j in cells]
+    i, j = cells[int(np.argmin(values))]
+    return int(i), int(j)
 
 
 @cache

@@ -1,7 +1,8 @@
 """Warps and their exact pricing: the Warp type, pinning a warp to exact points, the pieces on which a warp and both
 curves are linear, and the exact cost of any warp (so every warp the DP finds, or a caller builds, is priced the same).
 
-Public names: Warp, pinned, warp_pieces, warp_cost, warp_distance, parametrized_distance, turning_sums, interpolate.
+Public names: Warp, Ends, FIXED, pinned, warp_pieces, warp_cost, warp_distance, parametrized_distance, turning_sums,
+interpolate.
 """
 
 from dataclasses import dataclass
@@ -13,7 +14,8 @@ from ..jit import cached_njit
 
 @dataclass(frozen=True)
 class Warp:
-    """A non-decreasing piecewise-linear path from (0, 0) to (1, 1) through knots (t[k], phi[k]).
+    """A non-decreasing piecewise-linear path through knots (t[k], phi[k]), from (0, 0) to (1, 1) unless its ends
+    were free (:class:`Ends`): then from (t[0], phi[0]) to (t[-1], phi[-1]), a window of either curve.
 
     ``t`` and ``phi`` are both non-decreasing; a flat piece (phi constant) pauses the second curve, a vertical
     piece (t constant) passes over part of it. As a map, ``warp(t)`` is phi at t (at a vertical piece, either end).
@@ -35,6 +37,56 @@ class Warp:
         """The inverse path phi^-1, through the knots (phi[k], t[k])."""
         return Warp(self.phi, self.t)
 
+    def window(self, axis: int = 1) -> tuple[float, float]:
+        """The part of one curve's parameter the warp spans: (t[0], t[-1]) for ``axis`` 0 (the first curve),
+        (phi[0], phi[-1]) for 1 (the second); (0, 1) where that curve's ends are fixed."""
+        knots = self.t if axis == 0 else self.phi
+        return float(knots[0]), float(knots[-1])
+
+
+@dataclass(frozen=True)
+class Ends:
+    """The boundary conditions of a warp: which ends are free, per axis (0: the first curve's t, 1: the second's phi).
+
+    All fixed (the default) is phi(0) = 0 and phi(1) = 1: whole curve against whole curve. A free start on an axis
+    lets the path begin anywhere on that axis at cost 0 (the part of that curve before it is matched to nothing and
+    costs nothing), a free end lets it stop anywhere on it. Window matching (METHOD.md section 13) frees both ends of
+    the longer curve's axis, :meth:`window`: for the second curve, phi(0) = a and phi(1) = b with 0 <= a <= b <= 1,
+    found by the DP and returned as the warp's :meth:`Warp.window`.
+
+    The window's length is not bounded by the DP: the least cost of reaching a cell does not record where its path
+    began, so "b - a >= L" is not a condition on cells. A caller that needs a minimum window (METHOD.md suggests 0.5x
+    to 2x the query's duration, since a window's distance depends on its length) checks ``warp.window(axis)`` of the
+    result, and where it is too short, solves the windows it allows with fixed ends (slices of the longer curve's
+    nodes, ``q1[a : b + 1]``) and keeps the cheapest.
+
+    Free ends on both axes are allowed, but a free start on one axis with a free end on the other (or everything
+    free) admits the empty match: the corner (0, N1) or (N0, 0) is a start and an end cell, a path of no steps at
+    cost 0, which the DP returns (its warp is that single knot). Overlaps of that kind need a bound on the matched
+    part that the DP does not impose either.
+    """
+
+    start_free: tuple[bool, bool] = (False, False)
+    end_free: tuple[bool, bool] = (False, False)
+
+    @classmethod
+    def window(cls, axis: int = 1) -> "Ends":
+        """Both ends of ``axis`` free, the other axis's fixed: the best window of that curve for the other one."""
+        free = (axis == 0, axis == 1)
+        return cls(free, free)
+
+    @property
+    def fixed(self) -> bool:
+        """Whether every end is fixed (the default)."""
+        return not any(self.start_free) and not any(self.end_free)
+
+    def piece(self, first: bool, last: bool) -> "Ends":
+        """The ends of one piece between landmarks: the start's freedoms on the first piece, the end's on the last."""
+        return Ends(self.start_free if first else (False, False), self.end_free if last else (False, False))
+
+
+FIXED = Ends()
+
 
 def _hats(position: np.ndarray, intervals: int) -> tuple[np.ndarray, np.ndarray]:
     """The interval k (left node) holding each ``position`` (in node units, 0..intervals) and the fraction f in it:
@@ -47,14 +99,16 @@ def pinned(warp: Warp, grid: list[tuple[float, float]], exact: list[tuple[float,
     """``warp`` moved to pass exactly through the points ``exact`` instead of the grid points ``grid`` it passes.
 
     ``grid`` and ``exact`` are matching lists of (t, phi) in [0, 1], both non-decreasing in each coordinate, without
-    (0, 0) and (1, 1); each grid point must be a knot of ``warp`` (as the landmark pins of :func:`elastic_distance`
-    are). Between consecutive points each coordinate is mapped affinely from the grid span onto the exact span
-    (where the grid span is empty, by the fraction of the piece's L1 length), so the warp stays non-decreasing.
+    the warp's ends ((0, 0) and (1, 1) unless they were free, which stay where they are); each grid point must be a
+    knot of ``warp`` (as the landmark pins of :func:`elastic_distance` are). Between consecutive points each
+    coordinate is mapped affinely from the grid span onto the exact span (where the grid span is empty, by the
+    fraction of the piece's L1 length), so the warp stays non-decreasing.
     """
     t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
     knots = np.column_stack([t, phi])
-    anchors_grid = np.array([(0.0, 0.0)] + list(grid) + [(1.0, 1.0)], dtype=float)
-    anchors_exact = np.array([(0.0, 0.0)] + list(exact) + [(1.0, 1.0)], dtype=float)
+    first, last = [(float(t[0]), float(phi[0]))], [(float(t[-1]), float(phi[-1]))]  # (0, 0), (1, 1) if fixed
+    anchors_grid = np.array(first + list(grid) + last, dtype=float)
+    anchors_exact = np.array(first + list(exact) + last, dtype=float)
     positions, start = [0], 0
     for point in anchors_grid[1:-1]:  # the knot index of each grid point, in path order
         hits = np.flatnonzero(np.all(np.abs(knots[start:] - point) <= 1e-12, axis=1))
@@ -83,7 +137,8 @@ def pinned(warp: Warp, grid: list[tuple[float, float]], exact: list[tuple[float,
 
 
 def warp_pieces(n0: int, n1: int, warp: Warp) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The pieces of t in [0, 1] on which q0 (n0 intervals) and q1 o phi (n1 intervals) are linear and phi' constant.
+    """The pieces of t in [t[0], t[-1]] (all of [0, 1] unless the ends were free) on which q0 (n0 intervals) and
+    q1 o phi (n1 intervals) are linear and phi' constant.
 
     Breakpoints are q0's nodes, the pullbacks of q1's nodes and the warp's knots. Returns (lengths (P,), q0's
     position at each piece's ends (P, 2) and q1's at phi of them (P, 2), both in node units, and sqrt(phi') (P,)).
@@ -92,6 +147,7 @@ def warp_pieces(n0: int, n1: int, warp: Warp) -> tuple[np.ndarray, np.ndarray, n
     t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
     grid1_pullback = np.interp(np.arange(n1 + 1) / n1, phi, t)  # phi^-1 of q1's nodes
     points = np.unique(np.concatenate([np.arange(n0 + 1) / n0, t, grid1_pullback]))
+    points = points[(points >= t[0]) & (points <= t[-1])]  # all of them unless the first curve's ends were free
     middles = (points[:-1] + points[1:]) / 2
     segment = np.clip(np.searchsorted(t, middles) - 1, 0, len(t) - 2)  # a proper or flat piece: dt > 0 there
     slope = np.diff(phi)[segment] / np.diff(t)[segment]
@@ -236,7 +292,8 @@ def warp_cost(
     ``q0``, ``q1`` are node values (N0 + 1, d), (N1 + 1, d). On the warp's proper and flat pieces
     (:func:`warp_pieces`) the integrand is the square of a linear function (a flat piece, phi' = 0, costs
     ``int |q0|^2``); its vertical pieces cost ``int |q1|^2`` over the part of q1 passed over. Swapping q0 and q1 and
-    inverting the warp gives the same cost. ``pieces`` are the warp's :func:`warp_pieces`, if already known.
+    inverting the warp gives the same cost. A warp with free ends is priced over its window: the parts of the
+    curves outside it cost nothing. ``pieces`` are the warp's :func:`warp_pieces`, if already known.
     """
     q0, q1 = np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(q1, dtype=float)
     cost = _piece_costs(q0, q1, *(pieces or warp_pieces(len(q0) - 1, len(q1) - 1, warp)))
