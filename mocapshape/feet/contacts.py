@@ -1,6 +1,7 @@
 """Foot contacts: when each foot touches the floor, found from the skeleton's tree and the motion's kinematics.
 
-Legs (:func:`find_legs`), from the tree, names only as a tie-break and for labels:
+Legs (:func:`find_legs`), from the tree, names only as a tie-break and for labels (the sides of
+:func:`~mocapshape.model.symmetry.joint_sides`, which mirroring uses too):
 - the two feet are the lowest leaves (points without children, End Sites included, lowest on average over the
   frames) whose tree paths part at least ``LEG_SPLIT`` body heights above them (so a heel and a toe of one foot are
   not two feet); the *pelvis* is the joint where their paths part;
@@ -56,11 +57,11 @@ from ..errors import ArgumentError, MotionDataError
 from ..geometry.smoothing import sigma_seconds
 from ..model.motion import Motion
 from ..model.skeleton import Skeleton
+from ..model.symmetry import joint_sides
 
 LEG_SPLIT = 0.25  # body heights of tree path between a foot leaf and the joint where the two legs part
 FLOOR_PERCENTILE = 10.0
 FOOT_WORDS = ("toe", "foot", "ankle", "heel")
-SIDES = (("left", ("left", "_l", "l_", ".l")), ("right", ("right", "_r", "r_", ".r")))
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,8 @@ class Leg:
     Attributes
     ----------
     side : str
-        "left" or "right" from the joint names, else "leg 1" / "leg 2" (file order).
+        "left" or "right" (:func:`~mocapshape.model.symmetry.joint_sides`, the sides mirroring uses: of two
+        partner joints the names say which is left, lHip/rHip included), else "leg 1" / "leg 2" (file order).
     pelvis : int
         The joint where both legs part.
     hip, knee, ankle : int
@@ -104,14 +106,12 @@ def _chain(skeleton: Skeleton, point: int) -> list[int]:
     return chain[::-1]
 
 
-def _side_of(names: list[str]) -> str | None:
-    """ "left" or "right" when the chain's names say so (whole words first, then suffixes and prefixes)."""
-    lowered = [name.lower() for name in names]
-    for side, keys in SIDES:
-        if any(keys[0] in name for name in lowered):
-            return side
-    for side, keys in SIDES:
-        if any(name.endswith(keys[1]) or name.startswith(keys[2]) or name.endswith(keys[3]) for name in lowered):
+def _side_of(chain: list[int], sides: tuple[str | None, ...], joint_count: int) -> str | None:
+    """ "left" or "right": the side of the first joint along the chain that has one
+    (:func:`~mocapshape.model.symmetry.joint_sides`)."""
+    for point in chain:
+        side = sides[point] if point < joint_count else None
+        if side in ("left", "right"):
             return side
     return None
 
@@ -140,6 +140,7 @@ def find_legs(motion: Motion) -> tuple[Leg, ...]:
     else:
         raise MotionDataError(f"{motion.source or 'motion'}: found no two feet whose legs part at a pelvis")
     pelvis = first[shared - 1]
+    sides = joint_sides(skeleton)
     legs = []
     for chain in (first[shared - 1 :], second[shared - 1 :]):
         # bone k joins chain[k] to chain[k + 1]; the hip is below the pelvis, so k >= 1
@@ -151,12 +152,16 @@ def find_legs(motion: Motion) -> tuple[Leg, ...]:
         k = 1 + int(np.argmax(bones[1:-1] + bones[2:]))
         hip, knee, ankle = chain[k], chain[k + 1], chain[k + 2]
         below = [p for p in range(len(skeleton.point_parents)) if ankle in _chain(skeleton, p)]
-        names = [skeleton.point_names[p] for p in chain[1:]]
-        legs.append((_side_of(names), Leg("", pelvis, hip, knee, ankle, tuple(below), chain[-1])))
+        legs.append(
+            (
+                _side_of(chain[1:], sides, skeleton.joint_count),
+                Leg("", pelvis, hip, knee, ankle, tuple(below), chain[-1]),
+            )
+        )
     legs.sort(key=lambda item: item[1].hip)  # file order
     named = [side for side, _ in legs]
-    sides = [str(side) for side in named] if None not in named and named[0] != named[1] else ["leg 1", "leg 2"]
-    return tuple(replace(leg, side=side) for side, (_, leg) in zip(sides, legs))
+    labels = [str(side) for side in named] if None not in named and named[0] != named[1] else ["leg 1", "leg 2"]
+    return tuple(replace(leg, side=label) for label, (_, leg) in zip(labels, legs))
 
 
 def _lowest_foot_heights(motion: Motion, legs: tuple[Leg, ...]) -> np.ndarray:

@@ -5,10 +5,10 @@ Conventions: angles in degrees in channel values, radians in computations; fract
 mirror reflects the world through the plane perpendicular to one axis (through the origin), which maps a joint
 rotation R to ``M R M`` (M the reflection) and swaps the data of left/right partner joints.
 
-Public names: resample, mirror, mirror_partners, lateral_axis, with_euler_order, renamed, INTERPOLATIONS.
+Public names: resample, mirror, mirror_partners (from :mod:`~mocapshape.model.symmetry`), lateral_axis,
+with_euler_order, renamed, INTERPOLATIONS, AXIS_SNAP_DEGREES.
 """
 
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from fractions import Fraction
@@ -20,6 +20,7 @@ from ..geometry import so3
 from ..limits import FPS_RANGE, check_frame_count
 from .motion import Motion
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
+from .symmetry import lateral_direction, mirror_partners
 
 INTERPOLATIONS = ("cubic", "linear")
 
@@ -82,83 +83,47 @@ def resample(motion: Motion, fps: float, *, interpolation: str = "cubic") -> Mot
     return sample(motion, where, frame_time=1.0 / fps)
 
 
-# (pattern for one side, its replacement for the other), both ways round
-_SIDE_PATTERNS = tuple(
-    pair
-    for left, right, to_right, to_left in (
-        ("Left", "Right", "Right", "Left"),
-        ("left", "right", "right", "left"),
-        ("LEFT", "RIGHT", "RIGHT", "LEFT"),
-        (r"_L$", r"_R$", "_R", "_L"),
-        (r"\.L$", r"\.R$", ".R", ".L"),
-        (r"_l$", r"_r$", "_r", "_l"),
-        (r"\.l$", r"\.r$", ".r", ".l"),
-        (r"^L(?=[A-Z_])", r"^R(?=[A-Z_])", "R", "L"),
-        (r"^l(?=[a-z])", r"^r(?=[a-z])", "r", "l"),
-    )
-    for pair in ((left, to_right), (right, to_left))
-)
-
-
-def mirror_partners(skeleton: Skeleton, pairs: Mapping[str, str] | None = None) -> np.ndarray:
-    """Each joint's left/right partner (its own index for a joint on the middle), shape (joints,).
-
-    Partners come from ``pairs`` (name to name, either way round), then from name patterns (Left/Right, _L/_R,
-    .L/.R, a leading L/R before a capital, as in LHipJoint, or l/r before a small letter, as in lhand): a pattern
-    pairs two joints only when both names exist. Raises :class:`MotionDataError` when the partners do not form a
-    mirror-symmetric tree (a partner's parent must be the parent's partner).
-    """
-    names = skeleton.joint_names
-    index = {n: k for k, n in enumerate(names)}
-    partner = np.arange(skeleton.joint_count)
-    given = dict(pairs or {})
-    given.update({b: a for a, b in list(given.items())})
-    for k, name in enumerate(names):
-        if name in given:
-            if given[name] not in index:
-                raise MotionDataError(f"mirror map: no joint named {given[name]!r}")
-            partner[k] = index[given[name]]
-            continue
-        for pattern, replacement in _SIDE_PATTERNS:
-            other = re.sub(pattern, replacement, name, count=1)
-            if other != name and other in index:
-                partner[k] = index[other]
-                break
-    if np.any(partner[partner] != np.arange(len(partner))):
-        bad = [names[k] for k in range(len(partner)) if partner[partner[k]] != k]
-        raise MotionDataError(f"cannot mirror: left/right partners are not pairs ({', '.join(bad[:4])})")
-    for k, p in enumerate(partner):
-        parent, partner_parent = skeleton.parents[k], skeleton.parents[p]
-        expected = partner[parent] if parent >= 0 else -1
-        if partner_parent != expected:
-            raise MotionDataError(
-                f"cannot mirror: {names[k]!r} and its partner {names[p]!r} hang from joints that are not partners"
-            )
-    return partner
+AXIS_SNAP_DEGREES = 5.0  # a lateral direction this close to a world axis is that axis (exact channel mirroring)
 
 
 def lateral_axis(motion: Motion, partner: np.ndarray) -> int:
-    """The horizontal world axis (0, 1, 2 for X, Y, Z; never the up axis) along which partner joints lie apart
-    most on average over the frames (the first horizontal axis without partners)."""
-    up = motion.up_axis()
-    points = motion.world_transforms()[0]
-    spread = np.abs(points - points[:, partner]).mean(axis=(0, 1))
-    spread[up] = -1.0
-    return int(np.argmax(spread)) if spread.max() > 0 else (up + 1) % 3
+    """The world axis (0, 1, 2 for X, Y, Z) nearest the body's lateral direction
+    (:func:`~mocapshape.model.symmetry.lateral_direction`: from the rest pose's partner offsets, or where the rest
+    pose is no symmetric posture, the horizontal axis partners lie apart along over the frames)."""
+    return int(np.argmax(np.abs(lateral_direction(motion, partner))))
 
 
-def mirror(motion: Motion, axis: int | None = None, *, pairs: Mapping[str, str] | None = None) -> Motion:
-    """The motion reflected through the world plane perpendicular to ``axis`` (default :func:`lateral_axis`), left and
-    right swapped (:func:`mirror_partners`): each joint takes its partner's offset and channel values, reflected.
+def mirror(
+    motion: Motion, axis: int | Sequence[float] | None = None, *, pairs: Mapping[str, str] | None = None
+) -> Motion:
+    """The motion reflected through the world plane (through the origin) perpendicular to ``axis``, left and right
+    swapped (:func:`~mocapshape.model.symmetry.mirror_partners`, from the tree's symmetry): each joint takes its
+    partner's offset and channel values, reflected.
 
-    On channels this is exact: a position along the axis and a rotation about the other two axes change sign
-    (``M R M`` for a rotation about an axis of M's plane is the rotation by minus the angle), so mirroring twice
-    gives back every value bit for bit. Where partners list their rotation channels in different orders, the
-    reflected rotation is converted to the joint's own order.
+    ``axis`` is 0, 1 or 2 (X, Y, Z), a direction (3 numbers), or None: the body's lateral direction
+    (:func:`~mocapshape.model.symmetry.lateral_direction`), taken as the nearest world axis when within
+    ``AXIS_SNAP_DEGREES`` of it (the usual case). Raises :class:`MotionDataError` when the skeleton has no
+    left/right partners.
+
+    Through an axis plane this is exact on channels: a position along the axis and a rotation about the other two
+    axes change sign (``M R M`` for a rotation about an axis of M's plane is the rotation by minus the angle), so
+    mirroring twice gives back every value bit for bit. Where partners list their rotation channels in different
+    orders, the reflected rotation is converted to the joint's own order. Through any other plane every joint's
+    rotation is reflected as a matrix and written in its own Euler order (twice gives the input to rounding).
     """
     skeleton = motion.skeleton
     partner = mirror_partners(skeleton, pairs)
-    axis = lateral_axis(motion, partner) if axis is None else axis
+    if axis is None:
+        direction = lateral_direction(motion, partner)
+        nearest = int(np.argmax(np.abs(direction)))
+        if abs(direction[nearest]) < np.cos(np.radians(AXIS_SNAP_DEGREES)):
+            return _mirror_through(motion, partner, direction)
+        axis = nearest
+    elif not isinstance(axis, (int, np.integer)):
+        direction = np.asarray(axis, dtype=float)
+        if direction.shape != (3,) or not np.all(np.isfinite(direction)) or not np.linalg.norm(direction) > 0:
+            raise ArgumentError(f"a mirror direction is three finite numbers, not all 0; got {axis!r}")
+        return _mirror_through(motion, partner, direction / np.linalg.norm(direction))
     if axis not in (0, 1, 2):
         raise ArgumentError(f"a mirror axis is 0, 1 or 2 (X, Y, Z), got {axis!r}")
     reflect = np.ones(3)
@@ -193,6 +158,32 @@ def mirror(motion: Motion, axis: int | None = None, *, pairs: Mapping[str, str] 
         skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] * reflect, skeleton.channels, tuple(ends)
     )
     return Motion(layout, out, motion.frame_time, motion.source)
+
+
+def _mirror_through(motion: Motion, partner: np.ndarray, normal: np.ndarray) -> Motion:
+    """Mirror through the plane normal to the unit vector ``normal``: rotations ``M R M``, translations and
+    offsets ``M t`` of each joint's partner, Euler angles in each joint's own order (nearest the source's)."""
+    skeleton = motion.skeleton
+    reflection = np.eye(3) - 2.0 * np.outer(normal, normal)
+    rotations = reflection @ motion.local_rotations()[:, partner] @ reflection
+    translations = motion.local_translations()[:, partner] @ reflection
+    ends_by_joint: dict[int, list[EndSite]] = {}
+    for end in skeleton.end_sites:
+        ends_by_joint.setdefault(end.parent, []).append(end)
+    ends = []
+    for end in skeleton.end_sites:
+        mates = ends_by_joint.get(int(partner[end.parent]), [])
+        position = ends_by_joint[end.parent].index(end)
+        offset = mates[position].offset if position < len(mates) else end.offset
+        ends.append(EndSite(end.parent, tuple(float(v) for v in reflection @ np.asarray(offset))))  # type: ignore[arg-type]
+    layout = Skeleton(
+        skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] @ reflection, skeleton.channels, tuple(ends)
+    )
+    template = Motion(layout, motion.channel_values, motion.frame_time, motion.source)
+    mirrored = template.with_pose(
+        translations[:, layout.position_joints], rotations[:, layout.rotation_joints], reference_frames=None
+    )
+    return replace(mirrored, source=motion.source)
 
 
 def _mirror_converted(motion: Motion, joint: int, source: int, reflect: np.ndarray, out: np.ndarray) -> None:
