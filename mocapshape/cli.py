@@ -314,15 +314,18 @@ def _landmark_spec(value, offsets, default):
     return [Landmark(mark.first - offsets[0], mark.second - offsets[1], mark.label) for mark in read_landmarks(value)]
 
 
-def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outputs, feet, joint_map=None):
-    """The blends and their report (landmarks, foot quality of inputs and outputs, footplants)."""
+def _blend_with_feet(
+    motions, offsets, fractions, metric, frame_count, fps, outputs, feet, joint_map=None, common_joints=False
+):
+    """The blends, their report (landmarks, foot quality of inputs and outputs, footplants) and how the second
+    motion's joints were matched."""
     from .operations.blending import Transition, blend_report, blend_with_plan, plan_blend
 
     spec = None if feet["no_landmarks"] else _landmark_spec(feet["landmarks"], offsets, "auto")
     if feet["no_landmarks"] and feet["landmarks"]:
         raise click.UsageError("choose one of --landmarks and --no-landmarks")
     frame_time = 1 / fps if fps else motions[0].frame_time
-    plan = plan_blend(motions[0], motions[1], metric, joint_map=joint_map, landmarks=spec)
+    plan = plan_blend(motions[0], motions[1], metric, joint_map=joint_map, common_joints=common_joints, landmarks=spec)
     chosen = []
     for fraction in fractions:
         if isinstance(fraction, tuple):  # a transition window, frames converted with the blend's frame time
@@ -350,7 +353,7 @@ def _blend_with_feet(motions, offsets, fractions, metric, frame_count, fps, outp
     for mark in report["landmarks"]:  # file frames in the report
         mark["first"] += offsets[0]
         mark["second"] += offsets[1]
-    return [result.motion for result in results], report
+    return [result.motion for result in results], report, plan.matching
 
 
 def _feet_summary(inputs, output) -> str:
@@ -513,8 +516,8 @@ def _info_table(report: dict) -> Table:
     type=click.Choice(["auto", "X", "Y", "Z"], case_sensitive=False),
     is_flag=False,
     flag_value="auto",
-    help="Swap left and right (by name: Left/Right, _L/_R, .L/.R, LHip/RHip) and reflect through the world plane "
-    "normal to this axis (default: the horizontal axis the body's left and right lie along).",
+    help="Swap left and right (partners from the tree's symmetry, names breaking ties) and reflect through the world "
+    "plane normal to this axis (default: the body's lateral axis, from the rest pose's left and right offsets).",
 )
 @click.option(
     "--fps",
@@ -1020,6 +1023,7 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 )
 @blend_footplant_options
 @map_option
+@common_joints_option
 def blend(
     first,
     second,
@@ -1034,6 +1038,7 @@ def blend(
     force,
     plot_path,
     joint_map,
+    common_joints,
     **feet,
 ):
     """Blend FIRST into SECOND along the elastic SRV geodesic (time-aligned first).
@@ -1041,7 +1046,8 @@ def blend(
     By default the warp passes through both motions' contact events (footstrikes and toe-offs of each foot,
     paired in order) when both show some, and planted feet are held still and on the floor afterwards. The blend
     has FIRST's skeleton; SECOND is read through the joint correspondence (by name and parent, --map to rename),
-    its root translation scaled by the ratio of leg lengths so that strides fit.
+    its root translation scaled by the ratio of leg lengths so that strides fit; with --common-joints, both are
+    restricted to the joints they share first (the blend has FIRST's skeleton without the others).
     """
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
@@ -1055,7 +1061,7 @@ def blend(
     _refuse_colliding_names(outputs, fractions)
     check_outputs(outputs + plots + [feet["report_path"]], [first, second], force=force)
     motions, offsets = zip(*(_read_with_offset(path, strict, frame_range) for path in (first, second)))
-    results, report = _blend_with_feet(
+    results, report, matching = _blend_with_feet(
         motions,
         offsets,
         fractions,
@@ -1065,16 +1071,20 @@ def blend(
         outputs,
         feet,
         joint_map,
+        common_joints,
     )
+    if common_joints:
+        _note_matching(second, matching, first)
     for k, (path, motion, w) in enumerate(zip(outputs, results, fractions)):
         write_bvh(motion, path)
         if plots:
             from .pictures.plots import plot_blend
 
+            shown_first, shown_second, _ = corresponding(motions[0], motions[1], joint_map, common_joints)
             plot_blend(
                 motion,
-                motions[0],
-                corresponding(motions[0], motions[1], joint_map)[1],
+                shown_first,
+                shown_second,
                 plots[k],
                 fraction=w if isinstance(w, float) else None,
             )

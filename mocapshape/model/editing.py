@@ -5,7 +5,7 @@ Conventions: angles in degrees in channel values, radians in computations; fract
 mirror reflects the world through the plane perpendicular to one axis (through the origin), which maps a joint
 rotation R to ``M R M`` (M the reflection) and swaps the data of left/right partner joints.
 
-Public names: resample, mirror, mirror_partners (from :mod:`~mocapshape.model.symmetry`), lateral_axis,
+Public names: resample, mirror, mirror_normal, mirror_partners (from :mod:`~mocapshape.model.symmetry`), lateral_axis,
 with_euler_order, renamed, INTERPOLATIONS, AXIS_SNAP_DEGREES.
 """
 
@@ -93,6 +93,17 @@ def lateral_axis(motion: Motion, partner: np.ndarray) -> int:
     return int(np.argmax(np.abs(lateral_direction(motion, partner))))
 
 
+def mirror_normal(motion: Motion, partner: np.ndarray) -> np.ndarray:
+    """The unit normal (3,) of the plane :func:`mirror` reflects through by default: the body's lateral direction
+    (:func:`~mocapshape.model.symmetry.lateral_direction`), or the world axis (a unit vector along it) within
+    ``AXIS_SNAP_DEGREES`` of it."""
+    direction = lateral_direction(motion, partner)
+    nearest = int(np.argmax(np.abs(direction)))
+    if abs(direction[nearest]) < np.cos(np.radians(AXIS_SNAP_DEGREES)):
+        return direction
+    return np.eye(3)[nearest]
+
+
 def mirror(
     motion: Motion, axis: int | Sequence[float] | None = None, *, pairs: Mapping[str, str] | None = None
 ) -> Motion:
@@ -101,9 +112,8 @@ def mirror(
     partner's offset and channel values, reflected.
 
     ``axis`` is 0, 1 or 2 (X, Y, Z), a direction (3 numbers), or None: the body's lateral direction
-    (:func:`~mocapshape.model.symmetry.lateral_direction`), taken as the nearest world axis when within
-    ``AXIS_SNAP_DEGREES`` of it (the usual case). Raises :class:`MotionDataError` when the skeleton has no
-    left/right partners.
+    (:func:`mirror_normal`: the nearest world axis when within ``AXIS_SNAP_DEGREES`` of it, the usual case).
+    Raises :class:`MotionDataError` when the skeleton has no left/right partners.
 
     Through an axis plane this is exact on channels: a position along the axis and a rotation about the other two
     axes change sign (``M R M`` for a rotation about an axis of M's plane is the rotation by minus the angle), so
@@ -114,11 +124,10 @@ def mirror(
     skeleton = motion.skeleton
     partner = mirror_partners(skeleton, pairs)
     if axis is None:
-        direction = lateral_direction(motion, partner)
-        nearest = int(np.argmax(np.abs(direction)))
-        if abs(direction[nearest]) < np.cos(np.radians(AXIS_SNAP_DEGREES)):
+        direction = mirror_normal(motion, partner)
+        if np.count_nonzero(direction) > 1:
             return _mirror_through(motion, partner, direction)
-        axis = nearest
+        axis = int(np.argmax(np.abs(direction)))
     elif not isinstance(axis, (int, np.integer)):
         direction = np.asarray(axis, dtype=float)
         if direction.shape != (3,) or not np.all(np.isfinite(direction)) or not np.linalg.norm(direction) > 0:

@@ -67,7 +67,7 @@ from ..io.output import REPORT_VERSION
 from ..io.tables import read_number_pairs
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
 from ..model.configuration import body_root
-from ..model.correspondence import in_layout
+from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
 from ..model.motion import Motion
 from .comparison import JointMap, compare_prepared, corresponding
@@ -167,6 +167,8 @@ class BlendPlan:
         The frame pairs the warp passes through.
     residuals : tuple of float
         Per landmark, where the warp sends its frame of the first motion, minus its frame of the second.
+    matching : Matching
+        How the second motion's joints were read against the first's (with ``common_joints``, the joints left out).
     """
 
     first: PreparedMotion
@@ -182,6 +184,7 @@ class BlendPlan:
     contacts: tuple[Contacts | None, Contacts | None] = (None, None)
     landmarks: tuple[Landmark, ...] = ()
     residuals: tuple[float, ...] = ()
+    matching: Matching = field(default_factory=Matching)
 
 
 def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.ndarray]:
@@ -250,14 +253,16 @@ def plan_blend(
     metric: Metric | None = None,
     *,
     joint_map: JointMap = None,
+    common_joints: bool = False,
     landmarks: LandmarkSpec = "auto",
 ) -> BlendPlan:
     """Prepare blends of ``first`` and ``second``: the second read through the joint correspondence into the
-    first's layout (its rotations by name, translations scaled by the ratio of leg lengths), both motions' contacts,
+    first's layout (its rotations by name, translations scaled by the ratio of leg lengths; with
+    ``common_joints``, both restricted to the joints they share first), both motions' contacts,
     the optimal warp of the second onto the first (found on their analysis curves, through the landmarks: by
     default both motions' footstrikes when both show some), and both raw curves and their SRVs on the warp path's
     lambda grid."""
-    first, second, _ = corresponding(first, second, joint_map)
+    first, second, matching = corresponding(first, second, joint_map, common_joints)
     second = in_layout(second, first)
     configuration = configuration_for(first, metric or BLEND_METRIC)
     a = prepare(first, configuration=configuration)
@@ -292,6 +297,7 @@ def plan_blend(
         contacts,
         tuple(marks),
         tuple(residuals(warp, marks, *frames)),
+        matching,
     )
 
 
@@ -304,6 +310,7 @@ def blend(
     frames: int | None = None,
     frame_time: float | None = None,
     joint_map: JointMap = None,
+    common_joints: bool = False,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
 ) -> Motion:
@@ -329,6 +336,10 @@ def blend(
         correspond by name and parent in any file order; the second is written with the first's skeleton, its
         root translation scaled by the ratio of leg lengths so that strides fit
         (:func:`~mocapshape.model.correspondence.in_layout`).
+    common_joints : bool
+        Blend on the joints both motions have (as :func:`mocapshape.distance`): both are restricted to them
+        first (a dropped joint's motion composed into its kept children), so the result has the first one's
+        skeleton without the joints the second lacks.
     landmarks : "auto", "contacts", sequence of (frame of first, frame of second), or None
         Frame pairs the warp passes through (:mod:`mocapshape.feet.landmarks`); "auto" pairs both motions' footstrikes
         when both show some (else none); None pins nothing.
@@ -353,6 +364,7 @@ def blend(
         frames=frames,
         frame_time=frame_time,
         joint_map=joint_map,
+        common_joints=common_joints,
         landmarks=landmarks,
         footplants=footplants,
     )[0]
@@ -367,13 +379,15 @@ def blend_series(
     frames: int | None = None,
     frame_time: float | None = None,
     joint_map: JointMap = None,
+    common_joints: bool = False,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
 ) -> list[Motion]:
     """One blend per fraction (see :func:`blend`), sharing the alignment."""
     _check_timing(frames, frame_time)
     checked = [_checked_fraction(s) for s in fractions]
-    plan = plan_blend(as_motion(first), as_motion(second), metric, joint_map=joint_map, landmarks=landmarks)
+    first, second = as_motion(first), as_motion(second)
+    plan = plan_blend(first, second, metric, joint_map=joint_map, common_joints=common_joints, landmarks=landmarks)
     return [
         blend_with_plan(plan, s, frames=frames, frame_time=frame_time, footplants=footplants).motion for s in checked
     ]
