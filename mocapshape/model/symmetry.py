@@ -21,8 +21,9 @@ left or right when its own name says so by a whole word or a separated letter (`
 
 Lateral direction (:func:`lateral_direction`): the principal direction of the rest-pose position differences of
 partners when the rest pose is mirror-symmetric about the plane normal to it (every partner offset the reflection of
-its partner's, every middle bone in the plane, to ``REST_TOLERANCE`` of the summed bone lengths); otherwise the
-horizontal world axis along which partners lie apart most on average over the frames. Never the walking direction.
+its partner's, every middle bone in the plane, to ``REST_TOLERANCE`` of the summed bone lengths) and that direction
+is nearer horizontal than vertical in the world; otherwise the horizontal world axis along which partners lie apart
+most on average over the frames. Never the walking direction.
 
 Public names: name_partners, mirror_partners, joint_sides, lateral_direction, LENGTH_TOLERANCE, SHORT_BONE_TOLERANCE,
 REST_TOLERANCE.
@@ -40,7 +41,7 @@ from .skeleton import Skeleton
 
 LENGTH_TOLERANCE = 0.1  # of the longer bone: left and right legs and arms of real captures differ by up to 5 %
 SHORT_BONE_TOLERANCE = 0.03  # of the skeleton's size: short bones (fingers, wrist ends) differ by up to 1.5 %
-REST_TOLERANCE = 0.05  # of the summed bone lengths: how far from mirror-symmetric a usable rest pose may be
+REST_TOLERANCE = 0.1  # of the summed bone lengths (CMU rest poses: 0.04-0.06; Bandai-Namco's, no posture: 0.3-0.5)
 _SEPARATORS = r"[_.\-: ]"
 
 # (pattern on the left name, replacement giving the right name); tried in order, the first that applies wins
@@ -270,7 +271,7 @@ def lateral_direction(motion: Motion, partner: np.ndarray) -> np.ndarray:
     gaps = np.array([rest[a] - rest[b] for a, b in pairs])
     if np.any(np.abs(gaps) > 0):
         direction = np.linalg.svd(gaps)[2][0]
-        if _rest_is_symmetric(skeleton, partner, direction):
+        if _rest_is_symmetric(skeleton, partner, direction) and abs(direction[motion.up_axis()]) < np.sqrt(0.5):
             return direction * np.sign(direction[np.argmax(np.abs(direction))])
     # a rest pose that is no symmetric posture: the horizontal world axis partners lie apart along in the motion
     up = motion.up_axis()
