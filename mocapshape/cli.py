@@ -10,6 +10,7 @@ import math
 import os
 import signal
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -374,6 +375,24 @@ def _blend_report_out(report, feet, outputs) -> None:
         atomic_write(feet["report_path"], json_text(report))
     if feet["as_json"]:
         click.echo(json_text(report), nl=False)
+
+
+def _loop_window_summary(report) -> str:
+    """The loop window, its seam and the pose change, for close's stderr line."""
+    if "window" not in report:
+        return ""
+    window, seam, change = report["window"], report["seam"], report["pose_change"]
+    what = {
+        "contacts": f"{window['cycles']} gait cycle{'s' if window['cycles'] != 1 else ''} of the {window['foot']} foot",
+        "self-similarity": "a repetition by self-similarity",
+        "range": "--range",
+    }.get(window["method"], window["reason"] if window["method"] == "whole" else window["method"])
+    return (
+        f"; loop window frames {window['start_frame']}:{window['stop_frame']} ({window['start_seconds']:.2f}-"
+        f"{window['stop_seconds']:.2f} s, {what}); seam step {seam['step_degrees']:.1f} deg (input's 99th "
+        f"percentile {seam['input_step_p99_degrees']:.1f}); "
+        f"pose change mean {change['mean_degrees']:.1f}, max {change['max_degrees']:.1f} deg"
+    )
 
 
 def _loop_feet_summary(feet) -> str:
@@ -1126,7 +1145,19 @@ def blend(
 )
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
-@click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
+@click.option(
+    "--range",
+    "--frames",
+    "frame_range",
+    type=FRAMES,
+    help="Close exactly frames START:END (1: drops a T-pose); by default the loop window is found.",
+)
+@click.option(
+    "--whole",
+    is_flag=True,
+    help="Close the whole clip (or --range) as it is; by default the loop window of least seam cost is found "
+    "(whole gait cycles, or repetitions) and only it is closed.",
+)
 @strict_option
 @force_option
 @plot_option
@@ -1143,16 +1174,21 @@ def close_command(
     report_path,
     as_json,
     frame_range,
+    whole,
     strict,
     force,
     plot_path,
     no_footplants,
 ):
-    """Close SOURCE into a seamless loop: gradient flow of its SRV onto the closed curves."""
+    """Close SOURCE into a seamless loop: find the loop window (whole gait cycles whose end best continues into
+    their start), then the gradient flow of its SRV onto the closed curves."""
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
     check_outputs([output, report_path, plot_path], [source], force=force)
-    motion = read_motion(source, strict, frame_range)
+    motion = read_motion(source, strict)
+    first_frame = slice(*frame_range).indices(motion.frame_count)[0] if frame_range else 0
+    if frame_range:
+        motion = motion.frames(*frame_range)
     try:
         result = close_motion(
             motion,
@@ -1163,10 +1199,13 @@ def close_command(
             max_iterations=max_iterations,
             keep_last=keep_last,
             footplants=not no_footplants,
+            window="whole" if whole or frame_range else "auto",
         )
     except NotConvergedError as error:
         result = error.result
-    report = {"source": source, "output": output, "root": root, **result.report()}
+    if frame_range and result.window is not None:
+        result = replace(result, window=replace(result.window, method="range", reason="the frames of --range"))
+    report = {"source": source, "output": output, "root": root, **result.report(first_frame)}
     write_bvh(result.motion, output)
     _finish(
         report,
@@ -1177,6 +1216,7 @@ def close_command(
         f"closed {source} in {result.iterations} iterations: largest joint gap "
         f"{report['max_rotation_error_before']:.3g} -> {report['max_rotation_error_after']:.3g} rad, "
         f"SRV moved {100 * result.relative_change:.2f} %; wrote {result.motion.frame_count} frames"
+        + _loop_window_summary(report)
         + _loop_feet_summary(report.get("feet")),
     )
     if not result.converged:

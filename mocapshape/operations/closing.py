@@ -13,12 +13,18 @@ rotations and the root's height lets feet float, sink and tilt). Near the seam (
 closed motion is no longer the input, whose two ends need not be in one gait phase, so there every correction fades
 to nothing: the seam is the closed curve's own, and the loop has no foot pop when it repeats.
 
+Which frames (``window``): by default (``"auto"``) the loop window is found first
+(:func:`~mocapshape.operations.looping.find_loop_window`: whole gait cycles, from a footstrike to a later footstrike
+of the same foot, whose end continues best into its start; repetitions by self-similarity where there are no
+contacts) and only that window is closed: a clip cut out of phase would otherwise have its whole end-to-start gap
+spread over every frame. ``"whole"`` closes the whole clip.
+
 What is closed (``root``): every joint rotation always, and for joints with position channels:
 ``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
 ``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
 joints) are left open.
 
-Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES.
+Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES.
 """
 
 from dataclasses import dataclass
@@ -38,9 +44,11 @@ from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.metric import Metric
 from ..model.motion import Motion
+from .looping import LoopWindow, find_loop_window, pose_change, seam_cost, seam_report
 from .prepared import configuration_for
 
 ROOT_MODES = ("travel", "closed", "free")
+WINDOW_MODES = ("auto", "whole")
 
 
 def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray:
@@ -153,7 +161,9 @@ class Closure:
     footplants : Footplants or None
         What footplant enforcement did (None when off, or when the skeleton has no feet).
     source : Motion or None
-        The input motion (for the report's foot measurements).
+        The input frames closed (the loop window of the input; for the report's foot measurements).
+    window : LoopWindow or None
+        Which frames of the input were closed (:func:`~mocapshape.operations.looping.find_loop_window`).
     """
 
     motion: Motion
@@ -165,10 +175,28 @@ class Closure:
     phi_history: list[float]
     footplants: Footplants | None = None
     source: Motion | None = None
+    window: LoopWindow | None = None
 
-    def report(self) -> dict[str, Any]:
-        """JSON-ready summary of the closing."""
+    def loop_report(self, first_frame: int = 0) -> dict[str, Any] | None:
+        """The window (file frames: offset by ``first_frame``, and seconds), the seam before and after, and the pose
+        change of the loop from the input frames it comes from (degrees); None without an input."""
+        if self.source is None:
+            return None
+        seam = seam_report(self.motion, self.source, keep_last=self.motion.frame_count == self.source.frame_count)
+        rotations = [v for k, v in self.errors_after.items() if "position" not in k]
+        seam["gap_after_max_degrees"] = float(np.degrees(max(rotations))) if rotations else 0.0
+        window = self.window or LoopWindow(0, self.source.frame_count, "whole", 0.0, 0.0)
         return {
+            "window": window.report(self.source.frame_time, first_frame),
+            "seam": seam,
+            "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).report(),
+        }
+
+    def report(self, first_frame: int = 0) -> dict[str, Any]:
+        """JSON-ready summary of the closing; frames of the loop window are offset by ``first_frame`` (the file
+        frame of the input's frame 0)."""
+        return {
+            **(self.loop_report(first_frame) or {}),
             "iterations": self.iterations,
             "converged": self.converged,
             "relative_change": self.relative_change,
@@ -204,6 +232,7 @@ def close(
     max_iterations: int = 2000,
     keep_last: bool = False,
     footplants: bool = True,
+    window: str = "auto",
 ) -> Closure:
     """Close ``motion`` into a loop by gradient flow on its SRV.
 
@@ -227,6 +256,10 @@ def close(
     footplants : bool
         Hold the input's planted feet still in the loop (see the module docstring); False leaves the closed curve
         as the flow made it.
+    window : {"auto", "whole"}
+        "auto" closes the loop window found by :func:`~mocapshape.operations.looping.find_loop_window` (whole gait
+        cycles, or repetitions, of least seam cost; the whole clip when none is found); "whole" closes every frame
+        (slice the motion first for a window of your own).
 
     Returns
     -------
@@ -242,10 +275,15 @@ def close(
     >>> import mocapshape
     >>> walk = mocapshape.read("data/fixtures/cmu_12_01_walk.bvh")[1:]
     >>> loop = mocapshape.close(walk)
-    >>> loop.converged and loop.motion.frame_count == walk.frame_count - 1
+    >>> loop.converged and loop.window.method
+    'contacts'
+    >>> whole = mocapshape.close(walk, window="whole")
+    >>> whole.motion.frame_count == walk.frame_count - 1
     True
     """
     motion = as_motion(motion)
+    if window not in WINDOW_MODES:
+        raise ArgumentError(f"window must be one of {', '.join(WINDOW_MODES)}, got {window!r}")
     if root not in ROOT_MODES:
         raise ArgumentError(f"root must be one of {', '.join(ROOT_MODES)}, got {root!r}")
     if up is not None and up not in (0, 1, 2):
@@ -254,6 +292,12 @@ def close(
         raise ArgumentError(f"tolerance must be a positive number of radians, got {tolerance!r}")
     if motion.frame_count < 3:
         raise MotionDataError(f"{motion.source}: closing a loop needs at least 3 frames, has {motion.frame_count}")
+    if window == "auto":
+        chosen = find_loop_window(motion)
+    else:
+        cost = seam_cost(motion, 0, motion.frame_count - 1)
+        chosen = LoopWindow(0, motion.frame_count, "whole", cost, cost, 1, reason="the whole clip, as asked")
+    motion = motion[chosen.start : chosen.stop]
     configuration = configuration_for(motion, metric or Metric(geometry="rotations"))
     curve = configuration.curve(motion)
     space, diagonal = configuration.space, configuration.diagonal
@@ -312,7 +356,9 @@ def close(
 
     moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
     change = float(moved / max(float(size), 1e-300))
-    result = Closure(closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion)
+    result = Closure(
+        closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion, chosen
+    )
     if not result.converged:
         raise NotConvergedError(
             f"{motion.source}: closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations", result
