@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape import Metric, distance, so3
+from mocapshape import Metric, distance
+from mocapshape.geometry import so3
 from mocapshape.geometry.srv import srv_transform
 from mocapshape.io.bvh import read_bvh
 from mocapshape.operations.blending import blend_series
@@ -147,7 +148,7 @@ def test_close_reaches_1e_6_rad_on_every_joint(relative, frames, tmp_path):
 
 def test_closed_loop_has_no_seam_jump_when_repeated():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    looped = close(motion).motion  # last frame dropped
+    looped = close(motion, window="whole").motion  # the whole clip, last frame dropped
     assert looped.frame_count == motion.frame_count - 1
     repeated = type(looped)(
         looped.skeleton, np.vstack([looped.channel_values, looped.channel_values[:1]]), looped.frame_time
@@ -169,8 +170,8 @@ def test_close_refuses_fewer_than_three_frames_and_closes_three(tmp_path):
 
 def test_an_already_closed_motion_comes_back_unchanged():
     motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh").frames(1, None)
-    loop = close(motion, keep_last=True, footplants=False).motion  # the flow itself: footplants off
-    again = close(loop, keep_last=True, footplants=False)
+    loop = close(motion, keep_last=True, footplants=False, window="whole").motion  # the flow itself
+    again = close(loop, keep_last=True, footplants=False, window="whole")
     assert again.iterations == 0
     np.testing.assert_allclose(again.motion.rotations(), loop.rotations(), atol=1e-9)
     np.testing.assert_allclose(again.motion.positions(), loop.positions(), atol=1e-9)

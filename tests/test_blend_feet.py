@@ -12,9 +12,10 @@ import re
 import numpy as np
 import pytest
 
-from mocapshape import Metric, so3
+from mocapshape import Metric
 from mocapshape.feet.contacts import find_legs
 from mocapshape.feet.footskate import measure_feet
+from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh
 from mocapshape.model.configuration import body_root
 from mocapshape.operations.blending import Transition, blend_report, blend_with_plan, plan_blend

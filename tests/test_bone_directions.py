@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import mocapshape
-from mocapshape import Metric, so3
+from mocapshape import Metric
+from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh
 from mocapshape.operations.prepared import configuration_for
 
