@@ -8,7 +8,8 @@ behaviour before loop windows) and after (the default, `window="auto"`): the loo
 cycles), the pose change (mean and max over frames and rotation joints of the angle between each loop frame and
 the input frame it comes from, degrees), the seam step (largest joint's turn from the loop's last frame into its
 first, degrees) against the clip's own 99th percentile of that per frame, and how many joints step more at the seam
-than their own 99th percentile. Targets: mean <= 3, max <= 20, step <= p99. Part 2 as before: timing.
+than their own 99th percentile. Targets: mean <= 3, max <= 20, step <= p99. The last columns are the loop without
+footplant enforcement (the flow alone). Part 2 as before: timing. `--loops-only` skips part 2.
 """
 
 import sys
@@ -50,9 +51,9 @@ def angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.degrees(np.linalg.norm(so3.log(np.swapaxes(a, -1, -2) @ b), axis=-1))
 
 
-def measure(motion, window: str) -> dict:
+def measure(motion, window: str, footplants: bool = True) -> dict:
     seconds = time.perf_counter()
-    result = close(motion, window=window)
+    result = close(motion, window=window, footplants=footplants)
     seconds = time.perf_counter() - seconds
     loop, chosen = result.motion, result.window
     change = pose_change(loop, motion[chosen.start : chosen.start + loop.frame_count])
@@ -74,9 +75,10 @@ def measure(motion, window: str) -> dict:
 
 def loops() -> bool:
     print(
-        f"{'walk':36} {'frames':>6} | {'before (--whole)':^30} | {'after (default: loop window)':^52} | ok\n"
+        f"{'walk':36} {'frames':>6} | {'before (--whole)':^30} | {'after (default: loop window)':^52} | ok | "
+        "after, --no-footplants\n"
         f"{'':36} {'':>6} | {'mean':>5} {'max':>6} {'step':>5} {'p99':>5} {'>p99':>4} | {'window':>9} {'cyc':>4} "
-        f"{'mean':>5} {'max':>6} {'step':>5} {'p99':>5} {'>p99':>4} {'time s':>6} |"
+        f"{'mean':>5} {'max':>6} {'step':>5} {'p99':>5} {'>p99':>4} {'time s':>6} |    | {'mean':>5} {'max':>6}"
     )
     passed = True
     paths = walks()
@@ -85,6 +87,7 @@ def loops() -> bool:
     for path in paths:
         motion = read_bvh(path, warnings=[])
         before, after = measure(motion, "whole"), measure(motion, "auto")
+        plain = measure(motion, "auto", footplants=False)
         ok = after["mean"] <= 3 and after["max"] <= 20 and after["step"] <= after["p99"]
         passed &= ok
         name = f"{path.parent.name}/{path.name}"[-36:]
@@ -92,7 +95,7 @@ def loops() -> bool:
             f"{name:36} {motion.frame_count:6d} | {before['mean']:5.2f} {before['max']:6.1f} {before['step']:5.1f} "
             f"{before['p99']:5.1f} {before['over']:4d} | {after['window']:>9} {after['cycles']!s:>4} "
             f"{after['mean']:5.2f} {after['max']:6.1f} {after['step']:5.1f} {after['p99']:5.1f} {after['over']:4d} "
-            f"{after['seconds']:6.2f} | {'yes' if ok else 'NO'}"
+            f"{after['seconds']:6.2f} | {'yes' if ok else 'NO ':3} | {plain['mean']:5.2f} {plain['max']:6.1f}"
         )
     print(f"\n{'PASS' if passed else 'FAIL'}  every walk: pose change mean <= 3 deg, max <= 20 deg, seam step <= p99\n")
     return passed
