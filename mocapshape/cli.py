@@ -371,6 +371,15 @@ def _feet_summary(inputs, output) -> str:
     )
 
 
+def _pose_summary(entry, names) -> str:
+    """'; pose change ...' against each input, for a synthesis' stderr line ('' without a pose report)."""
+    changes = entry.get("pose_change")
+    if not changes:
+        return ""
+    parts = [f"{changes[n]['mean_degrees']:.1f} / {changes[n]['max_degrees']:.1f}" for n in names if n in changes]
+    return f"; pose change mean / max {', '.join(parts)} deg against the {' and '.join(names)} input frames"
+
+
 def _blend_report_out(report, feet, outputs) -> None:
     if feet["as_json"] and "-" in outputs:
         raise click.UsageError("--json and -o - would both use stdout")
@@ -972,14 +981,16 @@ def align(
     )
     _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
+    report = alignment.report()
     _finish(
-        alignment.report(),
+        report,
         warp_path,
         plot_path and "plot_warp",
         plot_path,
         as_json,
         f"aligned {moving} onto {reference}: {alignment.motion.frame_count} frames at "
-        f"{alignment.motion.fps:.6g} fps; distance {alignment.before:.4f} before, {alignment.after:.4f} after",
+        f"{alignment.motion.fps:.6g} fps; distance {alignment.before:.4f} before, {alignment.after:.4f} after"
+        + _pose_summary({"pose_change": {"moving": report["pose_change"]}}, ("moving",)),
     )
 
 
@@ -1111,6 +1122,7 @@ def blend(
             stderr.print(
                 f"wrote {path}: weight {_weight_name(w)}, {motion.frame_count} frames at {motion.fps:.6g} fps"
                 + _feet_summary(report["inputs"], report["blends"][k]["feet"])
+                + _pose_summary(report["blends"][k], ("first", "second"))
             )
     _blend_report_out(report, feet, outputs)
 

@@ -14,7 +14,8 @@ from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh
 from mocapshape.model.editing import resample
 from mocapshape.operations.closing import close
-from mocapshape.operations.looping import find_loop_window, pose_change
+from mocapshape.operations.looping import find_loop_window
+from mocapshape.operations.pose import pose_change
 
 from conftest import FIXTURES, run_cli, shared
 

@@ -695,7 +695,11 @@ def _enforce_once(
         ground = floor_line
         if targets is not None:  # no foot below the floor, unless its inputs' is as deep
             ground = np.minimum(floor_line, targets[k].lowest)
-        correction[:, up_axis] += np.maximum(ground - lowest, 0.0) * leg_strength
+        raise_to_ground = np.maximum(ground - lowest, 0.0) * leg_strength
+        if free_ends:  # a loop's ends stay as closed (every correction fades to 0 there)
+            edge = np.minimum(index, frames - 1 - index)
+            raise_to_ground *= _smoothstep(edge / max(float(ramp_frames), 1.0))
+        correction[:, up_axis] += raise_to_ground
         turned = np.abs(turn - np.eye(3)).max(axis=(1, 2)) > NEGLIGIBLE
         moved = (np.linalg.norm(correction, axis=-1) > NEGLIGIBLE * scale) | turned
         corrected[leg.side] = int(moved.sum())

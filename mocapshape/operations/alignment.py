@@ -21,6 +21,7 @@ from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
 from ..model.motion import Motion
 from .comparison import JointMap, compare_prepared, prepare_pair
+from .pose import nearest_frames, pose_report
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class Alignment:
         Per landmark, the moving frame the warp shows at its reference frame minus its moving frame.
     footplants : Footplants or None
         What footplant enforcement did, when asked.
+    shown : Motion or None
+        The moving motion in the output's joint layout (what was retimed).
     """
 
     motion: Motion
@@ -72,6 +75,7 @@ class Alignment:
     landmarks: tuple[Landmark, ...] = ()
     residuals: tuple[float, ...] = ()
     footplants: Footplants | None = None
+    shown: Motion | None = None
 
     def report(self) -> dict[str, Any]:
         """JSON-ready description: the warp per reference frame and the distances before and after."""
@@ -91,7 +95,15 @@ class Alignment:
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
             "footplants": self.footplants.report() if self.footplants is not None else None,
+            **self._pose(),
         }
+
+    def _pose(self) -> dict[str, Any]:
+        """Pose change against the moving frames each output frame shows (nearest), and flexion ranges."""
+        if self.shown is None:
+            return {}
+        report = pose_report(self.motion, {"moving": nearest_frames(self.shown, self.frames_of_moving)})
+        return {"pose_change": report["pose_change"]["moving"], "flexion_degrees": report["flexion_degrees"]}
 
 
 def align(
@@ -152,6 +164,7 @@ def align(
         tuple(marks),
         tuple(residuals(warp, marks, *frames)),
         enforced,
+        shown=shown,
     )
 
 

@@ -71,6 +71,7 @@ from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
 from ..model.motion import Motion
 from .comparison import JointMap, compare_prepared, corresponding
+from .pose import nearest_frames, pose_report
 from .prepared import PreparedMotion, configuration_for, prepare
 
 
@@ -417,6 +418,8 @@ class BlendResult:
         The blend's floor (file units along the up axis): the inputs' floors, interpolated by the fraction.
     fractions : ndarray, shape (frames,)
         The fraction at each frame.
+    first_frames, second_frames : ndarray, shape (frames,)
+        The (fractional) frames of the first and second motion each frame is made from (through the warp).
     """
 
     motion: Motion
@@ -424,6 +427,8 @@ class BlendResult:
     footplants: Footplants | None
     floor: np.ndarray
     fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    first_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    second_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def _check_timing(frames: int | None, frame_time: float | None) -> None:
@@ -468,7 +473,8 @@ def blend_with_plan(
         and frame_time in (None, first.frame_time)
     ):
         count = first.frame_count
-        return BlendResult(first, fraction, None, np.full(count, floors[0]), np.zeros(count))
+        own = np.arange(count, dtype=float)
+        return BlendResult(first, fraction, None, np.full(count, floors[0]), np.zeros(count), own, own)
     if (  # the second motion itself (turned to the first's heading), where it plays at the first's frame rate
         isinstance(fraction, float)
         and fraction == 1.0
@@ -477,7 +483,8 @@ def blend_with_plan(
         and frame_time in (None, first.frame_time)
     ):
         count = second.frame_count
-        return BlendResult(second, fraction, None, np.full(count, floors[1]), np.ones(count))
+        own = np.arange(count, dtype=float)
+        return BlendResult(second, fraction, None, np.full(count, floors[1]), np.ones(count), own, own)
     configuration = plan.first.configuration
     durations = first.duration, plan.second.motion.duration
     step = first.frame_time if frame_time is None else frame_time
@@ -530,7 +537,7 @@ def blend_with_plan(
     enforced = None
     if footplants and plan.contacts[0] is not None and plan.contacts[1] is not None:
         enforced = _blend_footplants(plan, motion, nodes, position, theta, phi, shown_fraction, floor)
-    return BlendResult(enforced.motion if enforced else motion, fraction, enforced, floor, shown_fraction)
+    return BlendResult(enforced.motion if enforced else motion, fraction, enforced, floor, shown_fraction, theta, phi)
 
 
 def _signed_seconds(inside: np.ndarray, frame_time: float) -> np.ndarray:
@@ -714,6 +721,17 @@ def _varying_timing(plan: BlendPlan, fraction_at: Callable[[np.ndarray], np.ndar
     return updated, times
 
 
+def _pose(result: BlendResult, first: Motion, second: Motion) -> dict[str, Any]:
+    """Pose change of a blend against the frames of each input it is made from (nearest), and flexion ranges."""
+    if not len(result.first_frames):
+        return {}
+    sources = {
+        "first": nearest_frames(first, result.first_frames),
+        "second": nearest_frames(second, result.second_frames),
+    }
+    return pose_report(result.motion, sources)
+
+
 def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str] | None = None) -> dict[str, Any]:
     """JSON-ready report of blends of one plan: landmarks and their residuals, the inputs' and each output's foot
     quality (:func:`~mocapshape.feet.footskate.measure_feet`; outputs against their interpolated floor) and what
@@ -744,6 +762,7 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
                 "frame_time": motion.frame_time,
                 "feet": feet(motion, result.floor),
                 "footplants": result.footplants.report() if result.footplants is not None else None,
+                **_pose(result, first, second),
             }
         )
     return {

@@ -44,7 +44,8 @@ from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.metric import Metric
 from ..model.motion import Motion
-from .looping import LoopWindow, find_loop_window, pose_change, seam_cost, seam_report
+from .looping import LoopWindow, find_loop_window, seam_cost, seam_report
+from .pose import flexion_ranges, pose_change
 from .prepared import configuration_for
 
 ROOT_MODES = ("travel", "closed", "free")
@@ -193,6 +194,7 @@ class Closure:
             "window": window.report(self.source.frame_time, first_frame),
             "seam": seam,
             "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).report(),
+            "flexion_degrees": {"output": flexion_ranges(self.motion), "input": flexion_ranges(self.source)},
         }
 
     def report(self, first_frame: int = 0) -> dict[str, Any]:

@@ -26,7 +26,7 @@ and repeats less often. A window of n + 1 cycles instead of n, at up to 1.5 time
 change within 1.5 n / (n + 1) <= 1.5 of the best's, and for the usual n = 1 within 0.75 of it: never much worse,
 usually better, at one constant for every dataset.
 
-Public names: LoopWindow, find_loop_window, seam_cost, PoseChange, pose_change, seam_report, LONGEST_FACTOR.
+Public names: LoopWindow, find_loop_window, seam_cost, seam_report, LONGEST_FACTOR.
 """
 
 from dataclasses import dataclass, field
@@ -40,6 +40,7 @@ from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace, Rotations
 from ..geometry.smoothing import low_pass, sigma_seconds
 from ..model.motion import Motion
+from .pose import angles_degrees
 
 CUTOFF_HZ = 6.0  # the analysis curve's low-pass (README, method notes)
 TAU = 0.1  # seconds: a velocity mismatch counts as the pose gap it opens in this time
@@ -281,66 +282,6 @@ def find_loop_window(motion: Motion) -> LoopWindow:
     return window
 
 
-@dataclass(frozen=True)
-class PoseChange:
-    """How far each joint's local rotation moved (:func:`pose_change`), degrees.
-
-    Attributes
-    ----------
-    per_joint : dict of str to dict
-        ``{"mean": ..., "max": ...}`` over the frames, per rotation joint.
-    mean, max : float
-        Over every frame and rotation joint.
-    """
-
-    per_joint: dict[str, dict[str, float]]
-    mean: float
-    max: float
-
-    def report(self) -> dict[str, Any]:
-        largest = sorted(self.per_joint.items(), key=lambda item: -item[1]["mean"])
-        return {
-            "mean_degrees": self.mean,
-            "max_degrees": self.max,
-            "per_joint_degrees": dict(largest),
-        }
-
-
-def _angles_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angles between rotations (..., 3, 3), degrees."""
-    return np.degrees(np.linalg.norm(so3.log(np.swapaxes(a, -1, -2) @ b), axis=-1))
-
-
-def pose_change(output: Motion, source_frames_of_input: Motion) -> PoseChange:
-    """The angle (degrees) each rotation joint of ``output`` turned from the input frames it was made from.
-
-    Parameters
-    ----------
-    output : Motion
-    source_frames_of_input : Motion
-        The input's frames that ``output``'s frames come from, one per output frame, same skeleton (for a loop:
-        ``motion[window.start : window.start + loop.frame_count]``).
-
-    Returns
-    -------
-    PoseChange
-        Per joint the mean and max over the frames, and the mean and max over everything.
-    """
-    if output.frame_count != source_frames_of_input.frame_count:
-        raise MotionDataError(
-            f"pose change needs one input frame per output frame: {output.frame_count} output frames, "
-            f"{source_frames_of_input.frame_count} input frames"
-        )
-    angles = _angles_degrees(source_frames_of_input.rotations(), output.rotations())  # (frames, joints)
-    names = [output.skeleton.joint_names[j] for j in output.skeleton.rotation_joints]
-    per_joint = {
-        name: {"mean": float(angles[:, k].mean()), "max": float(angles[:, k].max())} for k, name in enumerate(names)
-    }
-    if angles.size == 0:
-        return PoseChange(per_joint, 0.0, 0.0)
-    return PoseChange(per_joint, float(angles.mean()), float(angles.max()))
-
-
 def seam_report(loop: Motion, source: Motion, *, keep_last: bool = False) -> dict[str, Any]:
     """The seam of ``loop``, made from the frames ``source`` (its input window), in degrees.
 
@@ -357,9 +298,9 @@ def seam_report(loop: Motion, source: Motion, *, keep_last: bool = False) -> dic
             "step_degrees": 0.0,
             "input_step_p99_degrees": 0.0,
         }
-    before = _angles_degrees(rotations[-1], rotations[0])
-    seam = _angles_degrees(looped[-2 if keep_last else -1], looped[0])
-    steps = _angles_degrees(rotations[:-1], rotations[1:]).max(axis=1)
+    before = angles_degrees(rotations[-1], rotations[0])
+    seam = angles_degrees(looped[-2 if keep_last else -1], looped[0])
+    steps = angles_degrees(rotations[:-1], rotations[1:]).max(axis=1)
     return {
         "gap_before_mean_degrees": float(before.mean()),
         "gap_before_max_degrees": float(before.max()),
