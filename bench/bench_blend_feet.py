@@ -54,10 +54,11 @@ def bone_lengths(motion) -> np.ndarray:
     return np.linalg.norm(positions[:, links] - positions[:, parents[links]], axis=-1)
 
 
-def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside):
+def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside, blended_inputs):
     """The issue's checks for one blend: (sliding, penetration, contact, bones) passes; and do no harm: sliding,
     penetration and contact time (its distance to the inputs' weighted mean) no worse than the same blend with
-    ``footplants=False`` (``unplanted``), knees within the inputs' flexion range plus the margin."""
+    ``footplants=False`` (``unplanted``), knees within the inputs' flexion range plus the margin; contact time
+    against the inputs as the blend reads them (``blended_inputs``: the second in the first's layout)."""
     a, b = inputs
     mean = (a.contact_time + b.contact_time) / 2
     weighted = (1 - fraction) * a.contact_time + fraction * b.contact_time
@@ -69,9 +70,9 @@ def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside):
         "no harm: sliding": feet.sliding <= unplanted.sliding + 1e-12,
         "no harm: penetration": feet.penetration_max <= unplanted.penetration_max + 1e-12
         and feet.penetration_p95 <= unplanted.penetration_p95 + 1e-12,
-        "no harm: contact": min(a.contact_time, b.contact_time) - 0.01
+        "no harm: contact": min(c.contact_time for c in blended_inputs) - 0.01
         <= feet.contact_time
-        <= max(a.contact_time, b.contact_time) + 0.01
+        <= max(c.contact_time for c in blended_inputs) + 0.01
         or abs(feet.contact_time - weighted) <= abs(unplanted.contact_time - weighted) + 0.01,
         "no harm: knees": knees_inside,
         "contact vs weighted": abs(feet.contact_time - weighted) <= 0.2 * weighted,
@@ -107,6 +108,7 @@ def main() -> None:
         inputs = measure_feet(a), measure_feet(b)
         before, after = plan_blend(a, b, metric, landmarks=None), plan_blend(a, b, metric)
         assert blend_with_plan(after, 0.0).motion is a  # weight 0: the first motion itself
+        blended_inputs = measure_feet(after.first.motion), measure_feet(after.second.motion)
         reference = bone_lengths(a)[0]
         for w in WEIGHTS:
             plain = blend_with_plan(before, w, footplants=False)
@@ -115,7 +117,9 @@ def main() -> None:
             measured = [measure_feet(r.motion, r.floor) for r in (plain, held)]
             kept = float(np.abs(bone_lengths(held.motion) - reference).max()) <= 1e-9
             knees = knees_inside(held.motion, unplanted.motion, a, after.second.motion)
-            passed = checks(measured[1], inputs, w, kept, measure_feet(unplanted.motion, unplanted.floor), knees)
+            passed = checks(
+                measured[1], inputs, w, kept, measure_feet(unplanted.motion, unplanted.floor), knees, blended_inputs
+            )
             released += len(held.footplants.released) if held.footplants else 0
             failures += [(kind, Path(first).stem, Path(second).stem, w, name) for name, ok in passed.items() if not ok]
             rows.append((kind, Path(first).stem, Path(second).stem, w, inputs, measured, passed, held, after))

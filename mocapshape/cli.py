@@ -33,7 +33,7 @@ from .operations.alignment import align as align_motions
 from .operations.closing import ROOT_MODES
 from .operations.closing import close as close_motion
 from .operations.comparison import corresponding
-from .operations.concat import concatenate
+from .operations.concat import concatenate_with_seams
 from .version import __version__
 
 EXIT_CODES_HELP = (
@@ -613,7 +613,13 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
     help="Seconds over which each clip's start overlaps the previous clip's end, played as the elastic transition "
     "from one into the other (0: a cut).",
 )
-def concat(sources, output, root, joint_map, strict, force, transition):
+@click.option(
+    "--report",
+    "report_path",
+    type=click.Path(dir_okay=False),
+    help="Write the seams' report (JSON: frames, footplants, pose change against both clips).",
+)
+def concat(sources, output, root, joint_map, strict, force, transition, report_path):
     """Play SOURCES one after another, in the first one's skeleton and frame rate.
 
     Joints correspond by name and parent (--map renames them); a clip of another layout is read through the
@@ -622,13 +628,22 @@ def concat(sources, output, root, joint_map, strict, force, transition):
     """
     if len(sources) < 2:
         raise click.UsageError("concat needs at least two clips")
-    check_outputs([output], list(sources), force=force)
+    check_outputs([output, report_path], list(sources), force=force)
     motions = [read_motion(path, strict) for path in sources]
     motions = [motions[0]] + [corresponding(motions[0], m, joint_map)[1] for m in motions[1:]]
-    joined = concatenate(motions, root=root, transition=transition)
+    result = concatenate_with_seams(motions, root=root, transition=transition)
+    joined = result.motion
     write_bvh(joined, output)
+    if report_path:
+        atomic_write(report_path, json_text({"sources": list(sources), "output": output, **result.to_dict()}))
     if output != "-":
-        stderr.print(f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips")
+        seams = "".join(
+            f"; seam {seam['start_frame']}:{seam['stop_frame']}" + _pose_summary(seam, ("first", "second"))
+            for seam in result.seams
+        )
+        stderr.print(
+            f"wrote {output}: {joined.frame_count} frames at {joined.fps:.6g} fps from {len(sources)} clips{seams}"
+        )
 
 
 def _rebuilt_geometry_option(verb: str):

@@ -721,8 +721,10 @@ def _varying_timing(plan: BlendPlan, fraction_at: Callable[[np.ndarray], np.ndar
     return updated, times
 
 
-def _pose(result: BlendResult, first: Motion, second: Motion) -> dict[str, Any]:
-    """Pose change of a blend against the frames of each input it is made from (nearest), and flexion ranges."""
+def blend_pose_report(result: BlendResult, plan: BlendPlan) -> dict[str, Any]:
+    """Pose change of a blend of ``plan`` against the frames of each input it is made from (nearest, through the
+    warp), and the knee and elbow flexion ranges of the blend and of both inputs (:func:`.pose.pose_report`)."""
+    first, second = plan.first.motion, plan.second.motion
     if not len(result.first_frames):
         return {}
     sources = {
@@ -762,7 +764,7 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
                 "frame_time": motion.frame_time,
                 "feet": feet(motion, result.floor),
                 "footplants": result.footplants.report() if result.footplants is not None else None,
-                **_pose(result, first, second),
+                **blend_pose_report(result, plan),
             }
         )
     return {

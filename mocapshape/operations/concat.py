@@ -1,11 +1,12 @@
 """Clips one after another: :func:`concatenate`, the root carried along the floor, seams cut or played as elastic
 transitions (:class:`~mocapshape.operations.blending.Transition`).
 
-Public names: concatenate.
+Public names: concatenate, concatenate_with_seams, Concatenation.
 """
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ..model.correspondence import in_layout, match_joints, reordered, same_layo
 from ..model.editing import resample
 from ..model.motion import Motion
 from ..model.skeleton import POSITION_CHANNELS
-from .blending import BLEND_METRIC, Transition, blend
+from .blending import BLEND_METRIC, Transition, blend_pose_report, blend_with_plan, plan_blend
 
 
 def _root_shifted(motion: Motion, root: int, shift: np.ndarray) -> Motion:
@@ -30,6 +31,31 @@ def _root_shifted(motion: Motion, root: int, shift: np.ndarray) -> Motion:
 def concatenate(
     motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic", transition: float = 0.0
 ) -> Motion:
+    """The clips one after another (see :func:`concatenate_with_seams`, which also reports each seam)."""
+    return concatenate_with_seams(motions, root=root, interpolation=interpolation, transition=transition).motion
+
+
+@dataclass(frozen=True)
+class Concatenation:
+    """The joined motion (:func:`concatenate_with_seams`) and, per seam played as a transition, its report: the
+    output frames it spans, what footplant enforcement did and the pose change against both clips' frames
+    (:func:`~mocapshape.operations.blending.blend_pose_report`)."""
+
+    motion: Motion
+    seams: tuple[dict[str, Any], ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: frames, frame time and the seams."""
+        return {
+            "frames": self.motion.frame_count,
+            "frame_time": self.motion.frame_time,
+            "seams": list(self.seams),
+        }
+
+
+def concatenate_with_seams(
+    motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic", transition: float = 0.0
+) -> Concatenation:
     """The clips one after another, in the first one's skeleton and frame rate.
 
     Joints correspond by name and parent (:mod:`mocapshape.model.correspondence`; a clip of another layout is read
@@ -54,6 +80,7 @@ def concatenate(
     first = motions[0]
     overlap = round(2 * transition / first.frame_time) + 1 if transition > 0 else 0  # frames shared by two clips
     joined = first
+    seams: list[dict[str, Any]] = []
     up = first.up_axis()
     root_joint = int(np.flatnonzero(first.skeleton.parents < 0)[0])
     for motion in motions[1:]:
@@ -80,27 +107,32 @@ def concatenate(
             shift[up] = 0.0
             motion = _root_shifted(motion, root_joint, shift)
         if overlap:
-            joined = _with_transition(joined, motion, overlap)
+            start = joined.frame_count - overlap
+            joined, seam = _with_transition(joined, motion, overlap)
+            seams.append({"start_frame": start, "stop_frame": start + overlap, **seam})
         else:
             joined = Motion(
                 first.skeleton, np.concatenate([joined.channel_values, motion.channel_values]), first.frame_time
             )
-    return Motion(first.skeleton, joined.channel_values, first.frame_time, first.source)
+    return Concatenation(Motion(first.skeleton, joined.channel_values, first.frame_time, first.source), tuple(seams))
 
 
-def _with_transition(previous: Motion, following: Motion, overlap: int) -> Motion:
+def _with_transition(previous: Motion, following: Motion, overlap: int) -> tuple[Motion, dict[str, Any]]:
     """``previous`` then ``following``, their last and first ``overlap`` frames played as one elastic transition
-    (eased over its first half)."""
-    seam = blend(
-        previous[previous.frame_count - overlap :],
-        following[:overlap],
-        Transition(0.0, 0.5 * (overlap - 1) * previous.frame_time),
-        replace(BLEND_METRIC, heading="fixed"),
+    (eased over its first half); and the seam's footplants and pose change."""
+    plan = plan_blend(
+        previous[previous.frame_count - overlap :], following[:overlap], replace(BLEND_METRIC, heading="fixed")
     )
+    result = blend_with_plan(plan, Transition(0.0, 0.5 * (overlap - 1) * previous.frame_time))
+    seam = result.motion
+    report = {
+        "footplants": result.footplants.report() if result.footplants is not None else None,
+        **blend_pose_report(result, plan),
+    }
     after = following[overlap:]
     root = int(np.flatnonzero(previous.skeleton.parents < 0)[0])
     if root in previous.skeleton.position_joints:  # the rest of the clip goes on from where the seam puts it
         shift = seam[-1].world_transforms()[0][0, root] - following[overlap - 1].world_transforms()[0][0, root]
         after = _root_shifted(after, root, shift)
     values = [previous.channel_values[:-overlap], seam.channel_values, after.channel_values]
-    return Motion(previous.skeleton, np.concatenate(values), previous.frame_time)
+    return Motion(previous.skeleton, np.concatenate(values), previous.frame_time), report

@@ -101,3 +101,15 @@ def test_blend_and_align_and_close_reports_give_the_pose_change_and_the_flexion_
     assert {"output", "input"} <= set(closed["flexion_degrees"]) and closed["pose_change"]["max_degrees"] > 0
     blended = run_cli("blend", WALK, HOP, "--range", "1:300", "-w", "0.5", "-o", tmp_path / "d.bvh")
     assert blended.exit_code == 0 and "pose change mean / max" in blended.stderr
+
+
+def test_concat_reports_each_seam_with_its_pose_change(tmp_path):
+    out, report = tmp_path / "joined.bvh", tmp_path / "seams.json"
+    result = run_cli("concat", WALK, HOP, "--transition", "0.5", "-o", out, "--report", report)
+    assert result.exit_code == 0, result.stderr
+    seams = json.loads(report.read_text())["seams"]
+    assert len(seams) == 1 and seams[0]["stop_frame"] - seams[0]["start_frame"] == 121  # 2 x 0.5 s at 120 fps, + 1
+    assert {"first", "second"} == set(seams[0]["pose_change"]) and "footplants" in seams[0]
+    assert "seam 873:994; pose change mean / max" in result.stderr
+    cut = run_cli("concat", WALK, HOP, "-o", tmp_path / "cut.bvh", "--report", tmp_path / "cut.json")
+    assert cut.exit_code == 0 and json.loads((tmp_path / "cut.json").read_text())["seams"] == []
