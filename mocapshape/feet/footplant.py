@@ -58,7 +58,7 @@ NEGLIGIBLE = 1e-9  # a correction smaller than this (body heights, or radians of
 FLEXION_MARGIN_DEGREES = 10.0  # a corrected knee may bend this much beyond the range its inputs show
 CONTACT_TIME_TOLERANCE = 0.01  # contact time (share of a leg's frames) within which two motions count as the same:
 # the contact band's edge (2.5 % of body height) flickers by about this much between blends of the same inputs
-MAX_RELEASE_PASSES = 6  # passes of releasing the parts of harmful plants (hold, targets, all) before the legs
+MAX_RELEASE_PASSES = 12  # passes of releasing the parts of harmful plants (hold, targets, all) before the legs
 RELEASED_PARTS = ("hold", "targets", "all")  # what a release takes away, each with those before it
 HINT_BELOW_DEGREES = 5.0  # knees bent less than this take the clip's own knee axis as their hinge
 _EPS = 1e-12
@@ -414,16 +414,29 @@ def _released_where_harmful(
 
     for _ in range(MAX_RELEASE_PASSES):  # plants that bend a knee too far
         bent = excess(knee_flexion(result.motion, legs)) > excess0 + 1e-9
-        found = False
-        for k in range(len(legs)):
-            for start, stop in intervals_of(plants[k] & ~off[k]):
-                near = slice(max(start - ramp, 0), min(stop + ramp, frames))
-                if bent[near, k].any():  # the hold first, then the targets, then the floor too
-                    part = next(p for p in RELEASED_PARTS if not masks[p][k][start:stop].all())
-                    release(k, start, stop, "knee outside the inputs' flexion range", part)
-                    found = True
-        if not found:
+        if not bent.any():
             break
+        # a bent stretch of a leg loses that leg's correction there: its hold (within a plant), then its height and
+        # slope targets, then all; where that leg has nothing left, the body was lowered for another leg: the
+        # nearest plant of another leg still corrected loses a part
+        for k in range(len(legs)):
+            for a, b in intervals_of(bent[:, k]):
+                left = [p for p in RELEASED_PARTS if not masks[p][k][a:b].all()]
+                if left and left[0] == "hold" and not plants[k][a:b].any():
+                    left = left[1:]
+                if left:
+                    release(k, int(a), int(b), "knee outside the inputs' flexion range", left[0])
+                    continue
+                others = [
+                    (min(abs(a - int(e) + 1), abs(int(s0) - b)), leg, int(s0), int(e))
+                    for leg in range(len(legs))
+                    if leg != k
+                    for s0, e in intervals_of(plants[leg] & ~off[leg])
+                ]
+                if others:
+                    _, leg, s0, e = min(others)
+                    part = next(p for p in RELEASED_PARTS if not masks[p][leg][s0:e].all())
+                    release(leg, s0, e, "the body lowered for it bends the other knee too far", part)
         result = again()
     if _feet_worse(result.motion, floor, legs, slice(None), bounds, before):  # first the plants that make it so
         contact, sliding, depth, _ = foot_frames(result.motion, floor, legs)
