@@ -8,21 +8,37 @@ the horizontal plane (axes h1, h2 following the up axis cyclically) is ``A cos(a
 ``A = sum w (a0 a1 + b0 b1)`` and ``B = sum w (b0 a1 - a0 b1)``: the best angle is ``atan2(B, A)``. A shift of the
 root path along the floor changes no SRV (velocities do not see it), so it needs no search.
 
-The alternation of the DP with this angle only lowers the cost, so it needs a start in the right basin. The angle
-that fits the unwarped SRVs is a poor start: gait phases that are not yet aligned anti-correlate, much as a half
-turn would. The start is instead fitted to each motion's *anchors*, time-averaged vectors that turn with the
-heading (mean bone directions, or the mean axes of the joint carrying the body), which do not depend on phase:
-:func:`anchor_angle`.
+For a fixed warp the whole cost is ``c(angle) = c(0) + 2 A - 2 (A cos(angle) + B sin(angle))``, so one warp prices
+every angle. The joint problem (warp and angle) is not convex in the angle: the alternation of the DP with the
+closed-form angle only lowers the cost and stops in the basin it starts in (from one start it ended above the fixed
+heading on 916 of 4,950 Bandai-2 pairs). :func:`search` is the global minimum over the heading (METHOD.md section
+11): a coarse set of starts (a grid of :data:`GRID` angles, angle 0 among them, plus the anchors' angle of
+:func:`anchor_angle` and the Procrustes angle of the identity warp), each refined by the alternation on curves with
+a quarter of the nodes (:data:`SCREEN_FACTOR`; slopes <= 2), which is cheap; then the best basin is refined at full
+resolution by the caller's DP. Angle 0 is solved at full resolution, from exactly 0, whenever it is within
+:data:`ZERO_MARGIN` of the best screened cost or in its basin, so in every case the screen cannot rule out, the free
+distance is at most the fixed one by construction.
 
-Public names: Heading, rotate, best_angle, anchor_angle.
+Public names: Heading, rotate, best_angle, anchor_angle, search, GRID, SCREEN_FACTOR, ZERO_MARGIN, ANGLE_TOLERANCE.
 """
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..elastic import Warp, turning_sums
+from ..elastic import ElasticResult, Warp, interpolate, turning_sums, warp_cost, warp_pieces
 from ..jit import cached_njit
+
+GRID = 8  # starting angles every 45 degrees, 0 among them
+SCREEN_FACTOR = 4  # the screen's curves have a quarter of the nodes
+SCREEN_ROUNDS = 4  # alternations per start on the screen, at most
+ZERO_MARGIN = 0.02  # angle 0 is refined at full resolution when its screened cost is within 2 % of the best
+SAME_BASIN = np.radians(3.0)  # screened angles closer than this are one basin
+ANGLE_TOLERANCE = np.radians(2.0)  # the screen stops a start when its angle moves less than this
+FULL_ROUNDS = 1  # full-resolution DPs per run (then the closed-form angle for its warp)
+FULL_TOLERANCE = np.radians(10.0)  # at full resolution, a further DP only where the refit turned more than this
+OTHER_BASIN = np.radians(10.0)  # a run from 0 that ends farther than this from the best screened angle is another basin
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,3 +90,187 @@ def anchor_angle(anchors_a: np.ndarray, anchors_b: np.ndarray, up: int) -> float
     a1, b1 = anchors_b[:, first], anchors_b[:, second]
     along, across = float(np.sum(a0 * a1 + b0 * b1)), float(np.sum(b0 * a1 - a0 * b1))
     return float(np.arctan2(across, along)) if along or across else 0.0
+
+
+
+
+def _wrapped(angle: float) -> float:
+    """``angle`` in [-pi, pi)."""
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+def _coarse(q: np.ndarray, factor: int) -> np.ndarray:
+    """The piecewise-linear node function q at about 1 / factor of its nodes (at least 8 intervals)."""
+    n = len(q) - 1
+    m = max(min(n, 8), -(-n // factor))
+    return interpolate(q, np.linspace(0.0, n, m + 1)) if m < n else q
+
+
+def screen(
+    q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, heading: Heading, starts: Sequence[float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per start angle, the squared cost and the angle where the alternation of a coarse DP and the closed-form angle
+    ends, and the squared cost of the DP at the start itself, on the curves with 1 / :data:`SCREEN_FACTOR` of the
+    nodes: three arrays (starts,).
+
+    The screen's DP (:func:`_screen_dp`) has the steps (1, 0), (0, 1), (1, 1), (1, 2), (2, 1) and trapezoid edge
+    costs from the three Gram matrices of the vertical part and of the two horizontal cross terms, so a turn costs
+    no new product; the alternation is monotone (the path's cost as a function of the angle uses the same trapezoid
+    sums as the DP) and stops when the angle moves less than :data:`ANGLE_TOLERANCE`, the cost stops falling, or
+    after :data:`SCREEN_ROUNDS` DPs."""
+    c0, c1 = _coarse(q0, SCREEN_FACTOR), _coarse(q1, SCREEN_FACTOR)
+    weighted = c0 * diagonal
+    first, second = heading.planes()
+    still = np.ones(c0.shape[1], bool)
+    still[first], still[second] = False, False
+    vertical = weighted[:, still] @ c1[:, still].T
+    along = weighted[:, first] @ c1[:, first].T + weighted[:, second] @ c1[:, second].T
+    across = weighted[:, second] @ c1[:, first].T - weighted[:, first] @ c1[:, second].T
+    energy0, energy1 = (c0 * c0 * diagonal).sum(axis=1), (c1 * c1 * diagonal).sum(axis=1)
+    return _screen(  # type: ignore[no-any-return]
+        vertical, along, across, energy0, energy1, np.asarray(starts, float), SCREEN_ROUNDS, ANGLE_TOLERANCE, SAME_BASIN
+    )
+
+
+@cached_njit
+def _screen_dp(vertical, along, across, prefix0, prefix1, cos, sin):
+    """The screen's DP at the turn (cos, sin): the optimal path's cost and its horizontal cross sums (A, B), so
+    that the same path costs ``cost + 2 (A cos + B sin) - 2 (A cos' + B sin')`` at another turn, compiled. The
+    cross term of a step (a, b) between nodes is ``sqrt(a b / (m0 m1)) (G_start + G_end) / 2`` (trapezoid)."""
+    m0, m1 = vertical.shape[0] - 1, vertical.shape[1] - 1
+    gram = vertical + cos * along + sin * across
+    diagonal, slanted = np.sqrt(1.0 / (m0 * m1)), np.sqrt(2.0 / (m0 * m1))
+    table = np.empty((m0 + 1, m1 + 1))
+    choice = np.zeros((m0 + 1, m1 + 1), np.int8)
+    table[0, 0] = 0.0
+    for j in range(1, m1 + 1):
+        table[0, j], choice[0, j] = table[0, j - 1] + prefix1[j] - prefix1[j - 1], 1
+    for i in range(1, m0 + 1):
+        e0 = prefix0[i] - prefix0[i - 1]
+        table[i, 0], choice[i, 0] = table[i - 1, 0] + e0, 0
+        for j in range(1, m1 + 1):
+            g, e1 = gram[i, j], prefix1[j] - prefix1[j - 1]
+            best, pick = table[i - 1, j] + e0, 0
+            cost = table[i, j - 1] + e1
+            if cost < best:
+                best, pick = cost, 1
+            cost = table[i - 1, j - 1] + e0 + e1 - diagonal * (g + gram[i - 1, j - 1])
+            if cost < best:
+                best, pick = cost, 2
+            if j >= 2:
+                cost = table[i - 1, j - 2] + e0 + prefix1[j] - prefix1[j - 2] - slanted * (g + gram[i - 1, j - 2])
+                if cost < best:
+                    best, pick = cost, 3
+            if i >= 2:
+                cost = table[i - 2, j - 1] + prefix0[i] - prefix0[i - 2] + e1 - slanted * (g + gram[i - 2, j - 1])
+                if cost < best:
+                    best, pick = cost, 4
+            table[i, j], choice[i, j] = best, pick
+    i, j, sum_along, sum_across = m0, m1, 0.0, 0.0
+    while i > 0 or j > 0:
+        s = choice[i, j]
+        a, b = (1, 0) if s == 0 else (0, 1) if s == 1 else (1, 1) if s == 2 else (1, 2) if s == 3 else (2, 1)
+        if a > 0 and b > 0:
+            weight = diagonal if s == 2 else slanted
+            sum_along += weight * (along[i, j] + along[i - a, j - b]) / 2.0
+            sum_across += weight * (across[i, j] + across[i - a, j - b]) / 2.0
+        i, j = i - a, j - b
+    return table[m0, m1], sum_along, sum_across
+
+
+@cached_njit
+def _screen(vertical, along, across, energy0, energy1, starts, rounds, tolerance, merge):
+    """:func:`screen`'s alternation from each start, compiled (trapezoid energies of the coarse intervals)."""
+    m0, m1 = vertical.shape[0] - 1, vertical.shape[1] - 1
+    prefix0, prefix1 = np.zeros(m0 + 1), np.zeros(m1 + 1)
+    for k in range(m0):
+        prefix0[k + 1] = prefix0[k] + (energy0[k] + energy0[k + 1]) / (2.0 * m0)
+    for k in range(m1):
+        prefix1[k + 1] = prefix1[k] + (energy1[k] + energy1[k + 1]) / (2.0 * m1)
+    costs, angles, at_start = np.empty(starts.shape[0]), np.empty(starts.shape[0]), np.empty(starts.shape[0])
+    for k in range(starts.shape[0]):
+        angle, best = starts[k], np.inf
+        for r in range(rounds):
+            cost, a, b = _screen_dp(vertical, along, across, prefix0, prefix1, np.cos(angle), np.sin(angle))
+            if r == 0:
+                at_start[k] = cost
+            level = cost + 2.0 * (a * np.cos(angle) + b * np.sin(angle))
+            turn = np.arctan2(b, a) if a != 0.0 or b != 0.0 else angle
+            refit = level - 2.0 * np.hypot(a, b)
+            if refit >= best:
+                break
+            best = refit
+            moved = (turn - angle + np.pi) % (2 * np.pi) - np.pi
+            angle = turn
+            if abs(moved) < tolerance:
+                break
+            joined = -1  # a basin an earlier start ended in: this one ends there too
+            for earlier in range(k):
+                if abs((angle - angles[earlier] + np.pi) % (2 * np.pi) - np.pi) < merge and costs[earlier] <= best:
+                    joined = earlier
+            if joined >= 0:
+                best, angle = costs[joined], angles[joined]
+                break
+        costs[k], angles[k] = best, (angle + np.pi) % (2 * np.pi) - np.pi
+    return costs, angles, at_start
+
+
+def search(
+    q0: np.ndarray,
+    q1: np.ndarray,
+    diagonal: np.ndarray,
+    heading: Heading,
+    solve: Callable[[np.ndarray], ElasticResult],
+    starts: Sequence[float] = (),
+) -> tuple[ElasticResult, float, int]:
+    """The global minimum over the turn of ``q1`` about the up axis and the warp: ``(result, angle, candidates)``.
+
+    ``solve(turned q1)`` is the full-resolution DP (the caller's settings: coarse-to-fine or exact, landmarks).
+    Candidates: :data:`GRID` angles (0 among them) and ``starts`` (the anchors' angle, the identity warp's), each
+    run to the end of its alternation on the screen (:func:`screen`). At full resolution: from exactly 0 when the
+    best screened angle is within :data:`SAME_BASIN` of 0, else from the best screened angle, and also from exactly
+    0 when the screen's cost at 0 (before any turn) is within :data:`ZERO_MARGIN` of the best; a run from 0 starts with the fixed
+    heading's DP, so the result is then at most the fixed distance. Each run alternates ``solve`` and the
+    closed-form angle until the angle moves less than :data:`ANGLE_TOLERANCE` or the cost stops falling (at most
+    :data:`FULL_ROUNDS` DPs). The least is kept, priced exactly for its warp at ``angle``.
+    """
+    candidates = [2 * np.pi * k / GRID for k in range(GRID)] + [float(s) for s in starts]
+    costs, angles, at_start = screen(q0, q1, diagonal, heading, candidates)
+    best = int(np.argmin(costs))
+    aim = float(angles[best])
+    if abs(aim) < SAME_BASIN or at_start[0] <= (1 + ZERO_MARGIN) * costs[best]:
+        kept = _alternate(q0, q1, diagonal, heading, solve, 0.0)
+        if abs(aim) < SAME_BASIN or abs(_wrapped(kept[1] - aim)) < OTHER_BASIN:
+            return kept[0], kept[1], len(candidates)
+        other = _alternate(q0, q1, diagonal, heading, solve, aim)
+        kept = other if other[0].distance < kept[0].distance else kept
+    else:
+        kept = _alternate(q0, q1, diagonal, heading, solve, aim)
+    assert kept is not None
+    return kept[0], kept[1], len(candidates)
+
+
+def _alternate(q0, q1, diagonal, heading, solve, start: float) -> tuple[ElasticResult, float]:
+    """The alternation of ``solve`` and the closed-form angle from ``start`` at full resolution: the best result
+    (priced exactly by ``warp_cost`` for its warp and angle) and its angle."""
+    angle, kept = float(start), None
+    for _ in range(FULL_ROUNDS):
+        turned = rotate(q1, heading, angle)
+        result = solve(turned)
+        if kept is not None and result.distance >= kept[0].distance:
+            break
+        kept = result, angle
+        pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
+        along, across = turning_sums(q0, turned, diagonal, result.warp, *heading.planes(), pieces=pieces)
+        turn = float(np.arctan2(across, along)) if along or across else 0.0
+        cost = warp_cost(q0, rotate(turned, heading, turn), diagonal, result.warp, pieces=pieces)
+        if cost.sum() < result.per_coordinate.sum():
+            priced = ElasticResult(
+                float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements, result.fallback
+            )
+            kept = priced, angle + turn
+        if abs(turn) < FULL_TOLERANCE:
+            break
+        angle += turn
+    assert kept is not None
+    return kept[0], _wrapped(kept[1])

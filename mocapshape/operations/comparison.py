@@ -20,7 +20,7 @@ import numpy as np
 from ..elastic import ElasticResult, Warp, elastic_distance, pinned, warp_cost, warp_pieces
 from ..errors import ArgumentError, MocapshapeError, SkeletonMismatchError
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
-from ..geometry.heading import Heading, anchor_angle, best_angle, rotate
+from ..geometry.heading import Heading, anchor_angle, best_angle, rotate, search
 from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching, read_through
@@ -85,6 +85,18 @@ def compare_srvs(
         them exactly; the distance is that warp's, evaluated exactly. Needs ``metric.align``.
     """
     heading = heading if heading is not None else Heading(np.zeros(q_a.shape[1] // 3, bool), 1)
+    if not _in_order(q_a, q_b):
+        swapped = compare_srvs(
+            q_b,
+            q_a,
+            diagonal,
+            metric,
+            heading=heading,
+            anchors=(anchors[1], anchors[0]) if anchors is not None else None,
+            both_directions=both_directions,
+            landmarks=[(b, a) for a, b in landmarks] if landmarks else None,
+        )
+        return _mirrored(swapped, q_a, q_b, diagonal, heading)
     free = metric.heading == "free" and bool(np.any(heading.factors))
     identity_pieces = warp_pieces(len(q_a) - 1, len(q_b) - 1, Warp.identity())
     angle = best_angle(q_a, q_b, diagonal, Warp.identity(), heading, pieces=identity_pieces) if free else 0.0
@@ -117,29 +129,41 @@ def compare_srvs(
         cost = warp_cost(q0, q1, diagonal, warp)
         return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), warp, cost, result.refinements)
 
-    def fit(q0: np.ndarray, q1: np.ndarray, start: float, swapped: bool = False) -> tuple[ElasticResult, float]:
-        """The DP at the starting angle, then the best angle for its warp (which can only lower the cost; more
-        alternations were measured not to change any 1-NN result); never worse than d_P at its own angle (unless
-        landmarks pin the warp)."""
-        result = solve(q0, rotate(q1, heading, start), identity_at_start, swapped)
-        pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
-        turn = best_angle(q0, q1, diagonal, result.warp, heading, pieces=pieces)
-        cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, result.warp, pieces=pieces)
-        if cost.sum() > result.per_coordinate.sum():
-            cost, turn = result.per_coordinate, start
-        if identity.sum() < cost.sum() and not marks:
-            return ElasticResult(unaligned, Warp.identity(), identity, result.refinements, True), angle
-        return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements), turn
-
     if not free:
         forward = solve(q_a, q_b, identity)
         backward = solve(q_b, q_a, identity, swapped=True) if both_directions else None
         return Comparison(forward, backward, unaligned)
-    start = anchor_angle(*anchors, heading.up) if anchors is not None else angle
-    identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, in fit
-    forward, turn = fit(q_a, q_b, start)
-    backward = fit(q_b, q_a, -turn, swapped=True)[0] if both_directions else None
-    return Comparison(forward, backward, unaligned, turn)
+    identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, below
+    starts = [angle] + ([anchor_angle(*anchors, heading.up)] if anchors is not None else [])
+    found, turn, _ = search(q_a, q_b, diagonal, heading, lambda turned: solve(q_a, turned, identity_at_start), starts)
+    if identity.sum() < found.per_coordinate.sum() and not marks:
+        found, turn = ElasticResult(unaligned, Warp.identity(), identity, found.refinements, True), angle
+    backward = solve(q_b, rotate(q_a, heading, -turn), identity_at_start, swapped=True) if both_directions else None
+    return Comparison(found, backward, unaligned, turn)
+
+
+def _in_order(q_a: np.ndarray, q_b: np.ndarray) -> bool:
+    """Whether (q_a, q_b) is the canonical order of the pair (by node count, then bytes): a pair is solved in that
+    order whichever way it is asked, so d(a, b) = d(b, a) exactly (the coarse-to-fine DP need not be symmetric)."""
+    return (len(q_a), np.ascontiguousarray(q_a).tobytes()) <= (len(q_b), np.ascontiguousarray(q_b).tobytes())
+
+
+def _mirrored(
+    comparison: Comparison, q_a: np.ndarray, q_b: np.ndarray, diagonal: np.ndarray, heading: Heading
+) -> Comparison:
+    """The comparison of (b, a) read as one of (a, b): warps inverted, the angle negated, each warp repriced for
+    the forward direction (the same cost up to rounding; the split by coordinate turns with the angle)."""
+
+    def flipped(result: ElasticResult | None, turn: float) -> ElasticResult | None:
+        if result is None:
+            return None
+        warp = result.warp.inverse()
+        cost = warp_cost(q_a, rotate(q_b, heading, turn), diagonal, warp)
+        return ElasticResult(result.distance, warp, cost, result.refinements, result.fallback)
+
+    forward = flipped(comparison.forward, -comparison.angle)
+    assert forward is not None
+    return Comparison(forward, flipped(comparison.backward, -comparison.angle), comparison.unaligned, -comparison.angle)
 
 
 JointMap = Mapping[str, str] | str | Path | None
