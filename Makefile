@@ -69,6 +69,7 @@ bench: install
 	$(PY) -m pip install --quiet -e '.[test,dask,bench]'
 	$(PY) bench/bench_parse.py
 	$(PY) bench/bench_align.py
+	$(PY) bench/bench_heading.py
 	$(PY) bench/bench_close.py
 	$(PY) bench/bench_footplants.py
 	$(PY) bench/bench_blend_feet.py

@@ -86,13 +86,14 @@ def sweep(name: str, motions: list, pairs_limit: int | None, jobs: int) -> dict:
     qs, anchors = [p.q for p in prepared], [p.anchors for p in prepared]
     labels = [f"{Path(str(m.source)).name}#{k}" for k, m in enumerate(motions)]
     pairs = list(itertools.combinations(range(len(qs)), 2))[:pairs_limit]
-    start = time.perf_counter()
     arguments = (qs, anchors, configuration.diagonal, configuration.heading)
+    _init(*arguments)
+    measure(pairs[0])  # load the compiled kernels before the workers fork, so that no pair's time includes them
+    start = time.perf_counter()
     if jobs > 1:
         with ProcessPoolExecutor(jobs, initializer=_init, initargs=arguments) as pool:
             rows = list(pool.map(measure, pairs, chunksize=16))
     else:
-        _init(*arguments)
         rows = [measure(p) for p in pairs]
     wall = time.perf_counter() - start
     i, j, free, back, fixed, exact, seconds = (np.array(column) for column in zip(*rows))

@@ -15,11 +15,14 @@ heading on 916 of 4,950 Bandai-2 pairs). :func:`search` is the global minimum ov
 11): a coarse set of starts (a grid of :data:`GRID` angles, angle 0 among them, plus the anchors' angle of
 :func:`anchor_angle` and the Procrustes angle of the identity warp), each refined by the alternation on curves with
 a quarter of the nodes (:data:`SCREEN_FACTOR`; slopes <= 2), which is cheap; then the best basin is refined at full
-resolution by the caller's DP. Angle 0 is solved at full resolution, from exactly 0, whenever it is within
-:data:`ZERO_MARGIN` of the best screened cost or in its basin, so in every case the screen cannot rule out, the free
-distance is at most the fixed one by construction.
+resolution by the caller's DP. Angle 0 is solved at full resolution, from exactly 0, wherever the screen puts the
+best angle within :data:`NEAR_ZERO` of it or the cost at 0 within :data:`ZERO_MARGIN` of the best, or the best
+run's warp costs within :data:`FLAT_MARGIN` of its own at angle 0; then the free distance is at most the fixed one
+by construction. Elsewhere 0 is not solved again (measured, not guaranteed: ``bench/bench_heading.py`` finds no
+pair among 5,132 where that misjudges).
 
-Public names: Heading, rotate, best_angle, anchor_angle, search, GRID, SCREEN_FACTOR, ZERO_MARGIN, ANGLE_TOLERANCE.
+Public names: Heading, rotate, best_angle, anchor_angle, screen, search, GRID, SCREEN_FACTOR, SCREEN_ROUNDS,
+ZERO_MARGIN, SAME_BASIN, NEAR_ZERO, FLAT_MARGIN, ANGLE_TOLERANCE, FULL_ROUNDS, FULL_TOLERANCE.
 """
 
 from collections.abc import Callable, Sequence
@@ -35,10 +38,11 @@ SCREEN_FACTOR = 4  # the screen's curves have a quarter of the nodes
 SCREEN_ROUNDS = 4  # alternations per start on the screen, at most
 ZERO_MARGIN = 0.02  # angle 0 is refined at full resolution when its screened cost is within 2 % of the best
 SAME_BASIN = np.radians(3.0)  # screened angles closer than this are one basin
+NEAR_ZERO = np.radians(15.0)  # a best screened angle nearer 0 than this is reached by the run from 0
+FLAT_MARGIN = 0.05  # and 0 is run too where the best run's warp costs within 5 % of its own at angle 0
 ANGLE_TOLERANCE = np.radians(2.0)  # the screen stops a start when its angle moves less than this
 FULL_ROUNDS = 1  # full-resolution DPs per run (then the closed-form angle for its warp)
 FULL_TOLERANCE = np.radians(10.0)  # at full resolution, a further DP only where the refit turned more than this
-OTHER_BASIN = np.radians(10.0)  # a run from 0 that ends farther than this from the best screened angle is another basin
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,33 +96,37 @@ def anchor_angle(anchors_a: np.ndarray, anchors_b: np.ndarray, up: int) -> float
     return float(np.arctan2(across, along)) if along or across else 0.0
 
 
-
-
 def _wrapped(angle: float) -> float:
     """``angle`` in [-pi, pi)."""
     return float((angle + np.pi) % (2 * np.pi) - np.pi)
 
 
-def _coarse(q: np.ndarray, factor: int) -> np.ndarray:
-    """The piecewise-linear node function q at about 1 / factor of its nodes (at least 8 intervals)."""
+def _coarse(q: np.ndarray, nodes: int) -> np.ndarray:
+    """The piecewise-linear node function q resampled at ``nodes`` + 1 evenly spaced nodes (q itself if that many)."""
     n = len(q) - 1
-    m = max(min(n, 8), -(-n // factor))
-    return interpolate(q, np.linspace(0.0, n, m + 1)) if m < n else q
+    return q if nodes == n else interpolate(q, np.linspace(0.0, n, nodes + 1))
+
+
+def screen_nodes(n0: int, n1: int) -> int:
+    """Intervals of both curves on the screen: the geometric mean of theirs over :data:`SCREEN_FACTOR` (at least 8),
+    the same for both, so that the screen's few slopes can follow a warp whatever the ratio of the frame counts."""
+    return max(8, -(-int(np.sqrt(n0 * n1)) // SCREEN_FACTOR))
 
 
 def screen(
     q0: np.ndarray, q1: np.ndarray, diagonal: np.ndarray, heading: Heading, starts: Sequence[float]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per start angle, the squared cost and the angle where the alternation of a coarse DP and the closed-form angle
-    ends, and the squared cost of the DP at the start itself, on the curves with 1 / :data:`SCREEN_FACTOR` of the
-    nodes: three arrays (starts,).
+    ends, and the squared cost of the DP at the start itself, on both curves resampled at :func:`screen_nodes` nodes
+    (about 1 / :data:`SCREEN_FACTOR` of theirs): three arrays (starts,).
 
     The screen's DP (:func:`_screen_dp`) has the steps (1, 0), (0, 1), (1, 1), (1, 2), (2, 1) and trapezoid edge
     costs from the three Gram matrices of the vertical part and of the two horizontal cross terms, so a turn costs
     no new product; the alternation is monotone (the path's cost as a function of the angle uses the same trapezoid
     sums as the DP) and stops when the angle moves less than :data:`ANGLE_TOLERANCE`, the cost stops falling, or
     after :data:`SCREEN_ROUNDS` DPs."""
-    c0, c1 = _coarse(q0, SCREEN_FACTOR), _coarse(q1, SCREEN_FACTOR)
+    nodes = screen_nodes(len(q0) - 1, len(q1) - 1)
+    c0, c1 = _coarse(q0, nodes), _coarse(q1, nodes)
     weighted = c0 * diagonal
     first, second = heading.planes()
     still = np.ones(c0.shape[1], bool)
@@ -127,7 +135,7 @@ def screen(
     along = weighted[:, first] @ c1[:, first].T + weighted[:, second] @ c1[:, second].T
     across = weighted[:, second] @ c1[:, first].T - weighted[:, first] @ c1[:, second].T
     energy0, energy1 = (c0 * c0 * diagonal).sum(axis=1), (c1 * c1 * diagonal).sum(axis=1)
-    return _screen(  # type: ignore[no-any-return]
+    return _screen(
         vertical, along, across, energy0, energy1, np.asarray(starts, float), SCREEN_ROUNDS, ANGLE_TOLERANCE, SAME_BASIN
     )
 
@@ -226,34 +234,45 @@ def search(
     """The global minimum over the turn of ``q1`` about the up axis and the warp: ``(result, angle, candidates)``.
 
     ``solve(turned q1)`` is the full-resolution DP (the caller's settings: coarse-to-fine or exact, landmarks).
-    Candidates: :data:`GRID` angles (0 among them) and ``starts`` (the anchors' angle, the identity warp's), each
-    run to the end of its alternation on the screen (:func:`screen`). At full resolution: from exactly 0 when the
-    best screened angle is within :data:`SAME_BASIN` of 0, else from the best screened angle, and also from exactly
-    0 when the screen's cost at 0 (before any turn) is within :data:`ZERO_MARGIN` of the best; a run from 0 starts with the fixed
-    heading's DP, so the result is then at most the fixed distance. Each run alternates ``solve`` and the
-    closed-form angle until the angle moves less than :data:`ANGLE_TOLERANCE` or the cost stops falling (at most
-    :data:`FULL_ROUNDS` DPs). The least is kept, priced exactly for its warp at ``angle``.
+    Candidates: :data:`GRID` angles (0 among them) and ``starts`` (the anchors' angle, the identity warp's), in this
+    order for both directions of a pair, each run to the end of its alternation on the screen (:func:`screen`).
+    At full resolution a run is :data:`FULL_ROUNDS` DP(s) at its start, each followed by the closed-form angle for
+    its warp (priced exactly by ``warp_cost``; a further DP only where that turned more than
+    :data:`FULL_TOLERANCE`). When the best screened angle is within :data:`NEAR_ZERO` of 0, one run from exactly 0
+    (its refit turns toward it); else a run from the best screened angle, and one from exactly 0 too when the
+    screen's cost at 0 (before any turn) is within :data:`ZERO_MARGIN` of the best, or where the best run's warp
+    costs within :data:`FLAT_MARGIN` of its own at angle 0 (the landscape is flat there). A run from 0 starts with the
+    fixed heading's DP, so the result is then at most the fixed distance. Which runs are made depends on the screen
+    and that flatness, so the banded and the exact DP make nearly always the same ones. The least is kept.
+
+    Tolerance: on 280 real pairs the result is at most 1.1 % (mean 0.03 %) above a dense search (24 angles, 6
+    rounds, angle 0 always run). Cost: the screen (about 10 starts x 1-4 DPs on 1/16 of the table) is about a sixth
+    of one full DP on 100 to 300 nodes; the full resolution about 1.1 DPs per pair on Bandai-2 (two where 0 is
+    within the margin but in another basin).
     """
     candidates = [2 * np.pi * k / GRID for k in range(GRID)] + [float(s) for s in starts]
     costs, angles, at_start = screen(q0, q1, diagonal, heading, candidates)
     best = int(np.argmin(costs))
     aim = float(angles[best])
-    if abs(aim) < SAME_BASIN or at_start[0] <= (1 + ZERO_MARGIN) * costs[best]:
-        kept = _alternate(q0, q1, diagonal, heading, solve, 0.0)
-        if abs(aim) < SAME_BASIN or abs(_wrapped(kept[1] - aim)) < OTHER_BASIN:
-            return kept[0], kept[1], len(candidates)
-        other = _alternate(q0, q1, diagonal, heading, solve, aim)
-        kept = other if other[0].distance < kept[0].distance else kept
-    else:
-        kept = _alternate(q0, q1, diagonal, heading, solve, aim)
+    runs = [0.0]  # chosen by the screen (and, for a second run from 0, by the flatness of the best run)
+    if abs(aim) >= NEAR_ZERO:
+        runs = [aim, 0.0] if at_start[0] <= (1 + ZERO_MARGIN) * costs[best] else [aim]
+    kept: tuple[ElasticResult, float] | None = None
+    for start in runs:
+        found, turn, at_zero = _alternate(q0, q1, diagonal, heading, solve, start)
+        if kept is None or found.distance < kept[0].distance:
+            kept = found, turn
+        if runs == [aim] and at_zero <= (1 + FLAT_MARGIN) * found.distance**2:
+            runs.append(0.0)  # the full-resolution cost is nearly flat between the best angle and 0: run 0 too
     assert kept is not None
     return kept[0], kept[1], len(candidates)
 
 
-def _alternate(q0, q1, diagonal, heading, solve, start: float) -> tuple[ElasticResult, float]:
+def _alternate(q0, q1, diagonal, heading, solve, start: float) -> tuple[ElasticResult, float, float]:
     """The alternation of ``solve`` and the closed-form angle from ``start`` at full resolution: the best result
-    (priced exactly by ``warp_cost`` for its warp and angle) and its angle."""
-    angle, kept = float(start), None
+    (priced exactly by ``warp_cost`` for its warp and angle), its angle, and the squared cost of the last warp at
+    angle 0 (closed form)."""
+    angle, kept, at_zero = float(start), None, np.inf
     for _ in range(FULL_ROUNDS):
         turned = rotate(q1, heading, angle)
         result = solve(turned)
@@ -262,6 +281,8 @@ def _alternate(q0, q1, diagonal, heading, solve, start: float) -> tuple[ElasticR
         kept = result, angle
         pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
         along, across = turning_sums(q0, turned, diagonal, result.warp, *heading.planes(), pieces=pieces)
+        level = float(result.per_coordinate.sum()) + 2.0 * along  # the warp's cost at a further turn g: level - 2 (A
+        at_zero = level - 2.0 * (along * np.cos(-angle) + across * np.sin(-angle))  # cos g + B sin g)
         turn = float(np.arctan2(across, along)) if along or across else 0.0
         cost = warp_cost(q0, rotate(turned, heading, turn), diagonal, result.warp, pieces=pieces)
         if cost.sum() < result.per_coordinate.sum():
@@ -273,4 +294,4 @@ def _alternate(q0, q1, diagonal, heading, solve, start: float) -> tuple[ElasticR
             break
         angle += turn
     assert kept is not None
-    return kept[0], _wrapped(kept[1])
+    return kept[0], _wrapped(kept[1]), at_zero

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MotionDataError
+from ..geometry import heading as search
 from ..geometry.heading import Heading
 from ..geometry.manifold import Curve, ProductSpace
 from .metric import Metric
@@ -136,8 +137,23 @@ class Configuration:
             "slopes": f"coprime steps (a, b), a, b <= {metric.max_step}, and the flat steps (1, 0), (0, 1)",
             "coarse_to_fine": metric.coarse_to_fine,
             "band": metric.band,
-            "direction": "warp acts on the second motion; 'distance' is the mean of both directions",
+            "direction": "warp acts on the second motion; 'distance' is the forward one (the second motion warped "
+            "onto the first); each pair is solved in one canonical order, so d(a, b) = d(b, a)",
+            **({"heading_search": heading_search()} if metric.heading == "free" else {}),
         }
+
+
+def heading_search() -> dict[str, Any]:
+    """How the free heading is searched (:func:`mocapshape.geometry.heading.search`), for reports."""
+    return {
+        "candidates": search.GRID + 2,
+        "method": f"global: {search.GRID} angles every {360 // search.GRID} degrees (0 among them), the identity "
+        "warp's and the anchors' Procrustes angles, each alternated (DP, closed-form angle) on curves with 1/"
+        f"{search.SCREEN_FACTOR} of the nodes; the best basin refined at full resolution, and angle 0 from exactly "
+        f"0 where the best angle is within {np.degrees(search.NEAR_ZERO):g} degrees of it, its screened cost within "
+        f"{100 * search.ZERO_MARGIN:g} % of the best, or the best warp's cost at 0 within "
+        f"{100 * search.FLAT_MARGIN:g} % of its own",
+    }
 
 
 def factor_weights(skeleton: Skeleton, metric: Metric, factor_joints: list[str], translation: list[bool]) -> np.ndarray:

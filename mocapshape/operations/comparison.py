@@ -29,6 +29,13 @@ from ..model.metric import Metric
 from ..model.motion import Motion
 from .prepared import PreparedMotion, configuration_for, prepare
 
+# Above this ratio of node counts the full table is solved even where coarse-to-fine is allowed: the half-resolution
+# guides (slopes <= 4 and <= 2) follow such warps poorly. On Bandai-2 pairs the banded optimum was up to 1.9 % above
+# the full table's at ratios over 4 and up to 1.02 % at 3 to 4 (at most 0.65 % below 3), while the full table cost
+# only 1.2 to 1.4 times the banded one there (4.7 against 4.0 ms over 4, 5.7 against 4.1 ms at 3 to 3.5; the tables
+# are thin). About a fifth of the Bandai-2 pairs are over 3.
+LOPSIDED = 3
+
 
 @dataclass(frozen=True)
 class Comparison:
@@ -62,6 +69,15 @@ def compare_srvs(
 ) -> Comparison:
     """Elastic distances (both warp directions) and the parametrized distance d_P between two SRVs.
 
+    The pair is solved in one canonical order (:func:`_in_order`) and read back for the other, so
+    ``compare_srvs(a, b).distance == compare_srvs(b, a).distance`` (to rounding, 1e-12) whatever the DP's settings.
+    With a free heading the distance is the global minimum over the turn of b about the up axis
+    (:func:`~mocapshape.geometry.heading.search`: 10 candidate angles screened on curves with a quarter of the nodes,
+    the best basin refined at full resolution, and angle 0 from exactly 0 wherever the screen cannot rule it out);
+    on the 4,950 Bandai-2 pairs and the 120 fps windows of ``bench/bench_heading.py`` it is never above the fixed
+    heading's, and it costs about 1.15 full DPs and a screen of about a sixth of one per pair. Pairs whose node
+    counts differ more than :data:`LOPSIDED` times are solved on the full table.
+
     Parameters
     ----------
     q_a, q_b : ndarray, shapes (N_a + 1, d) and (N_b + 1, d)
@@ -73,11 +89,11 @@ def compare_srvs(
     heading : Heading, optional
         Which coordinates a heading rotation turns; needed when ``metric.heading == "free"``.
     anchors : (ndarray, ndarray), optional
-        Each motion's anchors (k, 3) (:attr:`PreparedMotion.anchors`), for the free heading's starting angle;
-        without them the search starts from the angle that fits the unwarped SRVs.
+        Each motion's anchors (k, 3) (:attr:`PreparedMotion.anchors`): their angle is one of the free heading's
+        candidates (the others are a grid and the angle that fits the unwarped SRVs).
     both_directions : bool
-        Also warp a onto b (a check of symmetry; the full DP is symmetric exactly, the coarse-to-fine one to its
-        refinement's precision).
+        Also warp a onto b at the angle found (a check of the DP's symmetry: the full DP is symmetric exactly, the
+        coarse-to-fine one to its refinement's precision).
     landmarks : sequence of (float, float), optional
         Parameters (t_a, t_b) in [0, 1] the forward warp must pass through, ``phi(t_a) = t_b`` (the backward warp
         through the swapped pairs): the DP is pinned at the nearest grid points, then each piece between pins is
@@ -118,7 +134,7 @@ def compare_srvs(
             q1,
             diagonal,
             max_step=metric.max_step,
-            coarse_to_fine=metric.coarse_to_fine,
+            coarse_to_fine=metric.coarse_to_fine and max(n0, n1) <= LOPSIDED * min(n0, n1),
             band=metric.band,
             identity_cost=known,
             landmarks=grid,
@@ -154,16 +170,15 @@ def _mirrored(
     """The comparison of (b, a) read as one of (a, b): warps inverted, the angle negated, each warp repriced for
     the forward direction (the same cost up to rounding; the split by coordinate turns with the angle)."""
 
-    def flipped(result: ElasticResult | None, turn: float) -> ElasticResult | None:
-        if result is None:
-            return None
+    def flipped(result: ElasticResult, q0: np.ndarray, q1: np.ndarray, turn: float) -> ElasticResult:
         warp = result.warp.inverse()
-        cost = warp_cost(q_a, rotate(q_b, heading, turn), diagonal, warp)
+        cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, warp)
         return ElasticResult(result.distance, warp, cost, result.refinements, result.fallback)
 
-    forward = flipped(comparison.forward, -comparison.angle)
-    assert forward is not None
-    return Comparison(forward, flipped(comparison.backward, -comparison.angle), comparison.unaligned, -comparison.angle)
+    angle = comparison.angle  # turns a (the canonical second) in the canonical forward direction
+    forward = flipped(comparison.forward, q_a, q_b, -angle)
+    backward = flipped(comparison.backward, q_b, q_a, angle) if comparison.backward is not None else None
+    return Comparison(forward, backward, comparison.unaligned, -angle)
 
 
 JointMap = Mapping[str, str] | str | Path | None
