@@ -21,7 +21,7 @@ run's warp costs within :data:`FLAT_MARGIN` of its own at angle 0; then the free
 by construction. Elsewhere 0 is not solved again (measured, not guaranteed: ``bench/bench_heading.py`` finds no
 pair among 5,132 where that misjudges).
 
-Public names: Heading, rotate, best_angle, anchor_angle, screen, search, GRID, SCREEN_FACTOR, SCREEN_ROUNDS,
+Public names: Heading, rotate, best_angle, anchor_angle, screen, search, GRID, SCREEN_FACTOR, SCREEN_ROUNDS, PRUNE,
 ZERO_MARGIN, SAME_BASIN, NEAR_ZERO, FLAT_MARGIN, ANGLE_TOLERANCE, FULL_ROUNDS, FULL_TOLERANCE.
 """
 
@@ -36,6 +36,7 @@ from ..jit import cached_njit
 GRID = 8  # starting angles every 45 degrees, 0 among them
 SCREEN_FACTOR = 4  # the screen's curves have a quarter of the nodes
 SCREEN_ROUNDS = 4  # alternations per start on the screen, at most
+PRUNE = 0.25  # after one round, only starts within 25 % of the best are alternated further
 ZERO_MARGIN = 0.02  # angle 0 is refined at full resolution when its screened cost is within 2 % of the best
 SAME_BASIN = np.radians(3.0)  # screened angles closer than this are one basin
 NEAR_ZERO = np.radians(15.0)  # a best screened angle nearer 0 than this is reached by the run from 0
@@ -136,7 +137,16 @@ def screen(
     across = weighted[:, second] @ c1[:, first].T - weighted[:, first] @ c1[:, second].T
     energy0, energy1 = (c0 * c0 * diagonal).sum(axis=1), (c1 * c1 * diagonal).sum(axis=1)
     return _screen(
-        vertical, along, across, energy0, energy1, np.asarray(starts, float), SCREEN_ROUNDS, ANGLE_TOLERANCE, SAME_BASIN
+        vertical,
+        along,
+        across,
+        energy0,
+        energy1,
+        np.asarray(starts, float),
+        SCREEN_ROUNDS,
+        ANGLE_TOLERANCE,
+        SAME_BASIN,
+        PRUNE,
     )
 
 
@@ -187,39 +197,51 @@ def _screen_dp(vertical, along, across, prefix0, prefix1, cos, sin):
 
 
 @cached_njit
-def _screen(vertical, along, across, energy0, energy1, starts, rounds, tolerance, merge):
-    """:func:`screen`'s alternation from each start, compiled (trapezoid energies of the coarse intervals)."""
+def _screen(vertical, along, across, energy0, energy1, starts, rounds, tolerance, merge, prune):
+    """:func:`screen`'s alternation from each start, compiled (trapezoid energies of the coarse intervals): one round
+    from every start, then further rounds only from those whose first refit is within ``prune`` of the best first
+    refit (the others keep their first round's result)."""
     m0, m1 = vertical.shape[0] - 1, vertical.shape[1] - 1
     prefix0, prefix1 = np.zeros(m0 + 1), np.zeros(m1 + 1)
     for k in range(m0):
         prefix0[k + 1] = prefix0[k] + (energy0[k] + energy0[k + 1]) / (2.0 * m0)
     for k in range(m1):
         prefix1[k + 1] = prefix1[k] + (energy1[k] + energy1[k + 1]) / (2.0 * m1)
-    costs, angles, at_start = np.empty(starts.shape[0]), np.empty(starts.shape[0]), np.empty(starts.shape[0])
-    for k in range(starts.shape[0]):
-        angle, best = starts[k], np.inf
-        for r in range(rounds):
-            cost, a, b = _screen_dp(vertical, along, across, prefix0, prefix1, np.cos(angle), np.sin(angle))
-            if r == 0:
-                at_start[k] = cost
-            level = cost + 2.0 * (a * np.cos(angle) + b * np.sin(angle))
-            turn = np.arctan2(b, a) if a != 0.0 or b != 0.0 else angle
-            refit = level - 2.0 * np.hypot(a, b)
-            if refit >= best:
-                break
-            best = refit
-            moved = (turn - angle + np.pi) % (2 * np.pi) - np.pi
-            angle = turn
-            if abs(moved) < tolerance:
-                break
-            joined = -1  # a basin an earlier start ended in: this one ends there too
-            for earlier in range(k):
-                if abs((angle - angles[earlier] + np.pi) % (2 * np.pi) - np.pi) < merge and costs[earlier] <= best:
-                    joined = earlier
-            if joined >= 0:
-                best, angle = costs[joined], angles[joined]
-                break
-        costs[k], angles[k] = best, (angle + np.pi) % (2 * np.pi) - np.pi
+    count = starts.shape[0]
+    costs, angles, at_start = np.empty(count), np.empty(count), np.empty(count)
+    moves = np.empty(count)
+    for k in range(count):  # the first round from every start
+        angle = starts[k]
+        cost, a, b = _screen_dp(vertical, along, across, prefix0, prefix1, np.cos(angle), np.sin(angle))
+        at_start[k] = cost
+        turn = np.arctan2(b, a) if a != 0.0 or b != 0.0 else angle
+        costs[k] = cost + 2.0 * (a * np.cos(angle) + b * np.sin(angle)) - 2.0 * np.hypot(a, b)
+        moves[k] = (turn - angle + np.pi) % (2 * np.pi) - np.pi
+        angles[k] = turn
+    first_best = costs.min()
+    done = np.zeros(count, np.bool_)
+    for k in range(count):
+        angle, best = angles[k], costs[k]
+        if abs(moves[k]) >= tolerance and best <= (1.0 + prune) * first_best:
+            for _ in range(rounds - 1):
+                joined = -1  # a basin a start already ended in: this one ends there too
+                for other in range(count):
+                    near = abs((angle - angles[other] + np.pi) % (2 * np.pi) - np.pi) < merge
+                    if done[other] and near and costs[other] <= best:
+                        joined = other
+                if joined >= 0:
+                    best, angle = costs[joined], angles[joined]
+                    break
+                cost, a, b = _screen_dp(vertical, along, across, prefix0, prefix1, np.cos(angle), np.sin(angle))
+                turn = np.arctan2(b, a) if a != 0.0 or b != 0.0 else angle
+                refit = cost + 2.0 * (a * np.cos(angle) + b * np.sin(angle)) - 2.0 * np.hypot(a, b)
+                if refit >= best:
+                    break
+                moved = (turn - angle + np.pi) % (2 * np.pi) - np.pi
+                best, angle = refit, turn
+                if abs(moved) < tolerance:
+                    break
+        costs[k], angles[k], done[k] = best, (angle + np.pi) % (2 * np.pi) - np.pi, True
     return costs, angles, at_start
 
 
