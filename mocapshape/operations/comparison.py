@@ -20,7 +20,7 @@ import numpy as np
 from ..elastic import ElasticResult, Warp, elastic_distance, pinned, warp_cost, warp_pieces
 from ..errors import ArgumentError, MocapshapeError, SkeletonMismatchError
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
-from ..geometry.heading import Heading, anchor_angle, best_angle, rotate
+from ..geometry.heading import Heading, anchor_angle, best_angle, rotate, search
 from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching, read_through
@@ -28,6 +28,13 @@ from ..model.joint_maps import resolve_joint_map
 from ..model.metric import Metric
 from ..model.motion import Motion
 from .prepared import PreparedMotion, configuration_for, prepare
+
+# Above this ratio of node counts the full table is solved even where coarse-to-fine is allowed: the half-resolution
+# guides (slopes <= 4 and <= 2) follow such warps poorly. On Bandai-2 pairs the banded optimum was up to 1.9 % above
+# the full table's at ratios over 4 and up to 1.02 % at 3 to 4 (at most 0.65 % below 3), while the full table cost
+# only 1.2 to 1.4 times the banded one there (4.7 against 4.0 ms over 4, 5.7 against 4.1 ms at 3 to 3.5; the tables
+# are thin). About a fifth of the Bandai-2 pairs are over 3.
+LOPSIDED = 3
 
 
 @dataclass(frozen=True)
@@ -62,6 +69,15 @@ def compare_srvs(
 ) -> Comparison:
     """Elastic distances (both warp directions) and the parametrized distance d_P between two SRVs.
 
+    The pair is solved in one canonical order (:func:`_in_order`) and read back for the other, so
+    ``compare_srvs(a, b).distance == compare_srvs(b, a).distance`` (to rounding, 1e-12) whatever the DP's settings.
+    With a free heading the distance is the global minimum over the turn of b about the up axis
+    (:func:`~mocapshape.geometry.heading.search`: 10 candidate angles screened on curves with a quarter of the nodes,
+    the best basin refined at full resolution, and angle 0 from exactly 0 wherever the screen cannot rule it out);
+    on the 4,950 Bandai-2 pairs and the 120 fps windows of ``bench/bench_heading.py`` it is never above the fixed
+    heading's, and it costs about 1.15 full DPs and a screen of about a sixth of one per pair. Pairs whose node
+    counts differ more than :data:`LOPSIDED` times are solved on the full table.
+
     Parameters
     ----------
     q_a, q_b : ndarray, shapes (N_a + 1, d) and (N_b + 1, d)
@@ -73,11 +89,11 @@ def compare_srvs(
     heading : Heading, optional
         Which coordinates a heading rotation turns; needed when ``metric.heading == "free"``.
     anchors : (ndarray, ndarray), optional
-        Each motion's anchors (k, 3) (:attr:`PreparedMotion.anchors`), for the free heading's starting angle;
-        without them the search starts from the angle that fits the unwarped SRVs.
+        Each motion's anchors (k, 3) (:attr:`PreparedMotion.anchors`): their angle is one of the free heading's
+        candidates (the others are a grid and the angle that fits the unwarped SRVs).
     both_directions : bool
-        Also warp a onto b (a check of symmetry; the full DP is symmetric exactly, the coarse-to-fine one to its
-        refinement's precision).
+        Also warp a onto b at the angle found (a check of the DP's symmetry: the full DP is symmetric exactly, the
+        coarse-to-fine one to its refinement's precision).
     landmarks : sequence of (float, float), optional
         Parameters (t_a, t_b) in [0, 1] the forward warp must pass through, ``phi(t_a) = t_b`` (the backward warp
         through the swapped pairs): the DP is pinned at the nearest grid points, then each piece between pins is
@@ -85,6 +101,18 @@ def compare_srvs(
         them exactly; the distance is that warp's, evaluated exactly. Needs ``metric.align``.
     """
     heading = heading if heading is not None else Heading(np.zeros(q_a.shape[1] // 3, bool), 1)
+    if not _in_order(q_a, q_b):
+        swapped = compare_srvs(
+            q_b,
+            q_a,
+            diagonal,
+            metric,
+            heading=heading,
+            anchors=(anchors[1], anchors[0]) if anchors is not None else None,
+            both_directions=both_directions,
+            landmarks=[(b, a) for a, b in landmarks] if landmarks else None,
+        )
+        return _mirrored(swapped, q_a, q_b, diagonal, heading)
     free = metric.heading == "free" and bool(np.any(heading.factors))
     identity_pieces = warp_pieces(len(q_a) - 1, len(q_b) - 1, Warp.identity())
     angle = best_angle(q_a, q_b, diagonal, Warp.identity(), heading, pieces=identity_pieces) if free else 0.0
@@ -106,7 +134,7 @@ def compare_srvs(
             q1,
             diagonal,
             max_step=metric.max_step,
-            coarse_to_fine=metric.coarse_to_fine,
+            coarse_to_fine=metric.coarse_to_fine and max(n0, n1) <= LOPSIDED * min(n0, n1),
             band=metric.band,
             identity_cost=known,
             landmarks=grid,
@@ -117,29 +145,40 @@ def compare_srvs(
         cost = warp_cost(q0, q1, diagonal, warp)
         return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), warp, cost, result.refinements)
 
-    def fit(q0: np.ndarray, q1: np.ndarray, start: float, swapped: bool = False) -> tuple[ElasticResult, float]:
-        """The DP at the starting angle, then the best angle for its warp (which can only lower the cost; more
-        alternations were measured not to change any 1-NN result); never worse than d_P at its own angle (unless
-        landmarks pin the warp)."""
-        result = solve(q0, rotate(q1, heading, start), identity_at_start, swapped)
-        pieces = warp_pieces(len(q0) - 1, len(q1) - 1, result.warp)
-        turn = best_angle(q0, q1, diagonal, result.warp, heading, pieces=pieces)
-        cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, result.warp, pieces=pieces)
-        if cost.sum() > result.per_coordinate.sum():
-            cost, turn = result.per_coordinate, start
-        if identity.sum() < cost.sum() and not marks:
-            return ElasticResult(unaligned, Warp.identity(), identity, result.refinements, True), angle
-        return ElasticResult(float(np.sqrt(max(cost.sum(), 0.0))), result.warp, cost, result.refinements), turn
-
     if not free:
         forward = solve(q_a, q_b, identity)
         backward = solve(q_b, q_a, identity, swapped=True) if both_directions else None
         return Comparison(forward, backward, unaligned)
-    start = anchor_angle(*anchors, heading.up) if anchors is not None else angle
-    identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, in fit
-    forward, turn = fit(q_a, q_b, start)
-    backward = fit(q_b, q_a, -turn, swapped=True)[0] if both_directions else None
-    return Comparison(forward, backward, unaligned, turn)
+    identity_at_start = np.full(len(diagonal), np.inf)  # d_P at its own angle is the fallback, below
+    starts = [angle] + ([anchor_angle(*anchors, heading.up)] if anchors is not None else [])
+    found, turn, _ = search(q_a, q_b, diagonal, heading, lambda turned: solve(q_a, turned, identity_at_start), starts)
+    if identity.sum() < found.per_coordinate.sum() and not marks:
+        found, turn = ElasticResult(unaligned, Warp.identity(), identity, found.refinements, True), angle
+    backward = solve(q_b, rotate(q_a, heading, -turn), identity_at_start, swapped=True) if both_directions else None
+    return Comparison(found, backward, unaligned, turn)
+
+
+def _in_order(q_a: np.ndarray, q_b: np.ndarray) -> bool:
+    """Whether (q_a, q_b) is the canonical order of the pair (by node count, then bytes): a pair is solved in that
+    order whichever way it is asked, so d(a, b) = d(b, a) exactly (the coarse-to-fine DP need not be symmetric)."""
+    return (len(q_a), np.ascontiguousarray(q_a).tobytes()) <= (len(q_b), np.ascontiguousarray(q_b).tobytes())
+
+
+def _mirrored(
+    comparison: Comparison, q_a: np.ndarray, q_b: np.ndarray, diagonal: np.ndarray, heading: Heading
+) -> Comparison:
+    """The comparison of (b, a) read as one of (a, b): warps inverted, the angle negated, each warp repriced for
+    the forward direction (the same cost up to rounding; the split by coordinate turns with the angle)."""
+
+    def flipped(result: ElasticResult, q0: np.ndarray, q1: np.ndarray, turn: float) -> ElasticResult:
+        warp = result.warp.inverse()
+        cost = warp_cost(q0, rotate(q1, heading, turn), diagonal, warp)
+        return ElasticResult(result.distance, warp, cost, result.refinements, result.fallback)
+
+    angle = comparison.angle  # turns a (the canonical second) in the canonical forward direction
+    forward = flipped(comparison.forward, q_a, q_b, -angle)
+    backward = flipped(comparison.backward, q_b, q_a, angle) if comparison.backward is not None else None
+    return Comparison(forward, backward, comparison.unaligned, -angle)
 
 
 JointMap = Mapping[str, str] | str | Path | None
