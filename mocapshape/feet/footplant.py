@@ -287,7 +287,7 @@ class Bounds:
 
 def knee_flexion(motion: Motion, legs: Sequence[Leg]) -> np.ndarray:
     """Each leg's knee flexion (frames, legs), radians: the angle between thigh and shin, 0 when straight."""
-    joints = motion.world_transforms()[0]
+    joints = motion.world_positions()  # points: joints, then End Sites (a limb may end at one)
     angles = []
     for leg in legs:
         thigh, shin = joints[:, leg.knee] - joints[:, leg.hip], joints[:, leg.ankle] - joints[:, leg.knee]

@@ -146,7 +146,7 @@ def find_arms(motion: Motion) -> tuple[Limb, ...]:
 
 def _flexion(motion: Motion, limbs: Sequence[Limb]) -> np.ndarray:
     """Flexion (frames, limbs), degrees: the angle between a limb's two bones, 0 when straight."""
-    joints = motion.world_transforms()[0]
+    joints = motion.world_positions()  # points: joints, then End Sites (a limb may end at one)
     angles = []
     for limb in limbs:
         upper = joints[:, limb.middle] - joints[:, limb.root]
