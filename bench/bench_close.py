@@ -21,7 +21,7 @@ from timing import best_of  # bench/timing.py, beside this script
 
 from mocapshape.io.bvh import read_bvh
 from mocapshape.operations.closing import close
-from mocapshape.operations.looping import pose_change
+from mocapshape.operations.pose import pose_change
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared/bvh"

@@ -201,3 +201,31 @@ def test_footplants_never_leave_a_blend_worse_than_no_footplants(first, second, 
                 flexion_inputs[:, k].min() - margin - knee_flexion(plain.motion, legs)[:, k], 0.0
             )
             assert np.all(outside <= outside_plain + 1e-9)
+
+
+@pytest.mark.parametrize("relative", ["xia_dme/neutral_01_000.bvh", "bandai1/dataset-1_walk_happy_001.bvh"])
+def test_close_and_align_footplants_never_leave_the_feet_worse_than_without(relative):
+    from mocapshape import align, close
+
+    motion = read(shared(relative))
+    floor = detect_contacts(motion).floor
+    loops = [close(motion, footplants=flag) for flag in (True, False)]
+    held, plain = (measure_feet(loop.motion, floor) for loop in loops)
+    assert held.sliding <= plain.sliding + 1e-12 and held.penetration_max <= plain.penetration_max + 1e-12
+    other = (
+        read(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+        if "xia" in relative
+        else read(shared("bandai1/dataset-1_walk_sad_001.bvh"))
+    )
+    aligned = [align(other, motion, footplants=flag) for flag in (True, False)]
+    held, plain = (measure_feet(a.motion, floor) for a in aligned)
+    assert held.sliding <= plain.sliding + 1e-12 and held.penetration_max <= plain.penetration_max + 1e-12
+    legs = find_legs(motion)
+    lo, hi = np.array(input_bounds((motion,), legs, (floor,)).flexion).T
+    for result, unheld in ((loops[0], loops[1]), (aligned[0], aligned[1])):
+
+        def outside(m):
+            flexion = knee_flexion(m, legs)
+            return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
+
+        assert np.all(outside(result.motion) <= outside(unheld.motion) + 1e-9)
