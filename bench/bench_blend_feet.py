@@ -81,15 +81,16 @@ def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside, blende
 
 def knees_inside(held, unplanted, a, b) -> bool:
     """Whether footplants kept every knee within its inputs' flexion range plus FLEXION_MARGIN_DEGREES, or no
-    farther outside it than the same blend without footplants (``unplanted``) already was."""
+    farther outside it than the same blend without footplants (``unplanted``)."""
     legs = find_legs(a)
-    lo, hi = np.array(input_bounds((a, b), legs, (0.0, 0.0)).flexion).T
+    flexion = input_bounds((a, b), legs, (0.0, 0.0)).flexion
+    lo, hi = flexion[:, 0], flexion[:, 1]
 
     def outside(motion) -> np.ndarray:
         flexion = knee_flexion(motion, legs)
         return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
 
-    return bool(np.all(outside(held) <= outside(unplanted) + 1e-9))
+    return bool(np.all(outside(held.motion) <= outside(unplanted.motion) + 1e-9))
 
 
 def main() -> None:
@@ -116,7 +117,7 @@ def main() -> None:
             unplanted = blend_with_plan(after, w, footplants=False)
             measured = [measure_feet(r.motion, r.floor) for r in (plain, held)]
             kept = float(np.abs(bone_lengths(held.motion) - reference).max()) <= 1e-9
-            knees = knees_inside(held.motion, unplanted.motion, a, after.second.motion)
+            knees = knees_inside(held, unplanted, after.first.motion, after.second.motion)
             passed = checks(
                 measured[1], inputs, w, kept, measure_feet(unplanted.motion, unplanted.floor), knees, blended_inputs
             )

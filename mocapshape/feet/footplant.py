@@ -39,7 +39,7 @@ RAMP_SECONDS, REACH, NEGLIGIBLE, FLEXION_MARGIN_DEGREES.
 """
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -248,6 +248,7 @@ class Footplants:
     lowered_frames: int
     unreachable_frames: int
     released: tuple[dict[str, Any], ...] = ()
+    moved: tuple[np.ndarray, ...] = field(default=(), repr=False)  # per leg, the frames (bool) its foot was moved
 
     def report(self) -> dict[str, Any]:
         """JSON-ready summary (lengths in body heights)."""
@@ -267,9 +268,9 @@ class Bounds:
 
     Attributes
     ----------
-    flexion : tuple of (float, float)
-        Per leg, the least and largest knee flexion (radians, 0 for a straight leg) the inputs show, widened by
-        ``FLEXION_MARGIN_DEGREES``.
+    flexion : ndarray, shape (legs, 2)
+        Per leg, the least and largest knee flexion (radians, 0 for a straight leg) the inputs show over the clip,
+        widened by ``FLEXION_MARGIN_DEGREES``.
     lowest_carrier : float
         The lowest height (file units along the up axis) of the joint carrying the body in the inputs.
     contact_time : float
@@ -279,7 +280,7 @@ class Bounds:
         The least and largest of the inputs' contact times: a contact time between them is no harm.
     """
 
-    flexion: tuple[tuple[float, float], ...]
+    flexion: np.ndarray
     lowest_carrier: float
     contact_time: float
     contact_range: tuple[float, float]
@@ -298,16 +299,16 @@ def knee_flexion(motion: Motion, legs: Sequence[Leg]) -> np.ndarray:
 def input_bounds(inputs: Sequence[Motion], legs: Sequence[Leg], floors: Sequence[float], weight: float = 0.0) -> Bounds:
     """The :class:`Bounds` of an operation's inputs (each in the output's joint layout, so ``legs`` apply to all;
     ``floors`` their floors). Contact times are weighted ``1 - weight``, ``weight`` for two inputs."""
-
     margin = np.radians(FLEXION_MARGIN_DEGREES)
     flexion = np.concatenate([knee_flexion(motion, legs) for motion in inputs])
+    ranges = np.stack([flexion.min(axis=0) - margin, flexion.max(axis=0) + margin], axis=-1)  # (legs, 2)
     carrier = body_root(inputs[0])[-1]
     up = inputs[0].up_axis()
     lowest = min(float(motion.world_transforms()[0][:, carrier, up].min()) for motion in inputs)
     contact = [float(foot_frames(motion, floor, tuple(legs))[0].mean()) for motion, floor in zip(inputs, floors)]
     shares = [1.0] if len(inputs) == 1 else [1.0 - weight, weight]
     return Bounds(
-        tuple((float(lo) - margin, float(hi) + margin) for lo, hi in zip(flexion.min(axis=0), flexion.max(axis=0))),
+        ranges,
         lowest,
         float(sum(share * c for share, c in zip(shares, contact))),
         (min(contact), max(contact)),
@@ -388,7 +389,7 @@ def _released_where_harmful(
     frames = motion.frame_count
     before = foot_frames(motion, floor, legs)[:3]
     contact0, sliding0, depth0 = before
-    lo, hi = np.array(bounds.flexion).T
+    lo, hi = bounds.flexion[..., 0], bounds.flexion[..., 1]
 
     def excess(flexion: np.ndarray) -> np.ndarray:
         return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
@@ -424,6 +425,8 @@ def _released_where_harmful(
                 left = [p for p in RELEASED_PARTS if not masks[p][k][a:b].all()]
                 if left and left[0] == "hold" and not plants[k][a:b].any():
                     left = left[1:]
+                if result.moved and not result.moved[k][a:b].any():  # its own foot was not moved: not its doing
+                    left = []
                 if left:
                     release(k, int(a), int(b), "knee outside the inputs' flexion range", left[0])
                     continue
@@ -438,6 +441,11 @@ def _released_where_harmful(
                     part = next(p for p in RELEASED_PARTS if not masks[p][leg][s0:e].all())
                     release(leg, s0, e, "the body lowered for it bends the other knee too far", part)
         result = again()
+    if (excess(knee_flexion(result.motion, legs)) > excess0 + 1e-9).any():  # the passes did not settle it
+        for k in range(len(legs)):
+            for a, b in intervals_of(plants[k] & ~off[k]):
+                release(k, int(a), int(b), "knee outside the inputs' flexion range", "all")
+        result = Footplants(motion, {leg.side: 0 for leg in legs}, 0.0, 0.0, 0, 0)
     if _feet_worse(result.motion, floor, legs, slice(None), bounds, before):  # first the plants that make it so
         contact, sliding, depth, _ = foot_frames(result.motion, floor, legs)
         for k in range(len(legs)):
@@ -797,7 +805,12 @@ def _enforce_once(
     result_motion = type(motion)(skeleton, values, motion.frame_time, motion.source)
     largest = max(float(np.linalg.norm(c, axis=-1).max()) for _, c, _, _ in corrections) / scale
     lowered = drop if drop is not None else np.zeros(frames)
-    footplants = Footplants(
-        result_motion, corrected, largest, float(lowered.max()) / scale, int(np.sum(lowered > 0)), unreachable
+    return Footplants(
+        result_motion,
+        corrected,
+        largest,
+        float(lowered.max()) / scale,
+        int(np.sum(lowered > 0)),
+        unreachable,
+        moved=tuple(moved for _, _, moved, _ in corrections),
     )
-    return footplants

@@ -72,6 +72,22 @@ def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return norms, u * norms[:, None] / len(u)
 
 
+def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray) -> Curve:
+    """The loop's first frame: for every closed rotation or direction, halfway (on its geodesic) between the
+    window's first and last frames, so closing splits the seam's gap between both ends of the loop instead of
+    piling it on the last frame (each frame then moves at most about half the gap); translations and open factors
+    start where the window does."""
+    first, last = curve.frames(slice(0, 1)), curve.frames(slice(-1, None))
+    middle = space.geodesic(first, last, 0.5)
+    points, offset = [], 0
+    for family, own, half in zip(space.families, first.points, middle.points):
+        shifted = closed_factors[offset : offset + family.count] & (family.kind != "R3")
+        offset += family.count
+        mask = shifted.reshape((1, -1) + (1,) * (own.ndim - 2))
+        points.append(np.where(mask, half, own))
+    return Curve(tuple(points))
+
+
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
     """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
     (count, 3) per family: translations in file units, rotation vectors in radians."""
@@ -310,9 +326,9 @@ def close(
         q0 = srv_transform(curve, space, diagonal)
     if not np.all(np.isfinite(q0)):
         raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
-    start = curve.frames(slice(0, 1))
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
+    start = _seam_midpoint(curve, space, np.asarray(closed_factors))
     # rotations and directions in radians, translations in body heights
     scale = np.ones(space.factor_count)
     metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)

@@ -169,7 +169,7 @@ def test_a_plant_that_would_fold_a_knee_is_released_and_reported():
     before, after = measure_feet(motion, found.floor), measure_feet(result.motion, found.floor)
     assert after.sliding <= before.sliding + 1e-12
     assert after.penetration_max <= before.penetration_max + 1e-12
-    lo, hi = np.array(bounds.flexion).T
+    lo, hi = bounds.flexion[:, 0], bounds.flexion[:, 1]
     flexion = knee_flexion(result.motion, legs)
     assert np.all((flexion >= lo - 1e-9) & (flexion <= hi + 1e-9))
 
@@ -186,21 +186,27 @@ def test_a_plant_that_would_fold_a_knee_is_released_and_reported():
 def test_footplants_never_leave_a_blend_worse_than_no_footplants(first, second, geometry):
     a, b = read(shared(first)), read(shared(second))
     plan = plan_blend(a, b, Metric(geometry=geometry))
-    margin = np.radians(FLEXION_MARGIN_DEGREES)
     legs = find_legs(a)
-    flexion_inputs = np.concatenate([knee_flexion(m, legs) for m in (a, plan.second.motion)])
+    inputs = (plan.first.motion, plan.second.motion)
     for weight in (0.25, 0.5, 0.75):
         held, plain = blend_with_plan(plan, weight), blend_with_plan(plan, weight, footplants=False)
         feet, unplanted = measure_feet(held.motion, held.floor), measure_feet(plain.motion, plain.floor)
         assert feet.sliding <= unplanted.sliding + 1e-12
         assert feet.penetration_max <= unplanted.penetration_max + 1e-12
         assert feet.penetration_p95 <= unplanted.penetration_p95 + 1e-12
-        for k in range(len(legs)):
-            outside = np.maximum(flexion_inputs[:, k].min() - margin - knee_flexion(held.motion, legs)[:, k], 0.0)
-            outside_plain = np.maximum(
-                flexion_inputs[:, k].min() - margin - knee_flexion(plain.motion, legs)[:, k], 0.0
-            )
-            assert np.all(outside <= outside_plain + 1e-9)
+        # knees: within the range both inputs show, plus the stated margin, or no farther outside than the blend
+        # without footplants
+        flexion = input_bounds(inputs, legs, (0.0, 0.0)).flexion
+        lo, hi = flexion[:, 0], flexion[:, 1]
+        both = np.concatenate([knee_flexion(m, legs) for m in inputs])
+        margin = np.radians(FLEXION_MARGIN_DEGREES)
+        assert np.allclose(lo, both.min(axis=0) - margin) and np.allclose(hi, both.max(axis=0) + margin)
+
+        def outside(m, lo=lo, hi=hi):
+            bent = knee_flexion(m, legs)
+            return np.maximum(lo - bent, 0.0) + np.maximum(bent - hi, 0.0)
+
+        assert np.all(outside(held.motion) <= outside(plain.motion) + 1e-9)
 
 
 @pytest.mark.parametrize("relative", ["xia_dme/neutral_01_000.bvh", "bandai1/dataset-1_walk_happy_001.bvh"])
@@ -221,11 +227,11 @@ def test_close_and_align_footplants_never_leave_the_feet_worse_than_without(rela
     held, plain = (measure_feet(a.motion, floor) for a in aligned)
     assert held.sliding <= plain.sliding + 1e-12 and held.penetration_max <= plain.penetration_max + 1e-12
     legs = find_legs(motion)
-    lo, hi = np.array(input_bounds((motion,), legs, (floor,)).flexion).T
+    flexion = input_bounds((motion,), legs, (floor,)).flexion
     for result, unheld in ((loops[0], loops[1]), (aligned[0], aligned[1])):
 
-        def outside(m):
-            flexion = knee_flexion(m, legs)
-            return np.maximum(lo - flexion, 0.0) + np.maximum(flexion - hi, 0.0)
+        def outside(m, lo=flexion[:, 0], hi=flexion[:, 1]):
+            bent = knee_flexion(m, legs)
+            return np.maximum(lo - bent, 0.0) + np.maximum(bent - hi, 0.0)
 
         assert np.all(outside(result.motion) <= outside(unheld.motion) + 1e-9)
