@@ -328,7 +328,7 @@ def close(
         raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
-    start = _seam_midpoint(curve, space, np.asarray(closed_factors))
+    start = curve.frames(slice(0, 1))
     # rotations and directions in radians, translations in body heights
     scale = np.ones(space.factor_count)
     metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
@@ -344,6 +344,8 @@ def close(
         return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
 
     u = q0.copy()
+    if not done(u):  # an open loop starts halfway across its seam (a closed one is left as it is)
+        start = _seam_midpoint(curve, space, np.asarray(closed_factors))
     phi, euclidean = closure_error_and_gradient(u, start, space, diagonal, closed)
     history, iterations = [float(phi)], 0
     while not done(u) and iterations < max_iterations:
