@@ -1,6 +1,6 @@
 """Elastic (reparametrization-invariant) distances between SRVs, by dynamic programming.
 
-Setting (METHOD.md sections 3 and 8): an SRV is given by its values at N + 1 nodes t_k = k / N of [0, 1] and is
+Setting (docs/METHOD.md sections 3 and 8): an SRV is given by its values at N + 1 nodes t_k = k / N of [0, 1] and is
 linear between them (node values, shape (N + 1, d); see :func:`mocapshape.geometry.srv.srv_nodes`). Sampled
 piecewise-linear
 SRVs keep the error of a reparametrization O(h^2) in the node spacing h, where piecewise-constant ones (one value per
@@ -29,7 +29,7 @@ the band's edge, the band is doubled around it and the problem solved again, unt
 band is the whole table). Landmarks (pairs of grid points the warp must pass through) split the problem into
 independent pieces.
 
-Boundary conditions (:class:`Ends`, METHOD.md section 13) are fixed by default: phi(0) = 0 and phi(1) = 1. Freeing
+Boundary conditions (:class:`Ends`, docs/METHOD.md section 13) are fixed by default: phi(0) = 0 and phi(1) = 1. Freeing
 both ends of one curve's axis finds the best window of it for the other (subsequence matching): in the DP, every
 cell of that axis's first line starts a path at cost 0 and the path ends at the cheapest cell of its last line.
 

@@ -50,14 +50,14 @@ class Ends:
 
     All fixed (the default) is phi(0) = 0 and phi(1) = 1: whole curve against whole curve. A free start on an axis
     lets the path begin anywhere on that axis at cost 0 (the part of that curve before it is matched to nothing and
-    costs nothing), a free end lets it stop anywhere on it. Window matching (METHOD.md section 13) frees both ends of
-    the longer curve's axis, :meth:`window`: for the second curve, phi(0) = a and phi(1) = b with 0 <= a <= b <= 1,
-    found by the DP and returned as the warp's :meth:`Warp.window`.
+    costs nothing), a free end lets it stop anywhere on it. Window matching (docs/METHOD.md section 13) frees both
+    ends of the longer curve's axis, :meth:`window`: for the second curve, phi(0) = a and phi(1) = b with
+    0 <= a <= b <= 1, found by the DP and returned as the warp's :meth:`Warp.window`.
 
     The window's length is not bounded by the DP: the least cost of reaching a cell does not record where its path
-    began, so "b - a >= L" is not a condition on cells. A caller that needs a minimum window (METHOD.md suggests 0.5x
-    to 2x the query's duration, since a window's distance depends on its length) checks ``warp.window(axis)`` of the
-    result, and where it is too short, solves the windows it allows with fixed ends (slices of the longer curve's
+    began, so "b - a >= L" is not a condition on cells. A caller that needs a minimum window (docs/METHOD.md suggests
+    0.5x to 2x the query's duration, since a window's distance depends on its length) checks ``warp.window(axis)`` of
+    the result, and where it is too short, solves the windows it allows with fixed ends (slices of the longer curve's
     nodes, ``q1[a : b + 1]``) and keeps the cheapest.
 
     Free ends on both axes are allowed, but a free start on one axis with a free end on the other (or everything

@@ -1,4 +1,4 @@
-"""Footplant enforcement: hold planted feet still and on the floor by analytic two-bone IK (METHOD.md section 9).
+"""Footplant enforcement: hold planted feet still and on the floor by analytic two-bone IK (docs/METHOD.md section 9).
 
 Given, for each leg (:func:`~mocapshape.feet.contacts.find_legs`), the frames it is planted, :func:`enforce_footplants`
 moves each foot rigidly (its world orientation kept) by a correction found per plant, then turns hip, knee and ankle

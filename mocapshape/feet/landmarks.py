@@ -1,5 +1,5 @@
 """Landmarks: pairs of frames, one in each motion, that the time warp must map onto each other (Bauer,
-Eslitzbichler and Grasmair 2017; METHOD.md section 9).
+Eslitzbichler and Grasmair 2017; docs/METHOD.md section 9).
 
 They are hard constraints: the warp passes through every pair exactly
 (:func:`~mocapshape.operations.comparison.compare_srvs`

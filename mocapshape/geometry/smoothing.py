@@ -1,4 +1,5 @@
-"""The analysis curve: a low-pass filter on the manifold, then resampling to one analysis rate (METHOD.md section 7).
+"""The analysis curve: a low-pass filter on the manifold, then resampling to one analysis rate (docs/METHOD.md
+section 7).
 
 Raw capture carries frame-to-frame jitter of a degree or two, which the SRV (a square root of velocities) turns into
 a large, frame-rate-dependent share of ``int |q|^2``. Distances and warps are therefore computed on a filtered curve

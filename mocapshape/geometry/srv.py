@@ -1,4 +1,4 @@
-"""The square-root-velocity (SRV) transform of discrete curves on a product space (METHOD.md section 2).
+"""The square-root-velocity (SRV) transform of discrete curves on a product space (docs/METHOD.md section 2).
 
 For a curve with N + 1 frames at theta_i = i / N:
 ``eta_i = Log(c_i, c_{i+1}) * N`` (right-trivialized, :mod:`mocapshape.geometry.manifold`) and ``q_i = eta_i /

@@ -1,4 +1,4 @@
-"""Elastic blending: points on the SRV geodesic between two motions (METHOD.md section 4, the seed's eq. 5).
+"""Elastic blending: points on the SRV geodesic between two motions (docs/METHOD.md section 4, the seed's eq. 5).
 
 ``alpha(s) = R^-1((1 - s) R(c0 o theta) + s R(c1 o phi))`` with (theta, phi) the optimal warp path (the identity
 when the metric does not align), started at the group geodesic between the start poses. Both motions are

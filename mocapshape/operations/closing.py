@@ -1,4 +1,4 @@
-"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (METHOD.md section 5).
+"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (docs/METHOD.md section 5).
 
 With ``r(u)`` the end of the curve with SRV u started at the identity (so ``r = c(1) c(0)^-1``), the closure
 error is ``phi(u) = 1/2 |log r(u)|^2`` over the closed factors, with the inner product of the metric

@@ -13,8 +13,8 @@ repetitions of the motion by self-similarity, pairs of frames at least one perio
 the least mean seam cost) whose seam cost is a local minimum. Without either, the whole clip.
 
 Seam cost of a window [a, b] (b the frame the loop's last frame leads into, i.e. the one that becomes frame a): on
-the joint rotations of the analysis curve (the rotations low-passed on SO(3) at ``CUTOFF_HZ``, METHOD section 7),
-``sqrt(pose^2 + (TAU * velocity)^2)`` with ``pose`` the RMS over rotation joints of the angle between the
+the joint rotations of the analysis curve (the rotations low-passed on SO(3) at ``CUTOFF_HZ``, docs/METHOD.md
+section 7), ``sqrt(pose^2 + (TAU * velocity)^2)`` with ``pose`` the RMS over rotation joints of the angle between the
 rotations at a and b (radians) and ``velocity`` the RMS of the difference of their angular velocities (rad/s).
 ``TAU`` = 0.1 s weighs a velocity mismatch as the pose gap it opens in 0.1 s, the half-width of the few-frame
 blend windows over which Kovar et al. compare poses.
