@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 
+from ..easing import smoothstep
 from ..geometry import so3
 from ..geometry.manifold import Directions
 from ..model.configuration import body_root
@@ -139,8 +140,7 @@ def two_bone_ik(
     if hinge_hint is not None:
         hint = np.asarray(hinge_hint, dtype=float)
         hint = _unit(hint - np.einsum("fi,fi->f", hint, thigh)[:, None] * thigh / (l1**2)[:, None])
-        x = np.clip(bend / np.radians(HINT_BELOW_DEGREES), 0.0, 1.0)
-        mix = (x * x * (3 - 2 * x))[:, None]
+        mix = smoothstep(bend / np.radians(HINT_BELOW_DEGREES))[:, None]
         mixed = mix * hinge + (1 - mix) * hint
         hinge = np.where((np.linalg.norm(mixed, axis=-1) > 1e-6)[:, None], _unit(mixed), hint)
     elif np.any(flat) and np.any(~flat):
@@ -188,11 +188,6 @@ def _knee_axis_in_thigh(thigh_world: np.ndarray, hip, knee, ankle, min_bend_degr
     return _unit(local.mean(axis=0))
 
 
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3.0 - 2.0 * x)
-
-
 def _ramped(values: np.ndarray, inside: np.ndarray, ramp: int, free_ends: bool) -> np.ndarray:
     """``values`` (frames, k) kept where ``inside`` and faded out around it: a frame outside takes the value at the
     nearest plant edge times ``smoothstep(1 - distance / r)``, r = ``ramp`` frames or half the gap to the other
@@ -210,12 +205,12 @@ def _ramped(values: np.ndarray, inside: np.ndarray, ramp: int, free_ends: bool) 
     reach = np.minimum(float(ramp), np.where(np.isfinite(gap), gap / 2.0, float(ramp)))
     use_last = after <= before
     distance = np.where(use_last, after, before)
-    weight = np.where(inside, 1.0, _smoothstep(1.0 - distance / np.maximum(reach, 1e-9)))
+    weight = np.where(inside, 1.0, smoothstep(1.0 - distance / np.maximum(reach, 1e-9)))
     source = np.where(use_last, last_inside, next_inside).clip(0, frames - 1)
     result = values[source] * weight[:, None]
     if free_ends:  # fade to 0 at the clip's first and last frames as if plants ended there
         edge = np.minimum(index, frames - 1 - index)
-        result *= _smoothstep(edge / max(float(ramp), 1.0))[:, None]
+        result *= smoothstep(edge / max(float(ramp), 1.0))[:, None]
     return result
 
 
@@ -698,7 +693,7 @@ def _enforce_once(
         raise_to_ground = np.maximum(ground - lowest, 0.0) * leg_strength
         if free_ends:  # a loop's ends stay as closed (every correction fades to 0 there)
             edge = np.minimum(index, frames - 1 - index)
-            raise_to_ground *= _smoothstep(edge / max(float(ramp_frames), 1.0))
+            raise_to_ground *= smoothstep(edge / max(float(ramp_frames), 1.0))
         correction[:, up_axis] += raise_to_ground
         turned = np.abs(turn - np.eye(3)).max(axis=(1, 2)) > NEGLIGIBLE
         moved = (np.linalg.norm(correction, axis=-1) > NEGLIGIBLE * scale) | turned
@@ -735,7 +730,7 @@ def _enforce_once(
         drop = drop * strength  # corrections fade out where the strength does, and so does the lowering
         if free_ends:
             edge = np.minimum(np.arange(frames), frames - 1 - np.arange(frames))
-            drop = drop * _smoothstep(edge / ramp_frames)
+            drop = drop * smoothstep(edge / ramp_frames)
     if drop is not None and lowest_carrier is not None:  # never below the lowest the inputs put the body
         drop = np.minimum(drop, np.maximum(joints[:, carrier] @ up - lowest_carrier, 0.0))
     if drop is not None:

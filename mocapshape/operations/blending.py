@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from ..easing import smoothstep
 from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import Contacts, detect_contacts
@@ -90,8 +91,7 @@ class Transition:
             )
 
     def __call__(self, seconds: np.ndarray) -> np.ndarray:
-        x = np.clip((np.asarray(seconds, dtype=float) - self.start) / self.length, 0.0, 1.0)
-        return x * x * (3.0 - 2.0 * x)
+        return smoothstep((np.asarray(seconds, dtype=float) - self.start) / self.length)
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description for reports."""
@@ -611,8 +611,7 @@ def _blend_footplants(
     if len(outside):
         k = np.clip(np.searchsorted(outside, index), 0, len(outside) - 1)
         distance = np.minimum(np.abs(index - outside[k]), np.abs(index - outside[np.maximum(k - 1, 0)]))
-        x = np.clip(distance / ramp, 0.0, 1.0)
-        strength = np.where(blending, x * x * (3 - 2 * x), 0.0)
+        strength = np.where(blending, smoothstep(distance / ramp), 0.0)
     else:
         strength = np.ones(len(blending))
     # the target follows both inputs' own feet through the warp and the weights, so only added slide is removed

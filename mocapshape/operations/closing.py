@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..easing import smoothstep
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
 from ..feet.contacts import detect_contacts
 from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
@@ -130,7 +131,6 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         return None
     frames = loop.frame_count
     index = np.arange(frames)
-    x = np.clip(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS, 0.0, 1.0)
     own = np.arange(frames, dtype=float)  # the loop's frames are the input's, frame for frame
     return enforce_footplants(
         loop,
@@ -139,7 +139,7 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         clearances=[foot.clearance for foot in found.feet],
         lift=[foot.lift[:frames] for foot in found.feet],
         pitch=[foot.pitch[:frames] for foot in found.feet],
-        target_weight=x * x * (3 - 2 * x),
+        target_weight=smoothstep(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS),
         legs=found.legs,
         free_ends=True,
         targets=[carried_target(source, foot, own, loop.frame_time) for foot in found.feet],
