@@ -12,7 +12,11 @@ Node SRVs: distances and warps use the SRV sampled at the frames and taken linea
 either end), and the node value is ``v / sqrt(|v|)``. Reparametrizing a piecewise-linear function moves no jump,
 so this representation keeps reparametrization errors O(h^2) in the frame spacing h (see :mod:`.elastic`).
 
-Public functions: srv_transform, srv_inverse, srv_nodes, weighted_norm.
+On a grid: a blend samples both motions along its warp path, on intervals of unequal lengths (:func:`srv_on_grid`,
+``v_i = step_i / length_i``, and back with :func:`srv_inverse_on_grid`, ``step_i = q_i |q_i| length_i``).
+
+Public functions: srv_transform, srv_inverse, srv_nodes, srv_on_grid, srv_inverse_on_grid, srv_of_velocity,
+srv_steps, weighted_norm.
 """
 
 import numpy as np
@@ -26,20 +30,45 @@ def weighted_norm(vectors: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("...k,k,...k->...", vectors, diagonal, vectors))
 
 
-def srv_transform(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.ndarray:
-    """SRV q, shape (frames - 1, dimension), of ``curve`` under the inner product ``diagonal`` (dimension,)."""
-    if curve.frame_count < 2:
-        raise MotionDataError("a curve needs at least two frames for its SRV")
-    velocity = space.increments(curve) * (curve.frame_count - 1)
+def srv_of_velocity(velocity: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+    """``v / sqrt(|v|)`` row by row of ``velocity`` (n, dimension), 0 where ``|v| = 0``."""
     speed = weighted_norm(velocity, diagonal)
     scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
     return velocity * scale[:, None]
 
 
+def srv_transform(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.ndarray:
+    """SRV q, shape (frames - 1, dimension), of ``curve`` under the inner product ``diagonal`` (dimension,)."""
+    if curve.frame_count < 2:
+        raise MotionDataError("a curve needs at least two frames for its SRV")
+    return srv_of_velocity(space.increments(curve) * (curve.frame_count - 1), diagonal)
+
+
+def srv_on_grid(curve: Curve, space: ProductSpace, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+    """The SRV of ``curve`` on a grid of interval lengths ``lengths`` (frames - 1,): ``v / sqrt(|v|)`` with
+    ``v = step / length`` (0 on an interval of zero length)."""
+    with np.errstate(all="ignore"):
+        increments = space.increments(curve)
+        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
+        return srv_of_velocity(velocity, diagonal)
+
+
+def srv_steps(q: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The norms |q_i| (N,) and the curve's steps ``q_i |q_i| / N`` (N, dimension) of an SRV on the uniform grid."""
+    norms = weighted_norm(q, diagonal)
+    return norms, q * norms[:, None] / len(q)
+
+
 def srv_inverse(q: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> Curve:
     """The curve with SRV ``q`` (N, dimension) starting at the one-frame curve ``start``; N + 1 frames."""
-    steps = q * weighted_norm(q, diagonal)[:, None] / len(q)
-    return space.integrate(steps, start)
+    return space.integrate(srv_steps(q, diagonal)[1], start)
+
+
+def srv_inverse_on_grid(
+    q: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray, lengths: np.ndarray
+) -> Curve:
+    """The curve with SRV ``q`` (N, dimension) on intervals of lengths ``lengths`` (N,), from ``start``."""
+    return space.integrate(q * weighted_norm(q, diagonal)[:, None] * lengths[:, None], start)
 
 
 def srv_nodes(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.ndarray:
@@ -48,7 +77,4 @@ def srv_nodes(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.nda
     if curve.frame_count < 2:
         raise MotionDataError("a curve needs at least two frames for its SRV")
     pieces = space.increments(curve) * (curve.frame_count - 1)
-    velocity = np.concatenate([pieces[:1], 0.5 * (pieces[:-1] + pieces[1:]), pieces[-1:]])
-    speed = weighted_norm(velocity, diagonal)
-    scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
-    return velocity * scale[:, None]
+    return srv_of_velocity(np.concatenate([pieces[:1], 0.5 * (pieces[:-1] + pieces[1:]), pieces[-1:]]), diagonal)

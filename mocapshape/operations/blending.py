@@ -61,8 +61,8 @@ from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_f
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry import so3
-from ..geometry.manifold import Curve, Directions, ProductSpace
-from ..geometry.srv import weighted_norm
+from ..geometry.manifold import Curve, Directions
+from ..geometry.srv import srv_inverse_on_grid, srv_on_grid
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..io.tables import read_number_pairs
@@ -212,16 +212,6 @@ def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.n
     return np.interp(nodes, along, t), np.interp(nodes, along, phi)
 
 
-def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-    """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
-    with np.errstate(all="ignore"):
-        increments = space.increments(curve)
-        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
-        speed = weighted_norm(velocity, diagonal)
-        scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
-    return velocity * scale[:, None]
-
-
 def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedMotion:
     """b turned about the up axis by ``angle`` (radians, the free heading's) and shifted along the floor so that
     the joints carrying both bodies start at one place (as registration curves align coordinate frames); b's
@@ -294,7 +284,7 @@ def plan_blend(
         space.sample(a.raw, theta * (first.frame_count - 1)),
         space.sample(b.raw, phi * (second.frame_count - 1)),
     )
-    q_first, q_second = (_srv(space, curve, lengths, diagonal) for curve in on_path)
+    q_first, q_second = (srv_on_grid(curve, space, lengths, diagonal) for curve in on_path)
     return BlendPlan(
         a,
         b,
@@ -509,7 +499,7 @@ def blend_with_plan(
     start = space.geodesic(
         plan.first_on_path.frames(slice(0, 1)), plan.second_on_path.frames(slice(0, 1)), float(nodes[0])
     )
-    curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
+    curve = srv_inverse_on_grid(q, start, space, diagonal, plan.lengths)
     if window is not None:
         curve = _exact_ends(plan, curve, nodes, window)
     if frames is None:

@@ -40,7 +40,7 @@ from ..feet.footplant import Footplants, carried_target, enforce_footplants, inp
 from ..feet.footskate import measure_feet
 from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
-from ..geometry.srv import srv_inverse, srv_transform, weighted_norm
+from ..geometry.srv import srv_inverse, srv_steps, srv_transform
 from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.metric import Metric
@@ -67,16 +67,10 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     return np.concatenate(masks) & (configuration.diagonal > 0)
 
 
-def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The norms |u_i| (N,) and the curve's steps ``u_i |u_i| / N`` (N, dimension)."""
-    norms = weighted_norm(u, diagonal)
-    return norms, u * norms[:, None] / len(u)
-
-
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
     """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
     (count, 3) per family: translations in file units, rotation vectors in radians."""
-    steps = _steps(u, diagonal)[1]
+    steps = srv_steps(u, diagonal)[1]
     return [
         family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
         for family, columns, points in zip(space.families, space.slices, start.points)
@@ -93,7 +87,7 @@ def closure_error_and_gradient(
     through ``step_i = u_i |u_i| / N`` gives ``d phi / d u_i = (|u_i| g_i + W u_i <u_i, g_i> / |u_i|) / N``.
     """
     n = len(u)
-    norms, steps = _steps(u, diagonal)
+    norms, steps = srv_steps(u, diagonal)
     twice_phi, step_gradient = 0.0, np.empty_like(u)
     for family, columns, points in zip(space.families, space.slices, start.points):
         shape = (n, family.count, 3)
