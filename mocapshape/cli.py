@@ -1031,17 +1031,21 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
 @_rebuilt_geometry_option("Interpolate")
 @click.option(
-    "--frames",
+    "--frame-count",
     "frame_count",
     type=click.IntRange(2, MAX_FRAMES),
-    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration).",
+    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration); "
+    "--range is the input range.",
 )
+@click.option("--frames", "deprecated_frames", type=click.IntRange(2, MAX_FRAMES), hidden=True)
 @click.option(
     "--fps",
     type=Number(*FPS_RANGE),
     help=f"Frame rate of the blend, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default FIRST's).",
 )
-@click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
+@click.option(
+    "--range", "frame_range", type=FRAMES, help="Input range: frames START:END of both inputs (1: drops a T-pose)."
+)
 @strict_option
 @force_option
 @click.option(
@@ -1062,6 +1066,7 @@ def blend(
     no_align,
     geometry,
     frame_count,
+    deprecated_frames,
     fps,
     frame_range,
     strict,
@@ -1079,6 +1084,11 @@ def blend(
     its root translation scaled by the ratio of leg lengths so that strides fit; with --common-joints, both are
     restricted to the joints they share first (the blend has FIRST's skeleton without the others).
     """
+    if deprecated_frames is not None:
+        click.echo("warning: blend --frames is deprecated; use --frame-count", err=True)
+        if frame_count is not None:
+            raise click.UsageError("give the output frame count once: --frame-count (--frames is its old name)")
+        frame_count = deprecated_frames
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")

@@ -7,7 +7,7 @@
 - Channel values and offsets: finite and at most ``MAX_VALUE`` (1e9) in magnitude. That is 10,000 km in
   centimetres, or 2.8 million turns in degrees; with the frame-time bound, speeds, their squares and their sums
   over any file stay far from overflow.
-- Frames made by an operation (``blend --frames``, the frames a blend's timing or ``--analysis-rate`` asks for):
+- Frames made by an operation (``blend --frame-count``, the frames a blend's timing or ``--analysis-rate`` asks for):
   at most ``MAX_FRAMES`` (100,000: about 14 minutes at 120 fps). A blend of 100,000 frames of a 31-joint
   skeleton takes about a minute and 2 GB; the bound keeps every request within that.
 - Input size: a BVH file of at most ``MAX_FILE_BYTES`` (1 GiB; reading costs about twice the file size in

@@ -100,3 +100,20 @@ def test_convert_exports_world_positions(suffix, tmp_path):
 def test_python_dash_m_runs_the_cli():
     result = subprocess.run([sys.executable, "-m", "mocapshape", "--version"], capture_output=True, text=True)
     assert result.returncode == 0 and "mocapshape" in result.stdout
+
+
+def test_blend_frame_count_and_its_deprecated_alias_frames(tmp_path):
+    common = ("blend", WALK, WALK, "--range", "1:40", "-w", "0.5", "--no-align", "--no-footplants")
+    new = run_cli(*common, "--frame-count", "30", "-o", tmp_path / "new.bvh")
+    assert new.exit_code == 0, new.stderr
+    assert "deprecated" not in new.stderr
+    old = run_cli(*common, "--frames", "30", "-o", tmp_path / "old.bvh")
+    assert old.exit_code == 0, old.stderr
+    warnings = [line for line in old.stderr.splitlines() if "deprecated" in line]
+    assert warnings == ["warning: blend --frames is deprecated; use --frame-count"]
+    assert read_bvh(tmp_path / "new.bvh").frame_count == 30
+    assert (tmp_path / "old.bvh").read_bytes() == (tmp_path / "new.bvh").read_bytes()
+    both = run_cli(*common, "--frames", "30", "--frame-count", "30", "-o", tmp_path / "both.bvh")
+    assert both.exit_code == 2 and not (tmp_path / "both.bvh").exists()
+    assert "--frame-count" in run_cli("blend", "--help").stdout
+    assert "--frames" not in run_cli("blend", "--help").stdout

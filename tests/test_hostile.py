@@ -426,8 +426,8 @@ def test_row09_no_output_is_an_input_or_another_output(tmp_path):
 
 def test_row10_frame_counts_and_input_sizes_are_bounded(tmp_path):
     clip = short_clip(tmp_path)
-    result = run_cli("blend", clip, clip, "--frames", "100000000", "-o", tmp_path / "x.bvh")
-    one_error_line(result, 2, "--frames", f"2<=x<={MAX_FRAMES}")
+    result = run_cli("blend", clip, clip, "--frame-count", "100000000", "-o", tmp_path / "x.bvh")
+    one_error_line(result, 2, "--frame-count", f"2<=x<={MAX_FRAMES}")
     assert f"2 to {MAX_FRAMES:,}" in run_cli("blend", "--help").stdout
     if Path("/dev/zero").exists():
         one_error_line(run_cli("info", "/dev/zero"), 66, "/dev/zero: is a device, not a BVH file")
@@ -573,7 +573,7 @@ def test_row15_blend_weight_zero_gives_the_first_motion_bit_for_bit(tmp_path):
     a.write_text(head + "Frame Time: .0083333\n" + " ".join(values) + "\n" + first_row[1])
     b = short_clip(tmp_path, "b.bvh", frames=25, source=HOP)
     source = read_bvh(a)
-    for extra in ([], ["--frames", "30"], ["--no-align"], ["--geometry", "directions"], ["-w", "0.5"]):
+    for extra in ([], ["--frame-count", "30"], ["--no-align"], ["--geometry", "directions"], ["-w", "0.5"]):
         out = tmp_path / ("b_{w}.bvh" if "-w" in extra else "b_0.bvh")
         result = run_cli("blend", a, b, "-w", "0", *extra, "-o", out, "--force")
         assert result.exit_code == 0, result.stderr
