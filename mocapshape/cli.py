@@ -432,20 +432,7 @@ def _distance_with_landmarks(
     check_outputs([output], list(inputs), force=force)
     (a, offset_a), (b, offset_b) = (_read_with_offset(path, options["strict"], options["frames"]) for path in inputs)
     result = pair_distance(a, b, metric_from(options), landmarks=_landmark_spec(landmarks, (offset_a, offset_b), None))
-    report: dict[str, Any] = {
-        "files": list(inputs),
-        "distance": result.distance,
-        "backward": result.backward,
-        "unaligned": result.unaligned,
-        "heading_angle_degrees": math.degrees(result.angle),
-        "settings": result.configuration.describe(),
-        "landmarks": [
-            {**mark.to_dict(residual), "first": mark.first + offset_a, "second": mark.second + offset_b}
-            for mark, residual in zip(result.landmarks, result.residuals)
-        ],
-        "landmark_units": "file frames of the first and second file; residual in frames of the second",
-        "per_joint": result.per_joint,
-    }
+    report = result.to_dict(inputs, (offset_a, offset_b))
     if as_json or output:
         atomic_write(output or "-", json_text(report))
         return
@@ -981,7 +968,7 @@ def align(
     )
     _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
-    report = alignment.report()
+    report = alignment.to_dict()
     _finish(
         report,
         warp_path,
@@ -1237,7 +1224,7 @@ def close_command(
         result = error.result
     if frame_range and result.window is not None:
         result = replace(result, window=replace(result.window, method="range", reason="the frames of --range"))
-    report = {"source": source, "output": output, "root": root, **result.report(first_frame)}
+    report = {"source": source, "output": output, "root": root, **result.to_dict(first_frame)}
     write_bvh(result.motion, output)
     _finish(
         report,

@@ -53,3 +53,36 @@ def test_public_callable_has_hints_and_a_docstring(name, function):
 def test_the_facade_exports_the_library():
     for name in ("read", "write", "distance", "align", "blend", "close", "distance_matrix", "Metric", "Motion"):
         assert name in mocapshape.__all__ and hasattr(mocapshape, name)
+
+
+def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
+    import json
+
+    from mocapshape.feet.contacts import detect_contacts
+    from mocapshape.feet.footskate import measure_feet
+    from mocapshape.operations.blending import blend_with_plan, plan_blend
+    from mocapshape.operations.comparison import distance
+
+    from conftest import FIXTURES
+
+    walk = mocapshape.read(FIXTURES / "cmu_131_01_walk.bvh").frames(1, 200)
+    hop = mocapshape.read(FIXTURES / "cmu_131_03_hop.bvh").frames(1, 200)
+    pair = distance(walk, hop)
+    blended = blend_with_plan(plan_blend(walk, hop), 0.5)
+    closed = mocapshape.close(mocapshape.read(FIXTURES / "cmu_12_01_walk.bvh").frames(1, 200))
+    results = {
+        "PairResult": (pair, pair.to_dict()),
+        "Alignment": (aligned := mocapshape.align(walk, hop), aligned.to_dict()),
+        "Closure": (closed, closed.to_dict()),
+        "BlendResult": (blended, blended.to_dict(walk, hop)),
+        "Footplants": (blended.footplants, blended.footplants.to_dict()),
+        "FootQuality": (measure_feet(walk), measure_feet(walk).to_dict()),
+        "Contacts": (detect_contacts(walk), detect_contacts(walk).to_dict()),
+    }
+    for name, (result, document) in results.items():
+        assert isinstance(document, dict) and json.dumps(document, allow_nan=False), name
+        shown = repr(result)
+        assert shown.startswith(name + "(") and len(shown) < 200 and "\n" not in shown, shown
+    assert pair.to_dict(["a.bvh", "b.bvh"])["files"] == ["a.bvh", "b.bvh"] and "files" not in pair.to_dict()
+    assert aligned.report() == aligned.to_dict() and closed.report() == closed.to_dict()
+    assert blended.footplants.report() == blended.footplants.to_dict()

@@ -373,6 +373,9 @@ class Contacts:
             "airborne": frames(self.airborne()),
         }
 
+    def __repr__(self) -> str:
+        return f"Contacts({self.source!r}: {self.frame_count} frames, {len(self.feet)} feet, floor={self.floor:.6g})"
+
     def _name(self, point: int) -> str:
         return self.point_names[point] if self.point_names else str(point)
 

@@ -244,7 +244,7 @@ class Footplants:
     unreachable_frames: int
     released: tuple[dict[str, Any], ...] = ()
 
-    def report(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (lengths in body heights)."""
         return {
             "corrected_frames": self.corrected_frames,
@@ -254,6 +254,14 @@ class Footplants:
             "unreachable_foot_frames": self.unreachable_frames,
             "released_plants": list(self.released),
         }
+
+    report = to_dict  # the former name
+
+    def __repr__(self) -> str:
+        return (
+            f"Footplants(corrected_frames={self.corrected_frames}, max_correction={self.max_correction:.3g}, "
+            f"max_root_drop={self.max_root_drop:.3g}, released={len(self.released)})"
+        )
 
 
 @dataclass(frozen=True)

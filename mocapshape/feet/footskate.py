@@ -72,6 +72,12 @@ class FootQuality:
             "per_foot": self.per_foot,
         }
 
+    def __repr__(self) -> str:
+        return (
+            f"FootQuality(contact_time={self.contact_time:.3g}, sliding={self.sliding:.3g}, "
+            f"penetration_max={self.penetration_max:.3g}, feet={len(self.per_foot)})"
+        )
+
 
 def foot_frames(
     motion: Motion, floor: float | np.ndarray, legs: tuple[Leg, ...] | None = None

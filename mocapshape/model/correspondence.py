@@ -51,7 +51,7 @@ class Matching:
     dropped_second: tuple[str, ...] = ()
     preset: str | None = None
 
-    def report(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (``joint_map``: the preset, ``"file"`` for a given map, or null)."""
         return {
             "joint_map": self.preset or ("file" if self.renamed else None),
@@ -60,6 +60,8 @@ class Matching:
             "dropped_first": list(self.dropped_first),
             "dropped_second": list(self.dropped_second),
         }
+
+    report = to_dict  # the former name
 
 
 def _parent_names(skeleton: Skeleton, names: tuple[str, ...]) -> dict[str, str | None]:

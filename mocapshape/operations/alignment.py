@@ -77,7 +77,7 @@ class Alignment:
     footplants: Footplants | None = None
     shown: Motion | None = None
 
-    def report(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready description: the warp per reference frame and the distances before and after."""
         return {
             "version": REPORT_VERSION,
@@ -90,13 +90,21 @@ class Alignment:
             "distance_after": self.after,
             "heading_angle_degrees": float(np.degrees(self.angle)),
             "fallback": self.fallback,
-            "joints": self.matching.report(),
+            "joints": self.matching.to_dict(),
             "settings": self.configuration.describe(),
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
-            "footplants": self.footplants.report() if self.footplants is not None else None,
+            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             **self._pose(),
         }
+
+    report = to_dict  # the former name
+
+    def __repr__(self) -> str:
+        return (
+            f"Alignment({self.moving.source!r} onto {self.reference.source!r}: {self.motion.frame_count} frames, "
+            f"distance {self.before:.6g} -> {self.after:.6g})"
+        )
 
     def _pose(self) -> dict[str, Any]:
         """Pose change against the moving frames each output frame shows (nearest), and flexion ranges."""

@@ -420,6 +420,33 @@ class BlendResult:
     first_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
     second_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def to_dict(
+        self, first: Motion | None = None, second: Motion | None = None, output: str | None = None
+    ) -> dict[str, Any]:
+        """JSON-ready entry of a blend report: its output's name, the fraction, frames and frame time, the foot
+        quality against the interpolated floor, what footplant enforcement did and, given both inputs, the pose
+        change against the input frames each frame comes from."""
+        fraction = self.fraction
+        if isinstance(fraction, float):
+            described: Any = fraction
+        elif isinstance(fraction, (Transition, WeightCurve)):
+            described = fraction.describe()
+        else:
+            described = {"samples": np.asarray(fraction).tolist()}
+        return {
+            "output": output,
+            "fraction": described,
+            "frames": self.motion.frame_count,
+            "frame_time": self.motion.frame_time,
+            "feet": _feet(self.motion, self.floor),
+            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
+            **(_pose(self, first, second) if first is not None and second is not None else {}),
+        }
+
+    def __repr__(self) -> str:
+        fraction = self.fraction if isinstance(self.fraction, float) else type(self.fraction).__name__
+        return f"BlendResult({self.motion.frame_count} frames at {self.motion.fps:.6g} fps, fraction={fraction})"
+
 
 def _check_timing(frames: int | None, frame_time: float | None) -> None:
     """Refuse a frame count below 2 or above the limit, and a frame time outside the read bounds."""
@@ -721,39 +748,20 @@ def _pose(result: BlendResult, first: Motion, second: Motion) -> dict[str, Any]:
     return pose_report(result.motion, sources)
 
 
+def _feet(motion: Motion, floor: Any = None) -> dict[str, Any] | None:
+    """The foot quality of ``motion`` (:func:`~mocapshape.feet.footskate.measure_feet`), None without feet."""
+    try:
+        return measure_feet(motion, floor).to_dict()
+    except MotionDataError:
+        return None
+
+
 def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str] | None = None) -> dict[str, Any]:
     """JSON-ready report of blends of one plan: landmarks and their residuals, the inputs' and each output's foot
     quality (:func:`~mocapshape.feet.footskate.measure_feet`; outputs against their interpolated floor) and what
     footplant enforcement did."""
     first, second = plan.first.motion, plan.second.motion
-
-    def feet(motion: Motion, floor: Any = None) -> dict[str, Any] | None:
-        try:
-            return measure_feet(motion, floor).to_dict()
-        except MotionDataError:
-            return None
-
-    entries = []
-    for k, result in enumerate(results):
-        fraction = result.fraction
-        if isinstance(fraction, float):
-            described: Any = fraction
-        elif isinstance(fraction, (Transition, WeightCurve)):
-            described = fraction.describe()
-        else:
-            described = {"samples": np.asarray(fraction).tolist()}
-        motion = result.motion
-        entries.append(
-            {
-                "output": outputs[k] if outputs else None,
-                "fraction": described,
-                "frames": motion.frame_count,
-                "frame_time": motion.frame_time,
-                "feet": feet(motion, result.floor),
-                "footplants": result.footplants.report() if result.footplants is not None else None,
-                **_pose(result, first, second),
-            }
-        )
+    entries = [result.to_dict(first, second, outputs[k] if outputs else None) for k, result in enumerate(results)]
     return {
         "version": REPORT_VERSION,
         "first": first.source,
@@ -761,7 +769,7 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
         "settings": plan.first.configuration.describe(),
         "landmarks": [m.to_dict(r) for m, r in zip(plan.landmarks, plan.residuals)],
         "landmark_units": "frames of the first and second motion; residual in frames of the second",
-        "inputs": {"first": feet(first), "second": feet(second)},
+        "inputs": {"first": _feet(first), "second": _feet(second)},
         "blends": entries,
         "feet_definitions": "contact: a foot's lowest point within 2.5 % of body height of the floor; sliding: in "
         "contact and faster than 0.1 body heights/s horizontally; penetration: depth below the floor; outputs are "

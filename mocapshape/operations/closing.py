@@ -185,13 +185,13 @@ class Closure:
         seam["gap_after_max_degrees"] = float(np.degrees(max(rotations))) if rotations else 0.0
         window = self.window or LoopWindow(0, self.source.frame_count, "whole", 0.0, 0.0)
         return {
-            "window": window.report(self.source.frame_time, first_frame),
+            "window": window.to_dict(self.source.frame_time, first_frame),
             "seam": seam,
-            "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).report(),
+            "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).to_dict(),
             "flexion_degrees": {"output": flexion_ranges(self.motion), "input": flexion_ranges(self.source)},
         }
 
-    def report(self, first_frame: int = 0) -> dict[str, Any]:
+    def to_dict(self, first_frame: int = 0) -> dict[str, Any]:
         """JSON-ready summary of the closing; frames of the loop window are offset by ``first_frame`` (the file
         frame of the input's frame 0)."""
         return {
@@ -205,9 +205,17 @@ class Closure:
             "closure_error_after": self.errors_after,
             "phi_history": self.phi_history,
             "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
-            "footplants": self.footplants.report() if self.footplants is not None else None,
+            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             "feet": self.feet(),
         }
+
+    report = to_dict  # the former name
+
+    def __repr__(self) -> str:
+        return (
+            f"Closure({self.motion.frame_count} frames, converged={self.converged}, iterations={self.iterations}, "
+            f"relative_change={self.relative_change:.3g})"
+        )
 
     def feet(self) -> dict[str, Any] | None:
         """Foot-skate, penetration and contact time of the input and of the loop (against the input's floor);

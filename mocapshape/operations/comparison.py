@@ -10,6 +10,7 @@ Public names: Comparison, compare_srvs, compare_prepared, PairResult, pair_resul
 prepare_pair.
 """
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -261,6 +262,34 @@ class PairResult:
             for name, value in self.joint_squared.items()
         ]
         return sorted(rows, key=lambda row: -row["squared"])
+
+    def to_dict(self, files: Sequence[str] | None = None, offsets: tuple[float, float] = (0, 0)) -> dict[str, Any]:
+        """JSON-ready report: the distances, the heading angle, the settings, the landmarks with their residuals
+        (frames moved by ``offsets``, the file frames of each motion's frame 0) and the per-joint shares; with
+        ``files``, their names first."""
+        report: dict[str, Any] = {} if files is None else {"files": list(files)}
+        report.update(
+            {
+                "distance": self.distance,
+                "backward": self.backward,
+                "unaligned": self.unaligned,
+                "heading_angle_degrees": math.degrees(self.angle),
+                "settings": self.configuration.describe(),
+                "landmarks": [
+                    {**mark.to_dict(residual), "first": mark.first + offsets[0], "second": mark.second + offsets[1]}
+                    for mark, residual in zip(self.landmarks, self.residuals)
+                ],
+                "landmark_units": "file frames of the first and second file; residual in frames of the second",
+                "per_joint": self.per_joint,
+            }
+        )
+        return report
+
+    def __repr__(self) -> str:
+        return (
+            f"PairResult(distance={self.distance:.6g}, unaligned={self.unaligned:.6g}, "
+            f"angle={math.degrees(self.angle):.3g} deg, landmarks={len(self.landmarks)}, fallback={self.fallback})"
+        )
 
 
 def pair_result(

@@ -141,7 +141,7 @@ class LoopWindow:
     reason: str = ""
     footstrikes: dict[str, list[int]] = field(default_factory=dict)
 
-    def report(self, frame_time: float, first_frame: int = 0) -> dict[str, Any]:
+    def to_dict(self, frame_time: float, first_frame: int = 0) -> dict[str, Any]:
         """JSON-ready; frames offset by ``first_frame`` (the file frame of the motion's frame 0)."""
         return {
             "method": self.method,
@@ -160,6 +160,8 @@ class LoopWindow:
             "reason": self.reason,
             "footstrikes": {side: [f + first_frame for f in frames] for side, frames in self.footstrikes.items()},
         }
+
+    report = to_dict  # the former name
 
 
 def _whole(motion: Motion, method: str, reason: str) -> LoopWindow:

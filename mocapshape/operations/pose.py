@@ -42,10 +42,15 @@ class PoseChange:
     mean: float
     max: float
 
-    def report(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready: mean and max, and per joint, largest mean first."""
         largest = sorted(self.per_joint.items(), key=lambda item: -item[1]["mean"])
         return {"mean_degrees": self.mean, "max_degrees": self.max, "per_joint_degrees": dict(largest)}
+
+    report = to_dict  # the former name
+
+    def __repr__(self) -> str:
+        return f"PoseChange(mean={self.mean:.3g} deg, max={self.max:.3g} deg, joints={len(self.per_joint)})"
 
 
 def angles_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -183,7 +188,7 @@ def pose_report(output: Motion, sources: dict[str, Motion]) -> dict[str, Any]:
     of the inputs (degrees)."""
     limbs = _limbs(output)
     return {
-        "pose_change": {name: pose_change(output, frames).report() for name, frames in sources.items()},
+        "pose_change": {name: pose_change(output, frames).to_dict() for name, frames in sources.items()},
         "flexion_degrees": {
             "output": flexion_ranges(output, limbs),
             **{name: flexion_ranges(frames, limbs) for name, frames in sources.items()},
