@@ -432,20 +432,7 @@ def _distance_with_landmarks(
     check_outputs([output], list(inputs), force=force)
     (a, offset_a), (b, offset_b) = (_read_with_offset(path, options["strict"], options["frames"]) for path in inputs)
     result = pair_distance(a, b, metric_from(options), landmarks=_landmark_spec(landmarks, (offset_a, offset_b), None))
-    report: dict[str, Any] = {
-        "files": list(inputs),
-        "distance": result.distance,
-        "backward": result.backward,
-        "unaligned": result.unaligned,
-        "heading_angle_degrees": math.degrees(result.angle),
-        "settings": result.configuration.describe(),
-        "landmarks": [
-            {**mark.to_dict(residual), "first": mark.first + offset_a, "second": mark.second + offset_b}
-            for mark, residual in zip(result.landmarks, result.residuals)
-        ],
-        "landmark_units": "file frames of the first and second file; residual in frames of the second",
-        "per_joint": result.per_joint,
-    }
+    report = result.to_dict(inputs, (offset_a, offset_b))
     if as_json or output:
         atomic_write(output or "-", json_text(report))
         return
@@ -996,7 +983,7 @@ def align(
     )
     _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
-    report = alignment.report()
+    report = alignment.to_dict()
     _finish(
         report,
         warp_path,
@@ -1046,17 +1033,21 @@ def _finish(report: dict, report_path, plot_name, plot_path, as_json: bool, summ
 @click.option("--no-align", is_flag=True, help="Plain SRV geodesic, without elastic time alignment.")
 @_rebuilt_geometry_option("Interpolate")
 @click.option(
-    "--frames",
+    "--frame-count",
     "frame_count",
     type=click.IntRange(2, MAX_FRAMES),
-    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration).",
+    help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration); "
+    "--range is the input range.",
 )
+@click.option("--frames", "deprecated_frames", type=click.IntRange(2, MAX_FRAMES), hidden=True)
 @click.option(
     "--fps",
     type=Number(*FPS_RANGE),
     help=f"Frame rate of the blend, {FPS_RANGE[0]:g} to {FPS_RANGE[1]:,.0f} (default FIRST's).",
 )
-@click.option("--range", "frame_range", type=FRAMES, help="Use frames START:END of both inputs (1: drops a T-pose).")
+@click.option(
+    "--range", "frame_range", type=FRAMES, help="Input range: frames START:END of both inputs (1: drops a T-pose)."
+)
 @strict_option
 @force_option
 @click.option(
@@ -1077,6 +1068,7 @@ def blend(
     no_align,
     geometry,
     frame_count,
+    deprecated_frames,
     fps,
     frame_range,
     strict,
@@ -1094,6 +1086,11 @@ def blend(
     its root translation scaled by the ratio of leg lengths so that strides fit; with --common-joints, both are
     restricted to the joints they share first (the blend has FIRST's skeleton without the others).
     """
+    if deprecated_frames is not None:
+        click.echo("warning: blend --frames is deprecated; use --frame-count", err=True)
+        if frame_count is not None:
+            raise click.UsageError("give the output frame count once: --frame-count (--frames is its old name)")
+        frame_count = deprecated_frames
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
@@ -1242,7 +1239,7 @@ def close_command(
         result = error.result
     if frame_range and result.window is not None:
         result = replace(result, window=replace(result.window, method="range", reason="the frames of --range"))
-    report = {"source": source, "output": output, "root": root, **result.report(first_frame)}
+    report = {"source": source, "output": output, "root": root, **result.to_dict(first_frame)}
     write_bvh(result.motion, output)
     _finish(
         report,

@@ -1,4 +1,4 @@
-"""Elastic blending: points on the SRV geodesic between two motions (METHOD.md section 4, the seed's eq. 5).
+"""Elastic blending: points on the SRV geodesic between two motions (docs/METHOD.md section 4, the seed's eq. 5).
 
 ``alpha(s) = R^-1((1 - s) R(c0 o theta) + s R(c1 o phi))`` with (theta, phi) the optimal warp path (the identity
 when the metric does not align), started at the group geodesic between the start poses. Both motions are
@@ -53,6 +53,7 @@ from typing import Any
 
 import numpy as np
 
+from ..easing import smoothstep
 from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import Contacts, detect_contacts
@@ -60,8 +61,8 @@ from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_f
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry import so3
-from ..geometry.manifold import Curve, Directions, ProductSpace
-from ..geometry.srv import weighted_norm
+from ..geometry.manifold import Curve, Directions
+from ..geometry.srv import srv_inverse_on_grid, srv_on_grid
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..io.tables import read_number_pairs
@@ -90,8 +91,7 @@ class Transition:
             )
 
     def __call__(self, seconds: np.ndarray) -> np.ndarray:
-        x = np.clip((np.asarray(seconds, dtype=float) - self.start) / self.length, 0.0, 1.0)
-        return x * x * (3.0 - 2.0 * x)
+        return smoothstep((np.asarray(seconds, dtype=float) - self.start) / self.length)
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description for reports."""
@@ -212,16 +212,6 @@ def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.n
     return np.interp(nodes, along, t), np.interp(nodes, along, phi)
 
 
-def _srv(space: ProductSpace, curve: Curve, lengths: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-    """The SRV of ``curve`` on a grid of interval lengths ``lengths``: ``v / sqrt(|v|)``, v = step / length."""
-    with np.errstate(all="ignore"):
-        increments = space.increments(curve)
-        velocity = np.divide(increments, lengths[:, None], out=np.zeros_like(increments), where=lengths[:, None] > 0)
-        speed = weighted_norm(velocity, diagonal)
-        scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
-    return velocity * scale[:, None]
-
-
 def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedMotion:
     """b turned about the up axis by ``angle`` (radians, the free heading's) and shifted along the floor so that
     the joints carrying both bodies start at one place (as registration curves align coordinate frames); b's
@@ -294,7 +284,7 @@ def plan_blend(
         space.sample(a.raw, theta * (first.frame_count - 1)),
         space.sample(b.raw, phi * (second.frame_count - 1)),
     )
-    q_first, q_second = (_srv(space, curve, lengths, diagonal) for curve in on_path)
+    q_first, q_second = (srv_on_grid(curve, space, lengths, diagonal) for curve in on_path)
     return BlendPlan(
         a,
         b,
@@ -430,6 +420,33 @@ class BlendResult:
     first_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
     second_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def to_dict(
+        self, first: Motion | None = None, second: Motion | None = None, output: str | None = None
+    ) -> dict[str, Any]:
+        """JSON-ready entry of a blend report: its output's name, the fraction, frames and frame time, the foot
+        quality against the interpolated floor, what footplant enforcement did and, given both inputs, the pose
+        change against the input frames each frame comes from."""
+        fraction = self.fraction
+        if isinstance(fraction, float):
+            described: Any = fraction
+        elif isinstance(fraction, (Transition, WeightCurve)):
+            described = fraction.describe()
+        else:
+            described = {"samples": np.asarray(fraction).tolist()}
+        return {
+            "output": output,
+            "fraction": described,
+            "frames": self.motion.frame_count,
+            "frame_time": self.motion.frame_time,
+            "feet": _feet(self.motion, self.floor),
+            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
+            **(blend_pose_report(self, first, second) if first is not None and second is not None else {}),
+        }
+
+    def __repr__(self) -> str:
+        fraction = self.fraction if isinstance(self.fraction, float) else type(self.fraction).__name__
+        return f"BlendResult({self.motion.frame_count} frames at {self.motion.fps:.6g} fps, fraction={fraction})"
+
 
 def _check_timing(frames: int | None, frame_time: float | None) -> None:
     """Refuse a frame count below 2 or above the limit, and a frame time outside the read bounds."""
@@ -509,7 +526,7 @@ def blend_with_plan(
     start = space.geodesic(
         plan.first_on_path.frames(slice(0, 1)), plan.second_on_path.frames(slice(0, 1)), float(nodes[0])
     )
-    curve = space.integrate(q * weighted_norm(q, diagonal)[:, None] * plan.lengths[:, None], start)
+    curve = srv_inverse_on_grid(q, start, space, diagonal, plan.lengths)
     if window is not None:
         curve = _exact_ends(plan, curve, nodes, window)
     if frames is None:
@@ -611,8 +628,7 @@ def _blend_footplants(
     if len(outside):
         k = np.clip(np.searchsorted(outside, index), 0, len(outside) - 1)
         distance = np.minimum(np.abs(index - outside[k]), np.abs(index - outside[np.maximum(k - 1, 0)]))
-        x = np.clip(distance / ramp, 0.0, 1.0)
-        strength = np.where(blending, x * x * (3 - 2 * x), 0.0)
+        strength = np.where(blending, smoothstep(distance / ramp), 0.0)
     else:
         strength = np.ones(len(blending))
     # the target follows both inputs' own feet through the warp and the weights, so only added slide is removed
@@ -721,10 +737,10 @@ def _varying_timing(plan: BlendPlan, fraction_at: Callable[[np.ndarray], np.ndar
     return updated, times
 
 
-def blend_pose_report(result: BlendResult, plan: BlendPlan) -> dict[str, Any]:
-    """Pose change of a blend of ``plan`` against the frames of each input it is made from (nearest, through the
-    warp), and the knee and elbow flexion ranges of the blend and of both inputs (:func:`.pose.pose_report`)."""
-    first, second = plan.first.motion, plan.second.motion
+def blend_pose_report(result: BlendResult, first: Motion, second: Motion) -> dict[str, Any]:
+    """Pose change of a blend against the frames of each input (``first``, ``second``: the plan's, the second in
+    the first's layout and heading) it is made from (nearest, through the warp), and the knee and elbow flexion
+    ranges of the blend and of both inputs (:func:`.pose.pose_report`)."""
     if not len(result.first_frames):
         return {}
     sources = {
@@ -734,39 +750,20 @@ def blend_pose_report(result: BlendResult, plan: BlendPlan) -> dict[str, Any]:
     return pose_report(result.motion, sources)
 
 
+def _feet(motion: Motion, floor: Any = None) -> dict[str, Any] | None:
+    """The foot quality of ``motion`` (:func:`~mocapshape.feet.footskate.measure_feet`), None without feet."""
+    try:
+        return measure_feet(motion, floor).to_dict()
+    except MotionDataError:
+        return None
+
+
 def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str] | None = None) -> dict[str, Any]:
     """JSON-ready report of blends of one plan: landmarks and their residuals, the inputs' and each output's foot
     quality (:func:`~mocapshape.feet.footskate.measure_feet`; outputs against their interpolated floor) and what
     footplant enforcement did."""
     first, second = plan.first.motion, plan.second.motion
-
-    def feet(motion: Motion, floor: Any = None) -> dict[str, Any] | None:
-        try:
-            return measure_feet(motion, floor).to_dict()
-        except MotionDataError:
-            return None
-
-    entries = []
-    for k, result in enumerate(results):
-        fraction = result.fraction
-        if isinstance(fraction, float):
-            described: Any = fraction
-        elif isinstance(fraction, (Transition, WeightCurve)):
-            described = fraction.describe()
-        else:
-            described = {"samples": np.asarray(fraction).tolist()}
-        motion = result.motion
-        entries.append(
-            {
-                "output": outputs[k] if outputs else None,
-                "fraction": described,
-                "frames": motion.frame_count,
-                "frame_time": motion.frame_time,
-                "feet": feet(motion, result.floor),
-                "footplants": result.footplants.report() if result.footplants is not None else None,
-                **blend_pose_report(result, plan),
-            }
-        )
+    entries = [result.to_dict(first, second, outputs[k] if outputs else None) for k, result in enumerate(results)]
     return {
         "version": REPORT_VERSION,
         "first": first.source,
@@ -774,7 +771,7 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
         "settings": plan.first.configuration.describe(),
         "landmarks": [m.to_dict(r) for m, r in zip(plan.landmarks, plan.residuals)],
         "landmark_units": "frames of the first and second motion; residual in frames of the second",
-        "inputs": {"first": feet(first), "second": feet(second)},
+        "inputs": {"first": _feet(first), "second": _feet(second)},
         "blends": entries,
         "feet_definitions": "contact: a foot's lowest point within 2.5 % of body height of the floor; sliding: in "
         "contact and faster than 0.1 body heights/s horizontally; penetration: depth below the floor; outputs are "

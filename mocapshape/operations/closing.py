@@ -1,4 +1,4 @@
-"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (METHOD.md section 5).
+"""Loop closing: project an open motion onto the closed curves by gradient flow on the SRV (docs/METHOD.md section 5).
 
 With ``r(u)`` the end of the curve with SRV u started at the identity (so ``r = c(1) c(0)^-1``), the closure
 error is ``phi(u) = 1/2 |log r(u)|^2`` over the closed factors, with the inner product of the metric
@@ -33,13 +33,14 @@ from typing import Any
 
 import numpy as np
 
+from ..easing import smoothstep
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
 from ..feet.contacts import detect_contacts
 from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
 from ..feet.footskate import measure_feet
 from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
-from ..geometry.srv import srv_inverse, srv_transform, weighted_norm
+from ..geometry.srv import srv_inverse, srv_steps, srv_transform
 from ..io.bvh import as_motion
 from ..model.configuration import Configuration
 from ..model.metric import Metric
@@ -66,12 +67,6 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     return np.concatenate(masks) & (configuration.diagonal > 0)
 
 
-def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The norms |u_i| (N,) and the curve's steps ``u_i |u_i| / N`` (N, dimension)."""
-    norms = weighted_norm(u, diagonal)
-    return norms, u * norms[:, None] / len(u)
-
-
 def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray) -> Curve:
     """The loop's first frame: for every closed rotation or direction, halfway (on its geodesic) between the
     window's first and last frames, so closing splits the seam's gap between both ends of the loop instead of
@@ -91,7 +86,7 @@ def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
     """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
     (count, 3) per family: translations in file units, rotation vectors in radians."""
-    steps = _steps(u, diagonal)[1]
+    steps = srv_steps(u, diagonal)[1]
     return [
         family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
         for family, columns, points in zip(space.families, space.slices, start.points)
@@ -108,7 +103,7 @@ def closure_error_and_gradient(
     through ``step_i = u_i |u_i| / N`` gives ``d phi / d u_i = (|u_i| g_i + W u_i <u_i, g_i> / |u_i|) / N``.
     """
     n = len(u)
-    norms, steps = _steps(u, diagonal)
+    norms, steps = srv_steps(u, diagonal)
     twice_phi, step_gradient = 0.0, np.empty_like(u)
     for family, columns, points in zip(space.families, space.slices, start.points):
         shape = (n, family.count, 3)
@@ -146,7 +141,6 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         return None
     frames = loop.frame_count
     index = np.arange(frames)
-    x = np.clip(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS, 0.0, 1.0)
     own = np.arange(frames, dtype=float)  # the loop's frames are the input's, frame for frame
     return enforce_footplants(
         loop,
@@ -155,7 +149,7 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         clearances=[foot.clearance for foot in found.feet],
         lift=[foot.lift[:frames] for foot in found.feet],
         pitch=[foot.pitch[:frames] for foot in found.feet],
-        target_weight=x * x * (3 - 2 * x),
+        target_weight=smoothstep(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS),
         legs=found.legs,
         free_ends=True,
         targets=[carried_target(source, foot, own, loop.frame_time) for foot in found.feet],
@@ -207,13 +201,13 @@ class Closure:
         seam["gap_after_max_degrees"] = float(np.degrees(max(rotations))) if rotations else 0.0
         window = self.window or LoopWindow(0, self.source.frame_count, "whole", 0.0, 0.0)
         return {
-            "window": window.report(self.source.frame_time, first_frame),
+            "window": window.to_dict(self.source.frame_time, first_frame),
             "seam": seam,
-            "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).report(),
+            "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).to_dict(),
             "flexion_degrees": {"output": flexion_ranges(self.motion), "input": flexion_ranges(self.source)},
         }
 
-    def report(self, first_frame: int = 0) -> dict[str, Any]:
+    def to_dict(self, first_frame: int = 0) -> dict[str, Any]:
         """JSON-ready summary of the closing; frames of the loop window are offset by ``first_frame`` (the file
         frame of the input's frame 0)."""
         return {
@@ -227,9 +221,17 @@ class Closure:
             "closure_error_after": self.errors_after,
             "phi_history": self.phi_history,
             "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
-            "footplants": self.footplants.report() if self.footplants is not None else None,
+            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             "feet": self.feet(),
         }
+
+    report = to_dict  # the former name
+
+    def __repr__(self) -> str:
+        return (
+            f"Closure({self.motion.frame_count} frames, converged={self.converged}, iterations={self.iterations}, "
+            f"relative_change={self.relative_change:.3g})"
+        )
 
     def feet(self) -> dict[str, Any] | None:
         """Foot-skate, penetration and contact time of the input and of the loop (against the input's floor);

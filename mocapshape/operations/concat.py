@@ -127,7 +127,7 @@ def _with_transition(previous: Motion, following: Motion, overlap: int) -> tuple
     seam = result.motion
     report = {
         "footplants": result.footplants.report() if result.footplants is not None else None,
-        **blend_pose_report(result, plan),
+        **blend_pose_report(result, plan.first.motion, plan.second.motion),
     }
     after = following[overlap:]
     root = int(np.flatnonzero(previous.skeleton.parents < 0)[0])
