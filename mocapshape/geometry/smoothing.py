@@ -12,8 +12,8 @@ vectors, never on Euler angles. Past the ends the curve is continued by point re
 stop). ``sigma`` comes from a cutoff frequency f_c (Hz) as the Gaussian's half-power (-3 dB) point:
 ``sigma = sqrt(ln 2) / (2 pi f_c)`` seconds.
 
-Resampling: after filtering (so without aliasing), geodesic interpolation at ``round(duration * rate) + 1`` evenly
-spaced times from the first frame to the last.
+Resampling: after filtering (so without aliasing), geodesic interpolation at the times k / rate seconds from the first
+frame, the whole analysis intervals in the duration (:func:`resample`): node times are the file's own times.
 
 Public names: sigma_seconds, low_pass, resample, analysis_curve.
 """
@@ -66,12 +66,20 @@ def low_pass(space: ProductSpace, curve: Curve, sigma_frames: float) -> Curve:
 
 
 def resample(space: ProductSpace, curve: Curve, frame_time: float, rate: float) -> Curve:
-    """The curve at ``round(duration * rate) + 1`` (at least 2) evenly spaced times from its first frame to its last,
-    on the geodesics between frames; ``frame_time`` is the curve's seconds per frame."""
+    """The curve at the times k / ``rate`` seconds from its first frame, k = 0 .. K with K the whole intervals in its
+    duration (K = floor(duration * rate), to 0.01% so a rounded frame time such as 0.0083333 does not lose the last
+    one; at least the two ends), on the geodesics between frames; ``frame_time`` is the curve's seconds per frame.
+
+    The nodes are at the frames' own times, never a stretch of the duration onto a whole number of intervals: two
+    files of one motion at different rates get nodes at the same times (a 30 fps copy of a 120 fps clip, whose last
+    frame is up to 3/120 s earlier, is not stretched against it). What lies past the last whole interval (less than
+    1 / rate seconds) is left out of the analysis curve."""
     duration = (curve.frame_count - 1) * frame_time
     check_frame_count(duration * rate + 1, f"resampling to {rate:g} Hz")
-    count = max(round(duration * rate) + 1, 2)
-    return space.sample(curve, np.linspace(0.0, curve.frame_count - 1, count))
+    intervals = math.floor(duration * rate * (1.0 + 1e-4) + 1e-6)
+    if intervals < 1:
+        return space.sample(curve, np.array([0.0, curve.frame_count - 1.0]))
+    return space.sample(curve, np.minimum(np.arange(intervals + 1) / (rate * frame_time), curve.frame_count - 1))
 
 
 def analysis_curve(space: ProductSpace, curve: Curve, frame_time: float, *, rate: float, cutoff: float) -> Curve:
@@ -85,7 +93,7 @@ def analysis_curve(space: ProductSpace, curve: Curve, frame_time: float, *, rate
     if upsample:
         duration = (curve.frame_count - 1) * frame_time
         curve = resample(space, curve, frame_time, rate)
-        frame_time = duration / (curve.frame_count - 1)
+        frame_time = min(1.0 / rate, duration)  # the node spacing (a motion shorter than one interval: its two ends)
     if cutoff > 0:
         curve = low_pass(space, curve, sigma_seconds(cutoff) / frame_time)
     if rate > 0 and not upsample:

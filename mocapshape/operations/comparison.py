@@ -13,11 +13,11 @@ prepare_pair.
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..elastic import ElasticResult, Warp, elastic_distance, pinned, warp_cost, warp_pieces
+from ..elastic import FIXED, ElasticResult, Ends, Warp, elastic_distance, pinned, warp_cost, warp_pieces
 from ..errors import ArgumentError, MocapshapeError, SkeletonMismatchError
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry.heading import Heading, anchor_angle, best_angle, rotate
@@ -28,6 +28,9 @@ from ..model.joint_maps import resolve_joint_map
 from ..model.metric import Metric
 from ..model.motion import Motion
 from .prepared import PreparedMotion, configuration_for, prepare
+
+if TYPE_CHECKING:
+    from .windows import Window
 
 
 @dataclass(frozen=True)
@@ -59,6 +62,7 @@ def compare_srvs(
     anchors: tuple[np.ndarray, np.ndarray] | None = None,
     both_directions: bool = False,
     landmarks: Sequence[tuple[float, float]] | None = None,
+    ends: Ends = FIXED,
 ) -> Comparison:
     """Elastic distances (both warp directions) and the parametrized distance d_P between two SRVs.
 
@@ -83,6 +87,10 @@ def compare_srvs(
         through the swapped pairs): the DP is pinned at the nearest grid points, then each piece between pins is
         mapped affinely onto the exact landmarks (:func:`~mocapshape.elastic.pinned`), so the warp passes through
         them exactly; the distance is that warp's, evaluated exactly. Needs ``metric.align``.
+    ends : Ends
+        The forward warp's boundary conditions (default fixed); ``Ends.window(axis)`` finds the best window of that
+        motion's curve (:mod:`~mocapshape.operations.windows` adds the minimum window). The backward direction
+        uses the same ends with the axes swapped. d_P stays whole against whole.
     """
     heading = heading if heading is not None else Heading(np.zeros(q_a.shape[1] // 3, bool), 1)
     free = metric.heading == "free" and bool(np.any(heading.factors))
@@ -92,8 +100,8 @@ def compare_srvs(
     unaligned = float(np.sqrt(max(identity.sum(), 0.0)))
     marks = sorted((float(a), float(b)) for a, b in landmarks) if landmarks else None
     if not metric.align:
-        if marks:
-            raise ArgumentError("landmarks pin the time warp: they need elastic alignment (align=True)")
+        if marks or not ends.fixed:
+            raise ArgumentError("landmarks and windows need elastic alignment (align=True): the time warp makes them")
         result = ElasticResult(unaligned, Warp.identity(), identity)
         return Comparison(result, result if both_directions else None, unaligned, angle)
 
@@ -101,6 +109,7 @@ def compare_srvs(
         exact = [(b, a) for a, b in marks] if marks and swapped else marks
         n0, n1 = len(q0) - 1, len(q1) - 1
         grid = [(round(a * n0), round(b * n1)) for a, b in exact] if exact else None
+        flipped = Ends(ends.start_free[::-1], ends.end_free[::-1]) if swapped else ends
         result = elastic_distance(
             q0,
             q1,
@@ -110,6 +119,7 @@ def compare_srvs(
             band=metric.band,
             identity_cost=known,
             landmarks=grid,
+            ends=flipped,
         )
         if not exact or not grid:
             return result
@@ -237,6 +247,9 @@ class PairResult:
         The frame pairs the warp was pinned through (:mod:`mocapshape.feet.landmarks`).
     residuals : tuple of float
         Per landmark, where the forward warp sends its frame of a, minus its frame of b, in frames of b.
+    window : Window or None
+        With window matching, the window of the longer motion the shorter was matched with
+        (:mod:`~mocapshape.operations.windows`); the warp then spans it on that motion's axis.
     """
 
     distance: float
@@ -251,6 +264,7 @@ class PairResult:
     matching: Matching = field(default_factory=Matching)
     landmarks: tuple[Landmark, ...] = ()
     residuals: tuple[float, ...] = ()
+    window: "Window | None" = None
 
     @property
     def per_joint(self) -> list[dict[str, Any]]:
@@ -296,6 +310,7 @@ def distance(
     joint_map: JointMap = None,
     common_joints: bool = False,
     landmarks: LandmarkSpec = None,
+    match: str = "whole",
 ) -> PairResult:
     """The elastic (reparametrization-invariant) distance between two motions whose joints correspond.
 
@@ -315,6 +330,10 @@ def distance(
     landmarks : "contacts", sequence of (frame of a, frame of b), or None
         Frame pairs the warp must map onto each other (:mod:`mocapshape.feet.landmarks`); "contacts" pairs both
         motions' footstrikes. The distance is then the least over the warps through them.
+    match : "whole", "window" or "auto"
+        "whole": whole motion against whole motion. "window": the shorter motion (in seconds) against its best
+        window of the longer, at least half the shorter's duration (``result.window``;
+        :mod:`~mocapshape.operations.windows`). "auto": the window where one lasts more than 1.5 times the other.
 
     Returns
     -------
@@ -337,6 +356,15 @@ def distance(
     configuration = first.configuration
     frames = first.motion.frame_count, second.motion.frame_count
     marks = resolve_landmarks(landmarks, first.motion, second.motion)
+    if match != "whole":
+        from .windows import compare_prepared_matched
+
+        if marks:
+            raise ArgumentError("landmarks pin the whole warp: use them with match='whole'")
+        comparison, window = compare_prepared_matched(first, second, match, both_directions=True)
+        backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
+        result = pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)
+        return replace(result, matching=matching, window=window)
     comparison = compare_prepared(first, second, both_directions=True, landmarks=landmark_parameters(marks, *frames))
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
     result = pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle, matching)
