@@ -145,8 +145,8 @@ def compare_matched(
 
     def on_slice(first: int, both: bool = False) -> Comparison:
         piece = q_long[first : first + length + 1] * math.sqrt(length / n_long)
-        pair = (q_a, piece) if axis == 1 else (piece, q_b)
-        return compare_srvs(*pair, diagonal, metric, both_directions=both, **settings)
+        first_q, second_q = (q_a, piece) if axis == 1 else (piece, q_b)
+        return compare_srvs(first_q, second_q, diagonal, metric, both_directions=both, **settings)
 
     stride = max(1, length // 8)
     costs = {first: on_slice(first).distance for first in range(0, n_long - length + 1, stride)}
