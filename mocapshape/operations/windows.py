@@ -137,11 +137,20 @@ def compare_matched(
     n_long = len(q_long) - 1
     shortest = minimum * min(spans)
     length = min(n_long, max(1, math.ceil(shortest / spans[axis] * n_long - 1e-9)))
-    free = compare_srvs(q_a, q_b, diagonal, metric, ends=Ends.window(axis), both_directions=both_directions, **settings)
+    free = min(
+        (
+            compare_srvs(q_a, q_b, diagonal, metric, ends=Ends.window(axis), both_directions=both_directions, **start)
+            for start in _starts(metric, heading, anchors)
+        ),
+        key=lambda comparison: comparison.distance,
+    )
     start, stop = free.forward.warp.window(axis)
     window = Window(axis, start, stop, spans[axis], frame_times[axis], False, shortest)
     if (stop - start) * n_long >= length - 1e-9:
         return free, window
+
+    if anchors is not None and heading is not None:  # the slices start from the free window's angle
+        settings["anchors"] = _aimed(free.angle, heading.up)
 
     def on_slice(first: int, both: bool = False) -> Comparison:
         piece = q_long[first : first + length + 1] * math.sqrt(length / n_long)
@@ -164,6 +173,37 @@ def compare_matched(
         unaligned=free.unaligned,
     )
     return comparison, Window(axis, low, high, spans[axis], frame_times[axis], True, shortest)
+
+
+START_TURNS = 4  # free heading: the free window is searched from the anchors' angle plus k quarter turns
+
+
+def _starts(metric: Metric, heading: Heading | None, anchors: tuple[np.ndarray, np.ndarray] | None) -> list[dict]:
+    """The settings of each start of the free-window search. The anchors are averages over each whole motion, so
+    where the longer one turns, their angle need not be the window's: with a free heading the search also starts a
+    quarter, half and three quarters of a turn from it, and the cheapest is kept."""
+    if anchors is None or heading is None or metric.heading != "free" or not np.any(heading.factors):
+        return [{"heading": heading, "anchors": anchors}]
+    return [
+        {"heading": heading, "anchors": (anchors[0], _turn(anchors[1], heading.up, -2 * math.pi * k / START_TURNS))}
+        for k in range(START_TURNS)
+    ]
+
+
+def _turn(vectors: np.ndarray, up: int, angle: float) -> np.ndarray:
+    """Vectors (k, 3) turned by ``angle`` radians about the axis ``up`` (the sense of ``anchor_angle``)."""
+    first, second = (up + 1) % 3, (up + 2) % 3
+    turned = np.array(vectors, dtype=float)
+    x, y = vectors[:, first], vectors[:, second]
+    turned[:, first], turned[:, second] = np.cos(angle) * x - np.sin(angle) * y, np.sin(angle) * x + np.cos(angle) * y
+    return turned
+
+
+def _aimed(angle: float, up: int) -> tuple[np.ndarray, np.ndarray]:
+    """Anchors whose angle (``anchor_angle``) is ``angle``: the search starts there."""
+    unit = np.zeros((1, 3))
+    unit[0, (up + 1) % 3] = 1.0
+    return _turn(unit, up, angle), unit
 
 
 def _placed(result: ElasticResult, axis: int, low: float, high: float) -> ElasticResult:
