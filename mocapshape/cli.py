@@ -238,6 +238,19 @@ class TransitionWindow(_ColonPair):
         return parsed
 
 
+def match_option(default: str, choices: tuple[str, ...]):
+    """``--match``: whole motions, or the shorter against its best window of the longer."""
+    extra = " 'auto' (default): window where one lasts more than 1.5 times the other." if "auto" in choices else ""
+    return click.option(
+        "--match",
+        type=click.Choice(list(choices)),
+        default=default,
+        show_default=True,
+        help="'whole': whole motion against whole motion; 'window': the shorter (in seconds) against its best "
+        "window of the longer, at least half the shorter's duration." + extra,
+    )
+
+
 def landmarks_option(function):
     return click.option(
         "--landmarks",
@@ -760,7 +773,9 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @common_joints_option
 @analysis_options
 @landmarks_option
+@match_option("auto", ("auto", "whole", "window"))
 def distance(
+    match,
     landmarks,
     inputs,
     list_file,
@@ -798,6 +813,8 @@ def distance(
     if scheduler and dask:
         raise click.UsageError("choose one of --scheduler and --dask")
     if landmarks:
+        if match == "window":
+            raise click.UsageError("--landmarks pins the whole warp; it cannot be used with --match window")
         _distance_with_landmarks(
             inputs, list_file, reference, no_align, as_json, as_csv, output, force, landmarks, options
         )
@@ -828,6 +845,7 @@ def distance(
             on_progress=advance,
             joint_map=joint_map,
             common_joints=common_joints,
+            match=match,
         )
     report = matrix.to_dict(nearest=nearest)
     for name, matching in zip(matrix.names, matrix.matchings):
@@ -918,6 +936,7 @@ def _print_distance_tables(report: dict) -> None:
         click.echo(
             f"{len(labels)} motions, {len(labels) * (len(labels) - 1) // 2} pairs; use --json or --csv for the matrices"
         )
+    _print_windows(report, labels, console)
     if "pair" in report:
         table = Table(
             title=f"per-joint share of the squared distance ({labels[1]} warped onto {labels[0]})", title_justify="left"
@@ -939,6 +958,28 @@ def _print_distance_tables(report: dict) -> None:
         )
 
 
+def _print_windows(report: dict, labels: list[str], console) -> None:
+    """The window-matched pairs: whose window, in file frames and seconds (at most 20 rows; all in --json)."""
+    windows = report.get("windows", [])
+    if not windows:
+        return
+    title = f"windows ({len(windows)} window-matched pairs; the shorter motion against a window of the longer)"
+    table = Table(title=title, title_justify="left")
+    for column in ("pair", "window of", "file frames", "seconds"):
+        table.add_column(column, justify="left" if column in ("pair", "window of") else "right")
+    reference = _short(report["reference"]) if "reference" in report else None
+    for row in windows[:20]:
+        first = reference if row["i"] < 0 else labels[row["i"]]
+        pair = (first, labels[row["j"]])
+        table.add_row(
+            f"{pair[0]} / {pair[1]}",
+            pair[0] if row["motion"] == "first" else pair[1],
+            f"{row['start_frame']:.1f}-{row['stop_frame']:.1f}",
+            f"{row['start_seconds']:.3f}-{row['stop_seconds']:.3f}" + (" (min)" if row["minimum_enforced"] else ""),
+        )
+    console.print(table)
+
+
 def _short(path) -> str:
     return Path(str(path)).stem
 
@@ -956,9 +997,10 @@ def _short(path) -> str:
 @analysis_options
 @landmarks_option
 @click.option("--footplants", is_flag=True, help="Hold MOVING's planted feet still in the retimed motion.")
+@match_option("whole", ("whole", "window"))
 def align(
     reference, moving, output, warp_path, as_json, force, plot_path, joint_map, common_joints, landmarks, footplants,
-    **options,
+    match, **options,
 ):  # fmt: skip
     """Retime MOVING onto REFERENCE's frames by the optimal elastic time warp.
 
@@ -978,10 +1020,19 @@ def align(
         common_joints=common_joints,
         landmarks=_landmark_spec(landmarks, (first_offset, second_offset), None),
         footplants=footplants,
+        match=match,
     )
     _note_matching(moving, alignment.matching, reference)
     write_bvh(alignment.motion, output)
     report = alignment.report()
+    window = ""
+    if alignment.window is not None:  # in file frames of the motion whose window it is
+        offset = first_offset if alignment.window.axis == 0 else second_offset
+        report["window"] = alignment.window.to_dict(offset)
+        first, last = report["window"]["start_frame"], report["window"]["stop_frame"]
+        begin, end = report["window"]["start_seconds"], report["window"]["stop_seconds"]
+        whose = reference if alignment.window.axis == 0 else moving
+        window = f"; window of {whose}: file frames {first:.1f}-{last:.1f} ({begin:.3f}-{end:.3f} s)"
     _finish(
         report,
         warp_path,
@@ -990,6 +1041,7 @@ def align(
         as_json,
         f"aligned {moving} onto {reference}: {alignment.motion.frame_count} frames at "
         f"{alignment.motion.fps:.6g} fps; distance {alignment.before:.4f} before, {alignment.after:.4f} after"
+        + window
         + _pose_summary({"pose_change": {"moving": report["pose_change"]}}, ("moving",)),
     )
 

@@ -29,10 +29,10 @@ from threadpoolctl import threadpool_limits
 from ..errors import MocapshapeError
 from ..geometry.heading import Heading
 from ..model.metric import Metric
-from ..operations.comparison import compare_srvs
+from ..operations.windows import compare_matched
 
 CONNECT_SECONDS = 10  # how long to try to reach a Dask scheduler
-Row = tuple  # (i, j, distance, unaligned, angle, fallback[, the ElasticResult])
+Row = tuple  # (i, j, distance, unaligned, angle, fallback, window or None[, the ElasticResult])
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +50,10 @@ class Workload:
     metric : Metric
     detail : bool
         Rows also carry the ElasticResult (warp and per-coordinate cost).
+    match : str
+        "auto", "whole" or "window" (:func:`~mocapshape.operations.windows.uses_window`).
+    spans, frame_times : list of float, (motions,)
+        Seconds each analysis curve covers, and each file's frame time (for window matching and its report).
     """
 
     qs: list[np.ndarray]
@@ -58,21 +62,30 @@ class Workload:
     heading: Heading
     metric: Metric
     detail: bool = False
+    match: str = "whole"
+    spans: list[float] | None = None
+    frame_times: list[float] | None = None
 
     def rows(self, pairs: list[tuple[int, int]]) -> list[Row]:
-        """The rows ``(i, j, distance, unaligned, angle, fallback[, elastic result])`` of ``pairs``: motion j
-        warped onto i."""
+        """The rows ``(i, j, distance, unaligned, angle, fallback, window[, elastic result])`` of ``pairs``: motion
+        j warped onto i (window: the :class:`~mocapshape.operations.windows.Window` of a window-matched pair, or
+        None)."""
         rows = []
+        spans = self.spans or [1.0] * len(self.qs)
+        frame_times = self.frame_times or [1.0] * len(self.qs)
         for i, j in pairs:
-            result = compare_srvs(
+            result, window = compare_matched(
                 self.qs[i],
                 self.qs[j],
                 self.diagonal,
                 self.metric,
+                match=self.match,
+                spans=(spans[i], spans[j]),
+                frame_times=(frame_times[i], frame_times[j]),
                 heading=self.heading,
                 anchors=(self.anchors[i], self.anchors[j]),
             )
-            row: Row = (i, j, result.distance, result.unaligned, result.angle, result.forward.fallback)
+            row: Row = (i, j, result.distance, result.unaligned, result.angle, result.forward.fallback, window)
             rows.append(row + (result.forward,) if self.detail else row)
         return rows
 

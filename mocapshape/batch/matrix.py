@@ -12,13 +12,13 @@ Public names: DistanceMatrix, distance_matrix, prepare_all.
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import InputNotFoundError, MocapshapeError, MotionDataError
+from ..errors import ArgumentError, InputNotFoundError, MocapshapeError, MotionDataError
 from ..io.bvh import read_bvh
 from ..io.output import REPORT_VERSION, json_text
 from ..model.configuration import Configuration
@@ -26,8 +26,9 @@ from ..model.correspondence import Matching, restricted
 from ..model.joint_maps import resolve_joint_map
 from ..model.metric import Metric
 from ..model.motion import Motion
-from ..operations.comparison import JointMap, PairResult, compare_srvs, corresponding, pair_result
+from ..operations.comparison import JointMap, PairResult, corresponding, pair_result
 from ..operations.prepared import configuration_for, prepare
+from ..operations.windows import BATCH_MATCHES, MINIMUM_WINDOW, WINDOW_RATIO, Window, analysis_span, compare_matched
 from ..version import __version__
 from .backends import Row, Workload, run_pairs, single_threaded, worker_pool
 from .cache import SrvCache
@@ -69,6 +70,14 @@ class DistanceMatrix:
         Each motion's body height (file units): its translations are measured in it.
     matchings : tuple of Matching, (files,)
         How each motion's joints were matched to the first input's (renamed, reordered, left out).
+    match : str
+        "auto" (window matching where one motion lasts more than ``WINDOW_RATIO`` times the other), "whole" or
+        "window" (:mod:`~mocapshape.operations.windows`).
+    windows : dict of (int, int) to Window
+        The window-matched pairs (i, j) (indices of ``names``; i is -1 for the reference) and the window of the
+        longer motion found.
+    first_frame : int
+        The first file frame used (``frame_range``), added to the windows' frames in reports.
 
     Examples
     --------
@@ -93,6 +102,9 @@ class DistanceMatrix:
     fallbacks: tuple[tuple[int, int], ...] = ()
     body_heights: tuple[float, ...] = ()
     matchings: tuple[Matching, ...] = ()
+    match: str = "whole"
+    windows: dict[tuple[int, int], Window] = field(default_factory=dict)
+    first_frame: int = 0
 
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
         return np.asarray(self.distance, dtype=dtype)
@@ -129,6 +141,10 @@ class DistanceMatrix:
             report["heading_angle_degrees"] = np.degrees(self.angle).tolist()
         report["fallbacks"] = [
             {"i": i, "j": j, "warp": "identity (no grid path was cheaper)"} for i, j in self.fallbacks
+        ]
+        report["match"] = {"mode": self.match, "window_ratio": WINDOW_RATIO}
+        report["windows"] = [
+            {"i": i, "j": j, **window.to_dict(self.first_frame)} for (i, j), window in sorted(self.windows.items())
         ]
         if self.reference is not None:
             return report
@@ -174,6 +190,8 @@ class _Prepared:
     frames: int
     body_height: float = 1.0
     matching: Matching = field(default_factory=Matching)
+    span: float = 0.0  # seconds the analysis curve covers
+    frame_time: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -265,7 +283,10 @@ def prepare_all(
         motions[k] = (source, motion)
         cached = cache.load(_content(source.name), warnings) if cache is not None and source.motion is None else None
         if cached is not None:
-            prepared[k] = _Prepared(cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k])
+            span = analysis_span(cached[0], metric.analysis_rate, motion.duration)
+            prepared[k] = _Prepared(
+                cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+            )
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
     transformed = _transform_all(configuration, [motions[k][1] for k in todo], jobs)
@@ -276,7 +297,10 @@ def prepare_all(
             codes.append(outcome.exit_code)
             continue
         q, anchors = outcome
-        prepared[k] = _Prepared(q, anchors, motion.frame_count, motion.body_height(), matchings[k])
+        span = analysis_span(q, metric.analysis_rate, motion.duration)
+        prepared[k] = _Prepared(
+            q, anchors, motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+        )
         if cache is not None and source.motion is None:
             cache.store(_content(source.name), q, anchors)
     if problems and not skip_bad:
@@ -375,6 +399,7 @@ def distance_matrix(
     on_progress: Callable[[int, int], None] | None = None,
     joint_map: JointMap = None,
     common_joints: bool = False,
+    match: str = "auto",
 ) -> DistanceMatrix:
     """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
 
@@ -410,8 +435,17 @@ def distance_matrix(
         name and parent in any file order.
     common_joints : bool
         Compare on the joints every motion has (the first's restricted to them); the report lists what each drops.
+    match : "auto", "whole" or "window"
+        "auto" (default): a pair whose longer motion lasts more than ``WINDOW_RATIO`` (1.5) times the shorter is
+        compared by window (the shorter against its best window of the longer, at least half its duration;
+        :mod:`~mocapshape.operations.windows`), the others whole. "whole": never; "window": every pair. Without
+        alignment every pair is whole.
     """
     metric = metric or Metric()
+    if match not in BATCH_MATCHES:
+        raise ArgumentError(f"match must be one of {', '.join(BATCH_MATCHES)}, got {match!r}")
+    if not metric.align:
+        match = "whole"
     everything = _sources(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
@@ -447,19 +481,29 @@ def distance_matrix(
         "frame_range": list(frame_range) if frame_range else None,
         "reference": reference is not None,
         "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
+        "match": match,
     }
     log = PairLog(jsonl, header, resume) if jsonl else None
     results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
     todo = [pair for pair in pairs if pair not in results]
     total, finished = len(pairs), len(pairs) - len(todo)
     detail: dict[tuple[int, int], Any] = {}
+    spans, frame_times = [p.span for p in prepared], [p.frame_time for p in prepared]
+    windows: dict[tuple[int, int], Window] = {}
+    for (i, j), (axis, start, stop, searched) in (log.windows if log else {}).items():
+        span, frame_time = (spans[i], spans[j])[axis], (frame_times[i], frame_times[j])[axis]
+        windows[(i, j)] = Window(
+            axis, start, stop, span, frame_time, searched, MINIMUM_WINDOW * min(spans[i], spans[j])
+        )
 
     def collect(rows: list[Row]) -> None:
         nonlocal finished
         for i, j, *values in rows:
             results[(i, j)] = tuple(values[:4])
-            if len(values) > 4:
-                detail[(i, j)] = values[4]
+            if len(values) > 4 and values[4] is not None:
+                windows[(i, j)] = values[4]
+            if len(values) > 5:
+                detail[(i, j)] = values[5]
         if log:
             log.add(rows, names)
         finished += len(rows)
@@ -477,17 +521,24 @@ def distance_matrix(
             configuration.heading,
             metric,
             detail=two,
+            match=match,
+            spans=spans,
+            frame_times=frame_times,
         )
         run_pairs(work, todo, jobs=jobs, scheduler=scheduler, on_result=collect)
     finally:
         if log:
             log.close()
-    return _assemble(
-        names, kept, prepared, results, detail if two else None, configuration, reference is not None, skipped
+    matrix = _assemble(
+        names, kept, prepared, results, detail if two else None, configuration, reference is not None, skipped, match
     )
+    if reference is not None:  # indices as in the distances from the reference: the other motions from 0
+        windows = {(i - 1, j - 1): window for (i, j), window in windows.items()}
+    first_frame = frame_range[0] if frame_range and frame_range[0] is not None and frame_range[0] > 0 else 0
+    return replace(matrix, match=match, windows=windows, first_frame=first_frame)
 
 
-def _assemble(names, kept, prepared, results, detail, configuration, has_reference, skipped) -> DistanceMatrix:
+def _assemble(names, kept, prepared, results, detail, configuration, has_reference, skipped, match) -> DistanceMatrix:
     n = len(names)
     distance, unaligned, angle = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
     fallbacks = []
@@ -518,14 +569,17 @@ def _assemble(names, kept, prepared, results, detail, configuration, has_referen
     pair = None
     if detail is not None:
         if (0, 1) not in detail:  # resumed from a log, which keeps distances only
-            detail[(0, 1)] = compare_srvs(
+            detail[(0, 1)] = compare_matched(
                 prepared[0].q,
                 prepared[1].q,
                 configuration.diagonal,
                 configuration.metric,
+                match=match,
+                spans=(prepared[0].span, prepared[1].span),
+                frame_times=(prepared[0].frame_time, prepared[1].frame_time),
                 heading=configuration.heading,
                 anchors=(prepared[0].anchors, prepared[1].anchors),
-            ).forward
+            )[0].forward
         pair = pair_result(
             detail[(0, 1)], distance[0, 1], unaligned[0, 1], configuration, angle[0, 1], prepared[1].matching
         )

@@ -22,6 +22,7 @@ class PairLog:
 
     def __init__(self, path: str | Path, header: dict[str, Any], resume: bool):
         self.path, self.header = Path(path), header
+        self.windows: dict[tuple[int, int], tuple[int, float, float, bool]] = {}  # window-matched pairs read back
         self.done: dict[tuple[int, int], Values] = self._read() if resume else {}
         try:
             self.stream = open(self.path, "a" if resume else "w", encoding="utf-8")  # noqa: SIM115 (kept open)
@@ -71,6 +72,14 @@ class PairLog:
                 float(row["angle"]),
                 row["fallback"],
             )
+            window = row.get("window")
+            if isinstance(window, dict):
+                self.windows[(row["i"], row["j"])] = (
+                    int(window["axis"]),
+                    float(window["start"]),
+                    float(window["stop"]),
+                    bool(window["searched"]),
+                )
         try:
             if partial_at is not None:
                 os.truncate(self.path, partial_at)  # so the log stays valid when appended to
@@ -92,19 +101,26 @@ class PairLog:
 
     def add(self, rows: list[Row], files: list[str]) -> None:
         """Log finished rows ``(i, j, distance, unaligned, angle, fallback, ...)`` of the batch over ``files``."""
-        for i, j, distance, unaligned, angle, fallback, *_ in rows:
-            self._write(
-                {
-                    "i": i,
-                    "j": j,
-                    "a": files[i],
-                    "b": files[j],
-                    "distance": distance,
-                    "unaligned": unaligned,
-                    "angle": angle,
-                    "fallback": fallback,
+        for i, j, distance, unaligned, angle, fallback, *rest in rows:
+            row = {
+                "i": i,
+                "j": j,
+                "a": files[i],
+                "b": files[j],
+                "distance": distance,
+                "unaligned": unaligned,
+                "angle": angle,
+                "fallback": fallback,
+            }
+            window = rest[0] if rest else None
+            if window is not None:  # a window-matched pair: whose window, its ends on [0, 1], minimum enforced
+                row["window"] = {
+                    "axis": window.axis,
+                    "start": window.start,
+                    "stop": window.stop,
+                    "searched": window.searched,
                 }
-            )
+            self._write(row)
 
     def close(self) -> None:
         """Close the log file."""

@@ -3,6 +3,7 @@
 Public names: Alignment, align.
 """
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -10,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..elastic import Warp
-from ..errors import MotionDataError
+from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import detect_contacts
 from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
@@ -22,6 +23,7 @@ from ..model.metric import Metric
 from ..model.motion import Motion
 from .comparison import JointMap, compare_prepared, prepare_pair
 from .pose import nearest_frames, pose_report
+from .windows import Window, compare_prepared_matched
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,12 @@ class Alignment:
         What footplant enforcement did, when asked.
     shown : Motion or None
         The moving motion in the output's joint layout (what was retimed).
+    window : Window or None
+        With window matching, the window of the longer motion matched: of the moving motion, retimed onto all of
+        the reference's frames; or of the reference, whose frames in it are the output's
+        (``reference_frames``).
+    reference_frames : ndarray or None, shape (output frames,)
+        The reference frames the output stands on (all of them unless the window is the reference's).
     """
 
     motion: Motion
@@ -76,6 +84,8 @@ class Alignment:
     residuals: tuple[float, ...] = ()
     footplants: Footplants | None = None
     shown: Motion | None = None
+    window: Window | None = None
+    reference_frames: np.ndarray | None = None
 
     def report(self) -> dict[str, Any]:
         """JSON-ready description: the warp per reference frame and the distances before and after."""
@@ -95,6 +105,8 @@ class Alignment:
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
             "footplants": self.footplants.report() if self.footplants is not None else None,
+            "window": self.window.to_dict() if self.window is not None else None,
+            "output_reference_frames": None if self.reference_frames is None else self.reference_frames.tolist(),
             **self._pose(),
         }
 
@@ -115,6 +127,7 @@ def align(
     common_joints: bool = False,
     landmarks: LandmarkSpec = None,
     footplants: bool = False,
+    match: str = "whole",
 ) -> Alignment:
     """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal elastic warp.
 
@@ -125,7 +138,10 @@ def align(
     ``footplants`` holds the moving motion's planted feet still in the retimed motion
     (:mod:`mocapshape.feet.footplant`),
     its plants carried through the warp. Returns an :class:`Alignment`: the retimed motion, the warp and the
-    distance before and after.
+    distance before and after. ``match="window"`` (or "auto" where one lasts more than 1.5 times the other) matches
+    the shorter motion with its best window of the longer (:mod:`~mocapshape.operations.windows`): a window of the
+    moving motion is retimed onto all the reference's frames; a window of the reference gives an output on the
+    reference's frames inside it.
 
     Examples
     --------
@@ -140,9 +156,20 @@ def align(
     configuration = first.configuration
     frames = reference.frame_count, moving.frame_count
     marks = resolve_landmarks(landmarks, reference, moving)
-    comparison = compare_prepared(first, second, landmarks=landmark_parameters(marks, *frames))
+    window, on = None, None
+    if match != "whole":
+        if marks:
+            raise ArgumentError("landmarks pin the whole warp: use them with match='whole'")
+        comparison, window = compare_prepared_matched(first, second, match)
+    else:
+        comparison = compare_prepared(first, second, landmarks=landmark_parameters(marks, *frames))
     warp = comparison.forward.warp
-    frames_of_moving = warp(np.arange(reference.frame_count) / (reference.frame_count - 1)) * (moving.frame_count - 1)
+    theta = np.arange(reference.frame_count) / (reference.frame_count - 1)
+    if window is not None and window.axis == 0:  # the reference's frames inside its window
+        low, high = window.frames()
+        on = np.arange(math.ceil(low - 1e-9), math.floor(high + 1e-9) + 1)
+        theta = on / (reference.frame_count - 1)
+    frames_of_moving = warp(theta) * (moving.frame_count - 1)
     if common_joints:  # the moving motion keeps its own skeleton (the reference's has joints it lacks)
         shown = moving
     else:  # in the reference's layout, read through the correspondence
@@ -165,6 +192,8 @@ def align(
         tuple(residuals(warp, marks, *frames)),
         enforced,
         shown=shown,
+        window=window,
+        reference_frames=on,
     )
 
 
