@@ -21,8 +21,9 @@ PAIRS = [  # (clip, another clip of its class), both 120 fps
 ]
 
 
-def ratios(shared: Path = SHARED) -> list[tuple[str, float, float, float]]:
-    """Per clip: d_S to its 30 fps copy, d_S to the other clip, and their ratio."""
+def ratios(shared: Path = SHARED) -> list[tuple[str, float, float, float, float]]:
+    """Per clip: d_S to its 30 fps copy, d_S to the other clip, their ratio, and the ratio with the copy matched by
+    window (its end, up to 3/120 s earlier, then costs nothing)."""
     rows = []
     for name, other_name, skip in PAIRS:
         clip = mocapshape.read(shared / name)[skip:]
@@ -31,12 +32,13 @@ def ratios(shared: Path = SHARED) -> list[tuple[str, float, float, float]]:
         copy = resample(clip, 30.0)
         own = mocapshape.distance(clip, copy).distance
         across = mocapshape.distance(clip, other).distance
-        rows.append((name, own, across, own / across))
+        window = mocapshape.distance(clip, copy, match="window").distance
+        rows.append((name, own, across, own / across, window / across))
     return rows
 
 
 if __name__ == "__main__":
     shared = Path(sys.argv[1]) if len(sys.argv) > 1 else SHARED
-    print(f"{'clip':34s} {'d_S(copy)':>10s} {'d_S(other)':>10s} {'ratio':>7s}")
-    for name, own, across, ratio in ratios(shared):
-        print(f"{name:34s} {own:10.4f} {across:10.4f} {ratio:7.2%}")
+    print(f"{'clip':34s} {'d_S(copy)':>10s} {'d_S(other)':>10s} {'ratio':>7s} {'window':>7s}")
+    for name, own, across, ratio, window in ratios(shared):
+        print(f"{name:34s} {own:10.4f} {across:10.4f} {ratio:7.2%} {window:7.2%}")

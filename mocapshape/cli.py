@@ -240,7 +240,7 @@ class TransitionWindow(_ColonPair):
 
 def match_option(default: str, choices: tuple[str, ...]):
     """``--match``: whole motions, or the shorter against its best window of the longer."""
-    extra = " 'auto' (default): window where one lasts more than 1.5 times the other." if "auto" in choices else ""
+    extra = " 'auto': window where one lasts more than 1.5 times the other, else whole." if "auto" in choices else ""
     return click.option(
         "--match",
         type=click.Choice(list(choices)),
@@ -773,7 +773,7 @@ def metric_from(options: dict, align: bool = True) -> Metric:
 @common_joints_option
 @analysis_options
 @landmarks_option
-@match_option("auto", ("auto", "whole", "window"))
+@match_option("whole", ("whole", "auto", "window"))
 def distance(
     match,
     landmarks,

@@ -399,7 +399,7 @@ def distance_matrix(
     on_progress: Callable[[int, int], None] | None = None,
     joint_map: JointMap = None,
     common_joints: bool = False,
-    match: str = "auto",
+    match: str = "whole",
 ) -> DistanceMatrix:
     """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
 
@@ -436,10 +436,12 @@ def distance_matrix(
     common_joints : bool
         Compare on the joints every motion has (the first's restricted to them); the report lists what each drops.
     match : "auto", "whole" or "window"
-        "auto" (default): a pair whose longer motion lasts more than ``WINDOW_RATIO`` (1.5) times the shorter is
-        compared by window (the shorter against its best window of the longer, at least half its duration;
-        :mod:`~mocapshape.operations.windows`), the others whole. "whole": never; "window": every pair. Without
-        alignment every pair is whole.
+        "whole" (default): every pair whole against whole. "window": every pair by window (the shorter against
+        its best window of the longer, at least half its duration; :mod:`~mocapshape.operations.windows`).
+        "auto": by window where the longer motion lasts more than ``WINDOW_RATIO`` (1.5) times the shorter, the
+        others whole. Window distances are smaller for shorter clips, so mixing them in one ranking lowers
+        whole-clip 1-NN (README, Method notes): use windows to find cuts in takes. Without alignment every pair is
+        whole.
     """
     metric = metric or Metric()
     if match not in BATCH_MATCHES:

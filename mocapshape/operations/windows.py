@@ -12,9 +12,11 @@ share of the parameter): every ``stride`` nodes first, then node by node around 
 kept. A bounded problem whose free optimum is shorter than the bound has its optimum on the bound, which is why only
 that length is searched; the search is a few dozen small fixed-ends DPs.
 
-``match="whole"`` (the default of pair distances and align) is the usual fixed-ends distance. The batch's default,
-``"auto"``, is the window where the longer motion's duration is more than ``WINDOW_RATIO`` times the shorter's,
-else whole (see README.md, Method notes, for the measurements behind 1.5).
+``match="whole"`` (the default everywhere) is the usual fixed-ends distance. ``"auto"`` is the window where the
+longer motion's duration is more than ``WINDOW_RATIO`` (1.5) times the shorter's, else whole. It is not the
+batch's default: a window distance is smaller the shorter the query is, so in one ranking with whole distances the
+short clips become everyone's neighbours; on Bandai-Namco-1 leave-one-out 1-NN fell from 95.8% (whole) to 70.8%
+(auto 1.5) and was still 83.3% at ratio 10 (``bench/bench_match.py``; README.md, Method notes).
 
 Public names: MATCHES, BATCH_MATCHES, WINDOW_RATIO, MINIMUM_WINDOW, Window, analysis_span, uses_window,
 compare_matched, compare_prepared_matched, prepared_span.
