@@ -150,3 +150,54 @@ def test_a_30_fps_copy_is_near_its_120_fps_clip(name, other, skip):
     across = mocapshape.distance(clip, mocapshape.read(shared(other))).distance
     ratio = mocapshape.distance(clip, copy).distance / across
     assert ratio <= 0.03, ratio
+
+
+def test_the_batch_matches_by_window_when_asked_and_logs_the_windows(tmp_path):
+    walk = mocapshape.read(WALK)[1:]
+    clips = [walk[300:420], walk[:700], walk[100:650]]
+    whole = mocapshape.distance_matrix(clips)
+    assert whole.match == "whole" and not whole.windows
+    log = tmp_path / "pairs.jsonl"
+    matrix = mocapshape.distance_matrix(clips, match="auto", jsonl=str(log))
+    # durations 1.0, 5.8 and 4.6 s: the cut against each is a window; 5.8 / 4.6 < 1.5 is whole
+    assert set(matrix.windows) == {(0, 1), (0, 2)}
+    start, _ = matrix.windows[(0, 1)].seconds
+    assert abs(start - 300 * walk.frame_time) < 0.1
+    assert matrix.distance[0, 1] < whole.distance[0, 1]
+    assert matrix.distance[1, 2] == pytest.approx(whole.distance[1, 2])
+    report = matrix.to_dict()
+    assert report["match"]["mode"] == "auto" and [(w["i"], w["j"]) for w in report["windows"]] == [(0, 1), (0, 2)]
+    resumed = mocapshape.distance_matrix(clips, match="auto", jsonl=str(log), resume=True)
+    assert resumed.windows[(0, 1)].seconds == pytest.approx(matrix.windows[(0, 1)].seconds)
+    with pytest.raises(ArgumentError):
+        mocapshape.distance_matrix(clips, match="best")
+
+
+def test_cli_distance_and_align_report_the_window_in_file_frames(tmp_path):
+    import json
+
+    from conftest import run_cli
+
+    walk = mocapshape.read(WALK)
+    cut = tmp_path / "cut.bvh"
+    mocapshape.write(walk[301:421], cut)
+    result = run_cli("distance", cut, WALK, "--match", "window", "--json")
+    assert result.exit_code == 0, result.stderr
+    (window,) = json.loads(result.stdout)["windows"]
+    assert window["motion"] == "second" and abs(window["start_frame"] - 301) < 12
+    assert abs(window["start_seconds"] - 301 * walk.frame_time) < 0.1
+    table = run_cli("distance", cut, WALK, "--match", "window")
+    assert table.exit_code == 0 and "windows" in table.stdout
+    out = tmp_path / "aligned.bvh"
+    result = run_cli("align", cut, WALK, "--match", "window", "-o", out, "--json")
+    assert result.exit_code == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert mocapshape.read(out).frame_count == 120 and abs(report["window"]["start_frame"] - 301) < 12
+    # the reference is the longer: the output stands on its frames inside the window
+    result = run_cli("align", WALK, cut, "--match", "window", "-o", out, "--json", "--force")
+    assert result.exit_code == 0, result.stderr
+    report = json.loads(result.stdout)
+    frames = report["output_reference_frames"]
+    assert report["window"]["motion"] == "first" and abs(frames[0] - 301) < 12 and abs(frames[-1] - 420) < 12
+    assert mocapshape.read(out).frame_count == len(frames)
+    assert run_cli("distance", cut, WALK, "--match", "window", "--landmarks", "contacts").exit_code == 2
