@@ -201,3 +201,19 @@ def test_cli_distance_and_align_report_the_window_in_file_frames(tmp_path):
     assert report["window"]["motion"] == "first" and abs(frames[0] - 301) < 12 and abs(frames[-1] - 420) < 12
     assert mocapshape.read(out).frame_count == len(frames)
     assert run_cli("distance", cut, WALK, "--match", "window", "--landmarks", "contacts").exit_code == 2
+
+
+@pytest.mark.parametrize(
+    "name, other",
+    [
+        ("xia_dme/neutral_01_000.bvh", "xia_dme/sexy_01_000.bvh"),
+        ("xia_dme/angry_13_000.bvh", "xia_dme/old_13_000.bvh"),
+    ],
+)
+def test_a_30_fps_copy_that_ends_earlier_is_near_its_clip_by_window(name, other):
+    """A copy whose last frame is a whole analysis interval or more before the clip's lacks that end; matched by
+    window it is within 3% of the distance to another clip of its class."""
+    clip = mocapshape.read(shared(name))
+    copy = resample(clip, 30.0)
+    across = mocapshape.distance(clip, mocapshape.read(shared(other))).distance
+    assert mocapshape.distance(clip, copy, match="window").distance <= 0.03 * across
