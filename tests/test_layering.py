@@ -106,7 +106,7 @@ def test_the_table_sees_relative_imports():
     internal, external = imports(PACKAGE / "operations" / "closing.py")
     assert {"model.configuration", "geometry.manifold", "geometry.srv", "operations.prepared"} <= internal
     assert "numpy" in external
-    assert "operations.comparison" in imports(PACKAGE / "batch" / "backends.py")[0]
+    assert "operations.windows" in imports(PACKAGE / "batch" / "backends.py")[0]
 
 
 def test_an_upward_import_is_found():
