@@ -46,7 +46,7 @@ def low_pass(space: ProductSpace, curve: Curve, sigma_frames: float) -> Curve:
     index = np.arange(frames)
     points = []
     for family, values in zip(space.families, curve.points):
-        mean = np.zeros(values.shape[:2] + (3,))
+        mean = np.zeros(values.shape[:2] + (family.axes,))
         for offset, weight in zip(offsets, kernel):
             if offset == 0:
                 continue

@@ -60,7 +60,7 @@ from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_f
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry import so3
-from ..geometry.manifold import Curve, Directions, ProductSpace
+from ..geometry.manifold import Curve, Directions, ProductSpace, wrap_angle
 from ..geometry.srv import weighted_norm
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
@@ -524,7 +524,8 @@ def blend_with_plan(
     theta = np.interp(position, node_index, plan.theta) * (first.frame_count - 1)
     phi = np.interp(position, node_index, plan.phi) * (plan.second.motion.frame_count - 1)
     shown_fraction = np.interp(position, node_index, nodes)
-    # what the curve may not fix (a bone's twist, for directions): the geodesic between both motions' rotations
+    # what the curve may not fix (the joints without a bone or a twist factor, for directions): the geodesic between
+    # both motions' rotations; a twist the curve has (a circle factor) comes from the curve
     twists = so3.geodesic(
         first.sample(theta).rotations(),
         plan.second.motion.sample(phi).rotations(),
@@ -684,6 +685,9 @@ def _exact_ends(plan: BlendPlan, curve: Curve, nodes: np.ndarray, window: tuple[
         elif family.kind == "S2":  # each bone turned by the share r of the rotation taking C_high to B_high
             turn = Directions(family.count).log(blended[high][None], b[high][None])[0]
             result = np.einsum("fcij,fcj->fci", so3.exp(r * turn), blended)
+            result[high:] = b[high:]
+        elif family.kind == "S1":  # each twist turned by the share r of its wrapped gap to B_high
+            result = blended + r * wrap_angle(b[high] - blended[high])
             result[high:] = b[high:]
         else:  # R3: the second motion put where the transition lands (the root's horizontal place), the rest spread
             names = configuration.space.names[columns.start // 3 : columns.stop // 3]

@@ -57,7 +57,7 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     where the metric's weight is > 0."""
     masks = []
     for family in configuration.space.families:
-        closed = np.ones((family.count, 3), bool)
+        closed = np.ones((family.count, family.axes), bool)
         if family.kind == "R3" and root != "closed":
             closed[:] = False
             if root == "travel":
@@ -74,10 +74,10 @@ def _steps(u: np.ndarray, diagonal: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
     """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
-    (count, 3) per family: translations in file units, rotation vectors in radians."""
+    (count, axes) per family: translations in file units, rotation vectors in radians."""
     steps = _steps(u, diagonal)[1]
     return [
-        family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
+        family.end_gap(steps[:, columns].reshape(len(u), family.count, family.axes), points[0])
         for family, columns, points in zip(space.families, space.slices, start.points)
     ]
 
@@ -95,7 +95,7 @@ def closure_error_and_gradient(
     norms, steps = _steps(u, diagonal)
     twice_phi, step_gradient = 0.0, np.empty_like(u)
     for family, columns, points in zip(space.families, space.slices, start.points):
-        shape = (n, family.count, 3)
+        shape = (n, family.count, family.axes)
         _, part, gradient = family.closure(
             steps[:, columns].reshape(shape),
             points[0],
@@ -312,7 +312,7 @@ def close(
         raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
     start = curve.frames(slice(0, 1))
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
-    closed_factors = closed.reshape(-1, 3).any(axis=1)
+    closed_factors = space.per_factor_norms(closed.astype(float)) > 0
     # rotations and directions in radians, translations in body heights
     scale = np.ones(space.factor_count)
     metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
@@ -320,9 +320,9 @@ def close(
     def gaps(u):
         """Each factor's gap (factors,): the norm of its closed coordinates' gap."""
         vectors = np.concatenate([gap.reshape(-1) for gap in closure_errors(u, start, space, diagonal)])
-        translation = np.concatenate([np.full(3 * f.count, f.kind == "R3") for f in space.families])
+        translation = np.concatenate([np.full(f.axes * f.count, f.kind == "R3") for f in space.families])
         vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
-        return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
+        return space.per_factor_norms(vectors)
 
     def done(u):
         return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
