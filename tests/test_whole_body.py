@@ -18,11 +18,11 @@ from mocapshape.geometry import so3
 from mocapshape.geometry.manifold import Circles, ProductSpace
 from mocapshape.operations.prepared import configuration_for
 
-from .conftest import shared
+from conftest import shared
 
 CLIP = "bandai2_classes/dataset-2_raise-up-both-hands_active_016.bvh"
-NN_MEDIAN_DIRECTIONS = None  # filled from bench/bench_whole_body.py
-NN_MEDIAN_ROTATIONS = None
+NN_MEDIAN_DIRECTIONS = 3.731  # bench/bench_whole_body.py, twist weight 1 (the default)
+NN_MEDIAN_ROTATIONS = 3.004
 
 
 def _turned(motion, joint, angles, axis):

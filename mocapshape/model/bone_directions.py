@@ -287,7 +287,7 @@ def direction_configuration(reference: Motion, metric: Metric) -> DirectionConfi
         here = np.flatnonzero(links[:, 0] == joint)
         if not _spans_a_plane(rest[here]):
             twist_bones.append(int(here[np.argmax(lengths[here])]))
-    twist = np.array(twist_bones, np.int64)
+    twist = np.array(twist_bones if metric.twist_weight > 0 else [], np.int64)  # 0: no twist factor at all
     joints = (
         [skeleton.joint_names[carrier]]
         + [skeleton.joint_names[start] for start, _ in links]
