@@ -94,7 +94,7 @@ class DirectionConfiguration(Configuration):
         directions = np.einsum("fbij,fbj->fbi", rotations[:, self.bones[:, 0]], unit)
         slot = {int(j): k for k, j in enumerate(motion.skeleton.rotation_joints)}
         joints = [slot[int(j)] for j in self.bones[self.twist_bones, 0]]
-        twists = twist_angles(motion.rotations()[:, joints], unit[:, self.twist_bones])
+        twists = twist_curve(motion.rotations()[:, joints], unit[:, self.twist_bones])
         return Curve((positions[:, [self.carrier]] / motion.body_height(), directions, twists[..., None]))
 
     def anchors(self, curve: Curve) -> np.ndarray:
@@ -115,6 +115,53 @@ def twist_angles(rotations: np.ndarray, axes: np.ndarray) -> np.ndarray:
     swing = so3.exp(Directions(1).log(axes, np.einsum("...ij,...j->...i", rotations, axes)))
     twist = so3.log(np.swapaxes(swing, -1, -2) @ rotations)
     return np.einsum("...i,...i->...", twist, axes)
+
+
+def _swing(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Minimal rotations (..., 3, 3) taking unit vectors ``start`` to ``end`` (..., 3)."""
+    return so3.exp(Directions(1).log(start, end))
+
+
+def _about(rotations: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """The angles (...,) of rotations (..., 3, 3) that fix unit ``axes`` (..., 3), about them."""
+    return np.einsum("...i,...i->...", so3.log(rotations), axes)
+
+
+def twist_steps(rotations: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """Twist increments (frames - 1, ...) of local rotations (frames, ..., 3, 3) about their bones' unit directions
+    ``axes`` (frames, ..., 3) in the joint's frame: the twist part of each right-trivialized step.
+
+    The step ``D = R_{k+1} R_k^T`` splits into the minimal swing S_k taking the bone's direction ``v_k = R_k u`` to
+    ``v_{k+1}`` and a turn about ``v_k`` by tau_k: ``R_{k+1} = S_k R_k exp(tau_k u)``. It is defined for every
+    pose (a swing-twist split of the pose itself is singular where the bone points against its rest direction).
+    """
+    bone = np.einsum("f...ij,f...j->f...i", rotations, axes)
+    swing = _swing(bone[:-1], bone[1:])
+    rest = np.swapaxes(swing @ rotations[:-1], -1, -2) @ rotations[1:]  # exp(tau u_k), up to a change of u
+    return _about(rest, axes[:-1])
+
+
+def _phase(axes: np.ndarray, bone: np.ndarray) -> np.ndarray:
+    """h_k (frames - 1, ...): ``S(v_k -> v_{k+1}) S(u -> v_k) = S(u -> v_{k+1}) exp(h_k u)``, the turn about the bone
+    that following the minimal swings adds to the swing from the rest direction."""
+    chained = _swing(bone[:-1], bone[1:]) @ _swing(axes[:-1], bone[:-1])
+    return _about(np.swapaxes(_swing(axes[1:], bone[1:]), -1, -2) @ chained, axes[:-1])
+
+
+def twist_curve(rotations: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """The twist angles (frames, ...) of local rotations (frames, ..., 3, 3) about the bones' unit ``axes``: at frame
+    0 the swing-twist angle (:func:`twist_angles`), then the sum of the twist steps (:func:`twist_steps`)."""
+    start = twist_angles(rotations[:1], axes[:1])
+    return np.concatenate([start, start + np.cumsum(twist_steps(rotations, axes), axis=0)])
+
+
+def twisted_rotations(axes: np.ndarray, bone: np.ndarray, twists: np.ndarray) -> np.ndarray:
+    """Local rotations (frames, ..., 3, 3) with the bones' unit directions ``axes`` (frames, ..., 3) in the joint's
+    frame turned onto ``bone`` (in the parent's frame) and the twist curve ``twists`` (frames, ...): the inverse of
+    :func:`twist_curve` (``R_k = S(u -> v_k) exp(phi_k u)``, ``phi_{k+1} = phi_k + (theta_{k+1} - theta_k) + h_k``,
+    :func:`_phase`)."""
+    phase = np.concatenate([np.zeros_like(twists[:1]), np.cumsum(_phase(axes, bone), axis=0)])
+    return _swing(axes, bone) @ so3.exp(axes * (twists + phase)[..., None])
 
 
 def _kabsch(targets: np.ndarray, rests: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -197,9 +244,7 @@ def rotations_from(
             k, bone = twisted[joint]
             axis = rests[:, bones_here.index(bone)]
             target = np.einsum("fji,fj->fi", parent_world, directions[:, bone])  # in the parent's new frame
-            swing = so3.exp(Directions(1).log(axis, target))
-            turn = so3.exp(axis * curve.points[2][:, k])
-            world[:, joint] = parent_world @ swing @ turn
+            world[:, joint] = parent_world @ twisted_rotations(axis, target, curve.points[2][:, k, 0])
         elif len(bones_here) and _spans_a_plane(rests.mean(axis=0)):
             world[:, joint] = _kabsch(directions[:, bones_here], rests, lengths.mean(axis=0))
         elif len(bones_here):  # one bone, or bones along one line (children at one point): swing the longest
