@@ -21,7 +21,7 @@ from mocapshape.operations.prepared import configuration_for
 from conftest import shared
 
 CLIP = "bandai2_classes/dataset-2_raise-up-both-hands_active_016.bvh"
-NN_MEDIAN_DIRECTIONS = 3.731  # bench/bench_whole_body.py, twist weight 1 (the default)
+NN_MEDIAN_DIRECTIONS = 3.046  # bench/bench_whole_body.py at the default twist weight 0.25
 NN_MEDIAN_ROTATIONS = 3.004
 
 

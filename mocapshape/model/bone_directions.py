@@ -13,10 +13,13 @@ from forward kinematics.
 
 Twist (:class:`mocapshape.geometry.manifold.Circles`): directions are SO(3)/SO(2) and forget the rotation about a
 bone. Every joint whose bones do not fix its rotation (one bone, or bones along one line), outside the reference
-chain and other than the joint carrying the body, gets a twist factor: the angle theta of the swing-twist split
-``R = R_swing R_twist(theta)`` of its local rotation, the twist about the rest direction of its longest bone in its
-own frame (the swing is the minimal rotation taking that direction to where R puts it). Its right-trivialized
-velocity is the angular rate, and it weighs ``metric.twist_weight``. Joints with bones in several directions (the
+chain and other than the joint carrying the body, gets a twist factor about its longest bone u (unit, in its own
+frame): at frame 0 the angle theta of the swing-twist split ``R = R_swing(u) R_twist(theta)`` of its local rotation,
+then each step's twist: the right-trivialized step ``R_{k+1} R_k^T`` is the minimal swing of the bone's direction
+followed by a turn about the bone by tau_k (:func:`twist_steps`), and theta_{k+1} = theta_k + tau_k. So the
+circle's velocity is the angular rate about the bone, defined in every pose (a swing-twist split of each pose is
+singular where the bone points against its rest direction: a Bandai-1 hip at 179 degrees of swing gave a 90 rad/s
+spike). It weighs ``metric.twist_weight``. Joints with bones in several directions (the
 pelvis, the chest) are already fixed by their bones' directions. With the parent's world rotation known (from the
 root down), a joint's bone direction gives its swing and its twist factor the rest, so the factors together
 determine every joint rotation but those of joints without bones, and d = 0 only for motions equal up to the

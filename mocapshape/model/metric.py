@@ -22,7 +22,7 @@ from ..errors import ArgumentError, InputNotFoundError, MotionDataError
 
 GEOMETRIES = ("directions", "rotations")
 HEADINGS = ("fixed", "free")
-TWIST_WEIGHT = 1.0  # bone directions: a twist factor's weight (see Metric.twist_weight)
+TWIST_WEIGHT = 0.25  # bone directions: a twist factor's weight (see Metric.twist_weight)
 
 
 @dataclass(frozen=True)
