@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import so3
-from ..geometry.manifold import Circles, Curve, Directions, Euclidean, ProductSpace
+from ..geometry.manifold import Circles, Curve, Directions, Euclidean, ProductSpace, wrap_angle
 from .configuration import Configuration, body_root, factor_weights
 from .metric import Metric
 from .motion import Motion
@@ -69,12 +69,17 @@ class DirectionConfiguration(Configuration):
         is at 0, its joint's OFFSET direction), used for a motion whose own offset of that bone is zero.
     twist_bones : ndarray of int, shape (twists,)
         The bone (index into ``bones``) about whose direction each twist factor's joint (its start) turns.
+    closed_loop : bool
+        Rebuild rotations for a closed curve (:func:`mocapshape.close`): the first and last frames' rotations are
+        made equal although a closed loop of directions adds a turn about the bone (its holonomy), by spreading that
+        turn evenly over the twist steps (:func:`twisted_rotations`).
     """
 
     bones: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
     carrier: int = 0
     rest_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     twist_bones: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    closed_loop: bool = False
 
     def unit_offsets(self, motion: Motion) -> np.ndarray:
         """Each bone's unit direction in its start joint's frame, per frame (frames, bones, 3): the unit offset of
@@ -158,13 +163,18 @@ def twist_curve(rotations: np.ndarray, axes: np.ndarray) -> np.ndarray:
     return np.concatenate([start, start + np.cumsum(twist_steps(rotations, axes), axis=0)])
 
 
-def twisted_rotations(axes: np.ndarray, bone: np.ndarray, twists: np.ndarray) -> np.ndarray:
+def twisted_rotations(axes: np.ndarray, bone: np.ndarray, twists: np.ndarray, closed: bool = False) -> np.ndarray:
     """Local rotations (frames, ..., 3, 3) with the bones' unit directions ``axes`` (frames, ..., 3) in the joint's
     frame turned onto ``bone`` (in the parent's frame) and the twist curve ``twists`` (frames, ...): the inverse of
     :func:`twist_curve` (``R_k = S(u -> v_k) exp(phi_k u)``, ``phi_{k+1} = phi_k + (theta_{k+1} - theta_k) + h_k``,
-    :func:`_phase`)."""
+    :func:`_phase`). ``closed``: the last frame's phi is made the first's (mod 2 pi) by a ramp over the frames,
+    for a curve whose directions and twists close."""
     phase = np.concatenate([np.zeros_like(twists[:1]), np.cumsum(_phase(axes, bone), axis=0)])
-    return _swing(axes, bone) @ so3.exp(axes * (twists + phase)[..., None])
+    angles = twists + phase
+    if closed and len(angles) > 1:
+        ramp = np.linspace(0.0, 1.0, len(angles)).reshape((-1,) + (1,) * (angles.ndim - 1))
+        angles = angles - ramp * wrap_angle(angles[-1] - angles[0])
+    return _swing(axes, bone) @ so3.exp(axes * angles[..., None])
 
 
 def _kabsch(targets: np.ndarray, rests: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -247,7 +257,9 @@ def rotations_from(
             k, bone = twisted[joint]
             axis = rests[:, bones_here.index(bone)]
             target = np.einsum("fji,fj->fi", parent_world, directions[:, bone])  # in the parent's new frame
-            world[:, joint] = parent_world @ twisted_rotations(axis, target, curve.points[2][:, k, 0])
+            world[:, joint] = parent_world @ twisted_rotations(
+                axis, target, curve.points[2][:, k, 0], configuration.closed_loop
+            )
         elif len(bones_here) and _spans_a_plane(rests.mean(axis=0)):
             world[:, joint] = _kabsch(directions[:, bones_here], rests, lengths.mean(axis=0))
         elif len(bones_here):  # one bone, or bones along one line (children at one point): swing the longest

@@ -27,7 +27,7 @@ joints) are left open.
 Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +41,7 @@ from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
 from ..geometry.srv import srv_inverse, srv_transform, weighted_norm
 from ..io.bvh import as_motion
+from ..model.bone_directions import DirectionConfiguration
 from ..model.configuration import Configuration
 from ..model.metric import Metric
 from ..model.motion import Motion
@@ -347,11 +348,13 @@ def close(
         iterations += 1
     curve = srv_inverse(u, start, space, diagonal)
     twists = _closed_rotations(motion.rotations())
-    if not keep_last:
-        curve, twists = curve.frames(slice(0, -1)), twists[:-1]
+    if isinstance(configuration, DirectionConfiguration):  # rebuild the twists for a closed loop (holonomy)
+        configuration = replace(configuration, closed_loop=True)
     closed_motion = configuration.to_motion(
         curve, motion, reference_frames=np.arange(curve.frame_count), reference_rotations=twists
     )
+    if not keep_last:
+        closed_motion = closed_motion[:-1]
     enforced = _loop_footplants(closed_motion, motion) if footplants else None
     if enforced is not None:
         closed_motion = enforced.motion
