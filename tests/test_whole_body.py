@@ -115,3 +115,19 @@ def test_circle_family():
     space = ProductSpace((circles,), ("a", "b"))
     assert space.dimension == 2 and np.allclose(space.diagonal(np.array([2.0, 3.0])), [2.0, 3.0])
     assert np.allclose(space.per_factor_norms(np.array([[3.0, -4.0]])), [[3.0, 4.0]])
+
+
+def test_twist_steps_are_smooth_where_a_bone_points_against_its_rest_direction():
+    """A pure swing through 180 degrees (bone axis z turned about x) has no twist step, though the swing-twist split
+    of each pose is singular there; the rebuilt rotations are the originals."""
+    from mocapshape.model.bone_directions import twist_curve, twist_steps, twisted_rotations
+
+    angles = np.radians(np.linspace(170.0, 190.0, 41))
+    tilt = np.radians(3.0) * np.sin(np.linspace(0.0, 2 * np.pi, 41))  # off the exact antipode, as in capture
+    rotations = so3.exp(np.column_stack([angles, tilt, np.zeros_like(angles)])) @ so3.exp(np.array([0.0, 0.0, 0.3]))
+    axes = np.broadcast_to([0.0, 0.0, 1.0], (41, 3))
+    steps = twist_steps(rotations, axes)
+    assert np.abs(steps).max() < 0.01  # radians per frame; a swing-twist split jumps by about pi here
+    bone = np.einsum("fij,fj->fi", rotations, axes)
+    rebuilt = twisted_rotations(axes, bone, twist_curve(rotations, axes))
+    assert np.abs(rebuilt - rotations).max() < 1e-9
