@@ -60,7 +60,7 @@ def test_leaf_bones_and_twists_are_factors(clip):
     names = configuration.space.names
     for leaf in ("Head>Head End Site", "Hand_L>Hand_L End Site", "Toes_R>Toes_R End Site"):
         assert leaf in names
-    assert "LowerArm_L twist" in names and "Head twist" in names
+    assert "LowerArm_L>Hand_L twist" in names and "Head>Head End Site twist" in names
     assert configuration.space.families[-1].kind == "S1"
     assert not configuration.heading_factors[-configuration.space.families[-1].count :].any()
 

@@ -360,7 +360,7 @@ def direction_configuration(reference: Motion, metric: Metric) -> DirectionConfi
         (Euclidean(1), Directions(len(links)), Circles(len(twist))),
         (f"{skeleton.joint_names[carrier]} position",)
         + tuple(f"{names[a]}>{names[b]}" for a, b in links)
-        + tuple(f"{names[links[b, 0]]} twist" for b in twist),
+        + tuple(f"{names[links[b, 0]]}>{names[links[b, 1]]} twist" for b in twist),
     )
     heading = np.arange(space.factor_count) < 1 + len(links)  # twists (last) do not turn with the heading
     return DirectionConfiguration(
