@@ -7,9 +7,10 @@ bone), and that does not start at a reference node (a root that never turns and 
 such as Bandai-Namco's ``joint_Root``; :func:`mocapshape.model.configuration.body_root`). Leaf bones: one per End
 Site, from its joint (with rotation channels) to the End Site, so the head, the hands and the toes count. Exporters
 disagree on End Sites (Bandai-Namco files leave them all at 0), so a leaf bone's direction in its joint's frame is
-the End Site's own offset where it is not 0, else the continuation of the joint's own bone (the joint's OFFSET
-direction; a joint at the origin of its parent has no leaf bone). Each bone's world direction at every frame comes
-from forward kinematics.
+the End Site's own offset where the reference's is not 0, else the continuation of the joint's own bone (the
+joint's OFFSET direction; a joint at the origin of its parent has no leaf bone); a motion whose End Site is at 0 or
+missing where the reference's is not takes the reference's direction (:meth:`DirectionConfiguration.bone_offsets`).
+Each bone's world direction at every frame comes from forward kinematics.
 
 Twist (:class:`mocapshape.geometry.manifold.Circles`): directions are SO(3)/SO(2) and forget the rotation about a
 bone. Every joint whose bones do not fix its rotation (one bone, or bones along one line), outside the reference
@@ -80,12 +81,29 @@ class DirectionConfiguration(Configuration):
     rest_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     twist_bones: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     closed_loop: bool = False
+    continues: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+    def bone_offsets(self, motion: Motion) -> np.ndarray:
+        """Each bone's end offset in its start joint's frame, per frame (frames, bones, 3), in ``motion``'s units:
+        the end joint's position channels or OFFSET; for a leaf bone, the motion's End Site below the same joint
+        (0 where it has none), or, where the reference's End Site was at 0 (``continues``), the joint's own
+        offset (the continuation of its bone)."""
+        skeleton = motion.skeleton
+        offsets = _local_offsets(motion)
+        ends = np.array(self.bones[:, 1], copy=True)
+        leaf = ends >= self.skeleton.joint_count
+        sites = {int(site.parent): skeleton.joint_count + k for k, site in enumerate(skeleton.end_sites)}
+        for b in np.flatnonzero(leaf):
+            start = int(self.bones[b, 0])
+            ends[b] = start if self.continues[b] else sites.get(start, -1)
+        local = offsets[:, np.maximum(ends, 0)]
+        local[:, ends < 0] = 0.0
+        return local
 
     def unit_offsets(self, motion: Motion) -> np.ndarray:
         """Each bone's unit direction in its start joint's frame, per frame (frames, bones, 3): the unit offset of
-        its end (the end joint's position channels, where it has them, else its OFFSET), or ``rest_directions``
-        where that offset is 0."""
-        local = _local_offsets(motion)[:, self.bones[:, 1]]  # (frames, bones, 3) in the start joint's frame
+        its end (:meth:`bone_offsets`), or ``rest_directions`` where that offset is 0."""
+        local = self.bone_offsets(motion)  # (frames, bones, 3) in the start joint's frame
         lengths = np.linalg.norm(local, axis=-1, keepdims=True)
         return np.where(lengths > 0, local / np.where(lengths > 0, lengths, 1.0), self.rest_directions)
 
@@ -226,7 +244,7 @@ def rotations_from(
     skeleton = template.skeleton
     frames = curve.frame_count
     rotation_slot = {int(j): k for k, j in enumerate(skeleton.rotation_joints)}
-    local_offsets = _local_offsets(template)[reference_frames]  # (frames, points, 3)
+    bone_offsets = configuration.bone_offsets(template)[reference_frames]  # (frames, bones, 3)
     directions = curve.points[1]
     twisted = {int(configuration.bones[b, 0]): (k, int(b)) for k, b in enumerate(configuration.twist_bones)}
     by_start: dict[int, list[int]] = {}
@@ -245,8 +263,7 @@ def rotations_from(
         slot = rotation_slot.get(joint)
         candidate = parent_world @ local[:, slot] if slot is not None else parent_world
         bones_here = by_start.get(joint, []) if slot is not None else []
-        ends = configuration.bones[bones_here, 1]
-        rests = local_offsets[:, ends]
+        rests = bone_offsets[:, bones_here]
         lengths = np.linalg.norm(rests, axis=-1)
         rests = np.where(
             lengths[..., None] > 0,
@@ -333,11 +350,15 @@ def direction_configuration(reference: Motion, metric: Metric) -> DirectionConfi
     chain = body_root(reference)
     inner = bones(reference)
     leaves, leaf_rest = leaf_bones(reference)
+    leaf_offsets = _local_offsets(reference[:1])[0, leaves[:, 1]]
+    continues = np.concatenate(
+        [np.zeros(len(inner), bool), np.linalg.norm(leaf_offsets, axis=-1) <= 1e-6 * reference.body_height()]
+    )
     links = np.concatenate([inner, leaves])
     rest = _local_offsets(reference[:1])[0, inner[:, 1]]
     rest = np.concatenate([rest / np.linalg.norm(rest, axis=-1, keepdims=True), leaf_rest])
     keep = ~np.isin(links[:, 0], chain[:-1])  # a reference node's link to the body is not a bone
-    links, rest = links[keep], rest[keep]
+    links, rest, continues = links[keep], rest[keep], continues[keep]
     carrier = chain[-1]
     names = skeleton.point_names
     # twist factors: joints whose bones do not fix their rotation, each about its longest bone
@@ -364,5 +385,16 @@ def direction_configuration(reference: Motion, metric: Metric) -> DirectionConfi
     )
     heading = np.arange(space.factor_count) < 1 + len(links)  # twists (last) do not turn with the heading
     return DirectionConfiguration(
-        skeleton, metric, space, weights, tuple(joints), heading, reference.up_axis(), links, carrier, rest, twist
+        skeleton,
+        metric,
+        space,
+        weights,
+        tuple(joints),
+        heading,
+        reference.up_axis(),
+        links,
+        carrier,
+        rest,
+        twist,
+        continues=continues,
     )
