@@ -74,6 +74,12 @@ class DirectionConfiguration(Configuration):
         Rebuild rotations for a closed curve (:func:`mocapshape.close`): the first and last frames' rotations are
         made equal although a closed loop of directions adds a turn about the bone (its holonomy), by spreading that
         turn evenly over the twist steps (:func:`twisted_rotations`).
+    twist_from_curve : bool
+        Rebuild each twisted joint's twist from the curve's twist factor (default), or, False, from the reference
+        rotations as for a joint without one (blends: the rebuilt twist integrates the twist steps along the
+        whole curve, with the turn the directions' path adds, so a transition's end would not be B's own twist).
+    continues : ndarray of bool, shape (bones,)
+        Leaf bones whose End Site is at 0 in the reference: their direction continues the joint's own bone.
     """
 
     bones: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
@@ -81,6 +87,7 @@ class DirectionConfiguration(Configuration):
     rest_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     twist_bones: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     closed_loop: bool = False
+    twist_from_curve: bool = True
     continues: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
 
     def bone_offsets(self, motion: Motion) -> np.ndarray:
@@ -270,7 +277,7 @@ def rotations_from(
             rests / np.where(lengths > 0, lengths, 1.0)[..., None],
             configuration.rest_directions[bones_here],
         )
-        if slot is not None and joint in twisted and len(curve.points) > 2:
+        if slot is not None and joint in twisted and configuration.twist_from_curve and len(curve.points) > 2:
             k, bone = twisted[joint]
             axis = rests[:, bones_here.index(bone)]
             target = np.einsum("fji,fj->fi", parent_world, directions[:, bone])  # in the parent's new frame

@@ -66,6 +66,7 @@ from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..io.tables import read_number_pairs
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
+from ..model.bone_directions import DirectionConfiguration
 from ..model.configuration import body_root
 from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
@@ -524,13 +525,16 @@ def blend_with_plan(
     theta = np.interp(position, node_index, plan.theta) * (first.frame_count - 1)
     phi = np.interp(position, node_index, plan.phi) * (plan.second.motion.frame_count - 1)
     shown_fraction = np.interp(position, node_index, nodes)
-    # what the curve may not fix (the joints without a bone or a twist factor, for directions): the geodesic between
-    # both motions' rotations; a twist the curve has (a circle factor) comes from the curve
+    # what the curve may not fix (a bone's twist, for directions): the geodesic between both motions' rotations. On
+    # directions the twist factor is compared but not rebuilt from: integrated along the blended curve it would
+    # carry the turn the directions' path adds (holonomy), and a transition would not end on B's twist
     twists = so3.geodesic(
         first.sample(theta).rotations(),
         plan.second.motion.sample(phi).rotations(),
         shown_fraction[:, None],
     )
+    if isinstance(configuration, DirectionConfiguration):
+        configuration = replace(configuration, twist_from_curve=False)
     motion = configuration.to_motion(
         curve, first, frame_time=step, reference_frames=np.rint(theta), reference_rotations=twists
     )
