@@ -135,7 +135,7 @@ def test_twist_steps_are_smooth_where_a_bone_points_against_its_rest_direction()
 
 @pytest.mark.parametrize("fraction", [0.0, 1.0])
 def test_a_blend_on_directions_ends_on_each_motion_with_its_twist(clip, fraction):
-    """The blend's ends are the two motions, the forearm's twist included (taken from the curve's twist factor)."""
+    """The blend's ends are the two motions, the forearm's twist included."""
     copy = _copies(clip)["forearm twist 60"]
     blended = mocapshape.blend(clip, copy, fraction, Metric(), footplants=False)
     slot = list(clip.skeleton.rotation_joints).index(clip.skeleton.index("LowerArm_L"))

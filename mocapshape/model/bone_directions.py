@@ -38,7 +38,9 @@ factors turn with it; a twist is of a local rotation below the carrier, which th
 
 Back to BVH (blending and closing on directions): :func:`rotations_from` turns direction curves into joint
 rotations, keeping the template's offsets and taking each joint's twist about its bone from the curve's twist
-factor (reference rotations give the rest: joints without bones, and the reference chain).
+factor (closing; reference rotations give the rest: joints without bones, and the reference chain). Blends take
+the twist from their reference rotations (``twist_from_curve=False``): rebuilt from the curve, a twist integrates
+the turn that the directions' path adds about the bone (its holonomy), so a transition would not end on B's twist.
 
 Public names: DirectionConfiguration, direction_configuration, bones, rotations_from.
 """
