@@ -9,8 +9,9 @@ sliding % of contact frames, mean in-contact speed (body heights/s), penetration
 contact time (%), and the checks of the footplant issue: sliding <= the larger input's, penetration <= 0.5 %,
 contact time within 20 % of the inputs' mean (and of their mean weighted by the blend fraction), bone lengths kept
 to 1e-9, weight 0 the first motion exactly; and the do-no-harm checks against the same blend with
-``footplants=False``: sliding, penetration and contact time no worse (a contact time within the inputs' range, 1 %
-of frames either side, is no harm; else no farther from their weighted one), knees no farther outside their range.
+``footplants=False``: sliding, penetration and contact time no worse (a contact time within the inputs' range
+widened by 20 % of their mean is no harm; else no farther from their weighted one), knees no farther outside
+their range.
 """
 
 import argparse
@@ -61,6 +62,7 @@ def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside, blende
     against the inputs as the blend reads them (``blended_inputs``: the second in the first's layout)."""
     a, b = inputs
     mean = (a.contact_time + b.contact_time) / 2
+    blended_mean = sum(c.contact_time for c in blended_inputs) / 2
     weighted = (1 - fraction) * a.contact_time + fraction * b.contact_time
     return {
         "sliding": feet.sliding <= max(a.sliding, b.sliding),
@@ -70,10 +72,10 @@ def checks(feet, inputs, fraction, lengths_kept, unplanted, knees_inside, blende
         "no harm: sliding": feet.sliding <= unplanted.sliding + 1e-12,
         "no harm: penetration": feet.penetration_max <= unplanted.penetration_max + 1e-12
         and feet.penetration_p95 <= unplanted.penetration_p95 + 1e-12,
-        "no harm: contact": min(c.contact_time for c in blended_inputs) - 0.01
+        "no harm: contact": min(c.contact_time for c in blended_inputs) - 0.2 * blended_mean
         <= feet.contact_time
-        <= max(c.contact_time for c in blended_inputs) + 0.01
-        or abs(feet.contact_time - weighted) <= abs(unplanted.contact_time - weighted) + 0.01,
+        <= max(c.contact_time for c in blended_inputs) + 0.2 * blended_mean
+        or abs(feet.contact_time - weighted) <= abs(unplanted.contact_time - weighted),
         "no harm: knees": knees_inside,
         "contact vs weighted": abs(feet.contact_time - weighted) <= 0.2 * weighted,
     }

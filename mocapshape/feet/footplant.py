@@ -57,8 +57,8 @@ RAMP_SECONDS = 0.2  # fade-out of a correction after a plant, and fade-in before
 REACH = 0.999  # of thigh + shin: the farthest a target may be from the hip before the body is lowered
 NEGLIGIBLE = 1e-9  # a correction smaller than this (body heights, or radians of foot turn) is not applied
 FLEXION_MARGIN_DEGREES = 10.0  # a corrected knee may bend this much beyond the range its inputs show
-CONTACT_TIME_TOLERANCE = 0.01  # contact time (share of a leg's frames) within which two motions count as the same:
-# the contact band's edge (2.5 % of body height) flickers by about this much between blends of the same inputs
+CONTACT_TIME_SHARE = 0.2  # a contact time within the inputs' own range widened by this share of their mean is no
+# harm (the tolerance the blend reports have always used for contact time: within 20 % of the inputs' mean)
 MAX_RELEASE_PASSES = 12  # passes of releasing the parts of harmful plants (hold, targets, all) before the legs
 RELEASED_PARTS = ("hold", "targets", "all")  # what a release takes away, each with those before it
 HINT_BELOW_DEGREES = 5.0  # knees bent less than this take the clip's own knee axis as their hinge
@@ -271,9 +271,10 @@ class Bounds:
 
     Attributes
     ----------
-    flexion : ndarray, shape (legs, 2)
-        Per leg, the least and largest knee flexion (radians, 0 for a straight leg) the inputs show over the clip,
-        widened by ``FLEXION_MARGIN_DEGREES``.
+    flexion : ndarray, shape (legs, 2) or (frames, legs, 2)
+        Per leg, the least and largest knee flexion (radians, 0 for a straight leg) the inputs show over the clips,
+        or per output frame the flexion of the one input's frame it shows (:func:`input_bounds`), widened by
+        ``FLEXION_MARGIN_DEGREES``.
     lowest_carrier : float
         The lowest height (file units along the up axis) of the joint carrying the body in the inputs.
     contact_time : float
@@ -299,12 +300,26 @@ def knee_flexion(motion: Motion, legs: Sequence[Leg]) -> np.ndarray:
     return np.stack(angles, axis=1)
 
 
-def input_bounds(inputs: Sequence[Motion], legs: Sequence[Leg], floors: Sequence[float], weight: float = 0.0) -> Bounds:
+def input_bounds(
+    inputs: Sequence[Motion],
+    legs: Sequence[Leg],
+    floors: Sequence[float],
+    weight: float = 0.0,
+    frames: np.ndarray | None = None,
+) -> Bounds:
     """The :class:`Bounds` of an operation's inputs (each in the output's joint layout, so ``legs`` apply to all;
-    ``floors`` their floors). Contact times are weighted ``1 - weight``, ``weight`` for two inputs."""
+    ``floors`` their floors). Contact times are weighted ``1 - weight``, ``weight`` for two inputs. The knee range
+    is the inputs' over the clips; with ``frames`` (an operation of one input whose output frames show its
+    fractional ``frames``, a loop or an alignment), it is per output frame: the input's own knee at that frame."""
     margin = np.radians(FLEXION_MARGIN_DEGREES)
-    flexion = np.concatenate([knee_flexion(motion, legs) for motion in inputs])
-    ranges = np.stack([flexion.min(axis=0) - margin, flexion.max(axis=0) + margin], axis=-1)  # (legs, 2)
+    if frames is None:
+        flexion = np.concatenate([knee_flexion(motion, legs) for motion in inputs])
+        ranges = np.stack([flexion.min(axis=0) - margin, flexion.max(axis=0) + margin], axis=-1)  # (legs, 2)
+    else:
+        own = knee_flexion(inputs[0], legs)
+        index = np.arange(inputs[0].frame_count, dtype=float)
+        shown = np.stack([np.interp(frames, index, own[:, k]) for k in range(len(legs))], axis=1)
+        ranges = np.stack([shown - margin, shown + margin], axis=-1)  # (frames, legs, 2)
     carrier = body_root(inputs[0])[-1]
     up = inputs[0].up_axis()
     lowest = min(float(motion.world_transforms()[0][:, carrier, up].min()) for motion in inputs)
@@ -492,12 +507,12 @@ def _feet_worse(
     """Whether the feet ``columns`` (legs) of ``corrected`` are worse than ``before`` (contact, sliding and depth
     of the uncorrected motion, :func:`~mocapshape.feet.footskate.foot_frames`): their sliding (share of contact
     frames), penetration (max and 95th percentile), or, for both feet, contact time (outside the inputs' range
-    and farther from their weighted one, by more than ``CONTACT_TIME_TOLERANCE``)."""
+    widened by ``CONTACT_TIME_SHARE`` of their mean, and farther from their weighted one)."""
     contact, sliding, depth, _ = (values[:, columns] for values in foot_frames(corrected, floor, legs))
     contact0, sliding0, depth0 = (values[:, columns] for values in before)
-    tolerance = max(CONTACT_TIME_TOLERANCE, 1.0 / contact.size)
-    time = float(contact.mean())
     least, most = bounds.contact_range
+    tolerance = max(CONTACT_TIME_SHARE * 0.5 * (least + most), 1.0 / contact.size)
+    time = float(contact.mean())
     both = contact.shape[1] == len(legs)
     return (
         _share(sliding, contact) > _share(sliding0, contact0) + 1e-12

@@ -228,5 +228,5 @@ def _retimed_footplants(aligned: Motion, moving: Motion, frames_of_moving: np.nd
         lift=[np.interp(frames_of_moving, source, foot.lift) for foot in found.feet],
         legs=found.legs,
         targets=[carried_target(moving, foot, frames_of_moving, aligned.frame_time) for foot in found.feet],
-        bounds=input_bounds((moving,), found.legs, (found.floor,)),
+        bounds=input_bounds((moving,), found.legs, (found.floor,), frames=frames_of_moving),
     )

@@ -154,7 +154,7 @@ def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
         legs=found.legs,
         free_ends=True,
         targets=[carried_target(source, foot, own, loop.frame_time) for foot in found.feet],
-        bounds=input_bounds((source,), found.legs, (found.floor,)),
+        bounds=input_bounds((source,), found.legs, (found.floor,), frames=own),
     )
 
 
