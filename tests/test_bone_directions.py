@@ -1,7 +1,5 @@
 """Bone directions back to joint rotations: exact round trips, twist kept, loops and blends on S^2."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -44,10 +42,9 @@ def test_directions_of_a_motion_give_back_its_rotations(path):
 
 
 def test_a_one_bone_joint_takes_its_twist_from_the_reference():
-    """Without twist factors (twist_weight 0) the forearm's twist about its bone is not in the curve: it comes from
-    the reference rotations. (With them, the default, the curve gives it: tests/test_whole_body.py.)"""
+    """The forearm's twist about its bone is not in its direction: it comes from the reference rotations."""
     walk = read_bvh(FIXTURE_FILES[0])[1:40]
-    configuration = configuration_for(walk, replace(DIRECTIONS, twist_weight=0.0))
+    configuration = configuration_for(walk, DIRECTIONS)
     names = walk.skeleton.joint_names
     slot = list(walk.skeleton.rotation_joints).index(names.index("LeftForeArm"))
     start = int(configuration.bones[:, 0].tolist().index(names.index("LeftForeArm")))

@@ -6,25 +6,21 @@ together (vectorized over frames and factors):
 - :class:`Euclidean`: R^3 (root paths, joint translations); points of shape (frames, count, 3).
 - :class:`Rotations`: SO(3) (joint rotations); points (frames, count, 3, 3), matrices acting on column vectors.
 - :class:`Directions`: S^2 = SO(3)/SO(2) (bone directions); points (frames, count, 3), unit vectors.
-- :class:`Circles`: S^1 = SO(2) (a bone's twist about its own direction); points (frames, count, 1), angles in
-  radians, increments wrapped to (-pi, pi]. One algebra coordinate per factor (the angular rate).
 
 Conventions
 - A discrete curve has frames 0..N at parameters theta_i = i / N in [0, 1], whatever the frame rate. Between
   frames it follows the geodesic ``c(t) = Exp_{c_k}(s Log_{c_k} c_{k+1})``, s = (t - theta_k) N.
-- Every factor's velocities (but a circle's, a scalar rate) are written in one 3-dimensional vector space by
-  right trivialization (the increment acts on the left, in the world/parent frame): R^3: ``p_{k+1} - p_k``;
-  SO(3): ``log(R_{k+1} R_k^T)`` (a rotation vector, radians); S^2: the rotation vector of the minimal rotation
-  taking u_k to u_{k+1} (so ``u' = xi x u``,
+- Every factor's velocities are written in one 3-dimensional vector space by right trivialization (the increment
+  acts on the left, in the world/parent frame): R^3: ``p_{k+1} - p_k``; SO(3): ``log(R_{k+1} R_k^T)`` (a rotation
+  vector, radians); S^2: the rotation vector of the minimal rotation taking u_k to u_{k+1} (so ``u' = xi x u``,
   ``xi`` perpendicular to u and ``|xi| = |u'|``, the generalized SRVT of Celledoni, Eidnes and Schmeding 2018).
   Tangent vectors at different points are therefore compared directly: parallel transport is the identity in
   these coordinates, and the group SO(3) acts on them by rotating the 3-vectors.
 - The algebra vector of the product lists the families in order, each family's factors consecutively, three
-  coordinates each (one for a circle, ``axes``); :attr:`ProductSpace.slices` gives each family's columns,
-  :attr:`ProductSpace.names` one label per factor. The inner product is diagonal with one weight per factor
-  (:meth:`ProductSpace.diagonal`).
+  coordinates each; :attr:`ProductSpace.slices` gives each family's columns, :attr:`ProductSpace.names` one label
+  per factor. The inner product is diagonal with one weight per factor (:meth:`ProductSpace.diagonal`).
 
-Public names: Curve, Euclidean, Rotations, Directions, Circles, ProductSpace, cumulative_product, wrap_angle.
+Public names: Curve, Euclidean, Rotations, Directions, ProductSpace, cumulative_product.
 """
 
 from dataclasses import dataclass
@@ -63,12 +59,10 @@ class Curve:
 
 
 class _Family:
-    """``count`` copies of one manifold; ``kind`` names it, ``point_shape`` is the shape of one point, ``axes`` the
-    number of algebra coordinates of one factor."""
+    """``count`` copies of one manifold; ``kind`` names it, ``point_shape`` is the shape of one point."""
 
     kind = ""
     point_shape: tuple[int, ...] = (3,)
-    axes = 3
 
     def __init__(self, count: int):
         self.count = count
@@ -198,49 +192,7 @@ class Directions(_Family):
         return gap, float(np.sum(weights * gap**2)), _pulled_back_gradient(steps, factors, gap, weights)
 
 
-def wrap_angle(angles: np.ndarray) -> np.ndarray:
-    """Angles (radians) wrapped to [-pi, pi)."""
-    return np.mod(np.asarray(angles, dtype=float) + np.pi, 2 * np.pi) - np.pi
-
-
-class Circles(_Family):
-    """``count`` copies of the circle S^1 = SO(2), points (..., count, 1) as angles (radians).
-
-    The right-trivialized velocity is the angular rate: the increment from ``a`` to ``b`` is ``b - a`` wrapped to
-    [-pi, pi) (the short way round); the geodesic from ``a`` is ``a + s step``. Points are not wrapped (a curve keeps
-    its own winding), so ``integrate`` is a cumulative sum.
-    """
-
-    kind = "S1"
-    point_shape = (1,)
-    axes = 1
-
-    def log(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """Wrapped steps (..., count, 1) from ``start`` to ``end``."""
-        return wrap_angle(end - start)
-
-    def exp(self, steps: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """``start + steps``."""
-        return start + steps
-
-    def integrate(self, start: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """Angles (K + 1, count, 1) from ``start`` (count, 1) through ``steps`` (K, count, 1)."""
-        return start + np.concatenate([np.zeros((1,) + start.shape), np.cumsum(steps, axis=0)])
-
-    def end_gap(self, steps: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """The end angle relative to the start, wrapped (count, 1): a whole turn closes."""
-        return wrap_angle(steps.sum(axis=0))
-
-    def closure(
-        self, steps: np.ndarray, start: np.ndarray, weights: np.ndarray, closed: np.ndarray
-    ) -> tuple[np.ndarray, float, np.ndarray]:
-        """Closure error ``phi = 1/2 sum w gap^2`` of the steps (K, count, 1), gap the wrapped net turn; returns
-        (gap (count, 1), ``2 phi``, gradient (K, count, 1))."""
-        gap = np.where(closed, self.end_gap(steps, start), 0.0)
-        return gap, float(np.sum(weights * gap**2)), np.broadcast_to(weights * gap, steps.shape)
-
-
-Family = Euclidean | Rotations | Directions | Circles
+Family = Euclidean | Rotations | Directions
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,7 +201,7 @@ class ProductSpace:
 
     Attributes
     ----------
-    families : tuple of Euclidean, Rotations, Directions or Circles
+    families : tuple of Euclidean, Rotations or Directions
     names : tuple of str
         One label per factor, in algebra order (family by family).
     """
@@ -267,34 +219,18 @@ class ProductSpace:
 
     @property
     def dimension(self) -> int:
-        """Dimension of the algebra vector: 3 per factor, 1 per circle."""
-        return sum(f.axes * f.count for f in self.families)
+        """Dimension of the algebra vector: 3 per factor."""
+        return 3 * self.factor_count
 
     @property
     def slices(self) -> tuple[slice, ...]:
         """Columns of each family in the algebra vector."""
-        bounds = np.cumsum([0] + [f.axes * f.count for f in self.families])
+        bounds = np.cumsum([0] + [3 * f.count for f in self.families])
         return tuple(slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]))
-
-    @property
-    def factor_axes(self) -> np.ndarray:
-        """Algebra coordinates of each factor (factors,): 3, or 1 for a circle."""
-        return np.concatenate([np.full(f.count, f.axes, np.int64) for f in self.families]).astype(np.int64)
-
-    @property
-    def coordinate_factors(self) -> np.ndarray:
-        """The factor of each algebra coordinate (dimension,)."""
-        return np.repeat(np.arange(self.factor_count), self.factor_axes)
-
-    def per_factor_norms(self, vectors: np.ndarray) -> np.ndarray:
-        """Euclidean norm of each factor's coordinates of algebra vectors (..., dimension) -> (..., factors)."""
-        squares = np.zeros(np.shape(vectors)[:-1] + (self.factor_count,))
-        np.add.at(np.moveaxis(squares, -1, 0), self.coordinate_factors, np.moveaxis(np.square(vectors), -1, 0))
-        return np.sqrt(squares)
 
     def diagonal(self, factor_weights: np.ndarray) -> np.ndarray:
         """The inner product's diagonal, shape (dimension,), from one weight per factor (factors,)."""
-        return np.repeat(np.asarray(factor_weights, dtype=float), self.factor_axes)
+        return np.repeat(np.asarray(factor_weights, dtype=float), 3)
 
     def increments(self, curve: Curve) -> np.ndarray:
         """Right-trivialized steps between consecutive frames, shape (frames - 1, dimension); not divided by d theta."""
@@ -305,7 +241,7 @@ class ProductSpace:
         """Inverse of :meth:`increments`: the curve from one-frame ``start`` through ``steps`` (K, dimension)."""
         return Curve(
             tuple(
-                family.integrate(points[0], steps[:, columns].reshape(len(steps), family.count, family.axes))
+                family.integrate(points[0], steps[:, columns].reshape(len(steps), family.count, 3))
                 for family, points, columns in zip(self.families, start.points, self.slices)
             )
         )

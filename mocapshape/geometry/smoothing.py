@@ -47,7 +47,7 @@ def low_pass(space: ProductSpace, curve: Curve, sigma_frames: float) -> Curve:
     index = np.arange(frames)
     points = []
     for family, values in zip(space.families, curve.points):
-        mean = np.zeros(values.shape[:2] + (family.axes,))
+        mean = np.zeros(values.shape[:2] + (3,))
         for offset, weight in zip(offsets, kernel):
             if offset == 0:
                 continue

@@ -132,7 +132,6 @@ class Configuration:
             else "none",
             "translation_weight": metric.translation_weight,
             "translation_unit": "body heights of each motion (head-to-toe chain length)",
-            "twist_weight": metric.twist_weight if metric.geometry == "directions" else None,
             "joint_weights": dict(zip(self.space.names, self.factor_weights.tolist())),
             "align": metric.align,
             "slopes": f"coprime steps (a, b), a, b <= {metric.max_step}, and the flat steps (1, 0), (0, 1)",

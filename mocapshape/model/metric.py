@@ -22,7 +22,6 @@ from ..errors import ArgumentError, InputNotFoundError, MotionDataError
 
 GEOMETRIES = ("directions", "rotations")
 HEADINGS = ("fixed", "free")
-TWIST_WEIGHT = 0.25  # bone directions: a twist factor's weight (see Metric.twist_weight)
 
 
 @dataclass(frozen=True)
@@ -60,11 +59,6 @@ class Metric:
         Weight of the translation factors (the root path, and joints with position channels), which are measured
         in body heights of each motion (:meth:`Motion.body_height`): moving one body height counts like turning one
         radian. 0 ignores root paths.
-    twist_weight : float, default TWIST_WEIGHT
-        Bone directions only: weight of each bone's twist about its own direction (a circle factor, the angular rate
-        of the swing-twist split of the joint's rotation), relative to a bone direction's weight 1 (times the joint's
-        own weight). 0 ignores twist (directions then see only where bones point). Chosen by measurement on the
-        Bandai-Namco sets (README, "Two geometries").
     align : bool, default True
         Minimize over time warps (the elastic distance d_S); False gives the parametrized distance d_P.
     max_step : int, default 7
@@ -83,7 +77,6 @@ class Metric:
     joints: tuple[str, ...] | None = None
     exclude: tuple[str, ...] = ()
     translation_weight: float = 1.0
-    twist_weight: float = TWIST_WEIGHT
     align: bool = True
     max_step: int = 7
     coarse_to_fine: bool = True
@@ -98,7 +91,6 @@ class Metric:
             object.__setattr__(self, "joints", _names(self.joints, "joints"))
         object.__setattr__(self, "exclude", _names(self.exclude, "exclude"))
         object.__setattr__(self, "translation_weight", _weight(self.translation_weight, "translation_weight"))
-        object.__setattr__(self, "twist_weight", _weight(self.twist_weight, "twist_weight"))
         object.__setattr__(self, "analysis_rate", _weight(self.analysis_rate, "analysis_rate"))
         object.__setattr__(self, "cutoff", _weight(self.cutoff, "cutoff"))
         if self.geometry not in GEOMETRIES:

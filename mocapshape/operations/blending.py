@@ -61,13 +61,12 @@ from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_f
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
 from ..geometry import so3
-from ..geometry.manifold import Curve, Directions, wrap_angle
+from ..geometry.manifold import Curve, Directions
 from ..geometry.srv import srv_inverse_on_grid, srv_on_grid
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..io.tables import read_number_pairs
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
-from ..model.bone_directions import DirectionConfiguration
 from ..model.configuration import body_root
 from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
@@ -542,16 +541,12 @@ def blend_with_plan(
     theta = np.interp(position, node_index, plan.theta) * (first.frame_count - 1)
     phi = np.interp(position, node_index, plan.phi) * (plan.second.motion.frame_count - 1)
     shown_fraction = np.interp(position, node_index, nodes)
-    # what the curve may not fix (a bone's twist, for directions): the geodesic between both motions' rotations. On
-    # directions the twist factor is compared but not rebuilt from: integrated along the blended curve it would
-    # carry the turn the directions' path adds (holonomy), and a transition would not end on B's twist
+    # what the curve may not fix (a bone's twist, for directions): the geodesic between both motions' rotations
     twists = so3.geodesic(
         first.sample(theta).rotations(),
         plan.second.motion.sample(phi).rotations(),
         shown_fraction[:, None],
     )
-    if isinstance(configuration, DirectionConfiguration):
-        configuration = replace(configuration, twist_from_curve=False)
     motion = configuration.to_motion(
         curve, first, frame_time=step, reference_frames=np.rint(theta), reference_rotations=twists
     )
@@ -705,9 +700,6 @@ def _exact_ends(plan: BlendPlan, curve: Curve, nodes: np.ndarray, window: tuple[
         elif family.kind == "S2":  # each bone turned by the share r of the rotation taking C_high to B_high
             turn = Directions(family.count).log(blended[high][None], b[high][None])[0]
             result = np.einsum("fcij,fcj->fci", so3.exp(r * turn), blended)
-            result[high:] = b[high:]
-        elif family.kind == "S1":  # each twist turned by the share r of its wrapped gap to B_high
-            result = blended + r * wrap_angle(b[high] - blended[high])
             result[high:] = b[high:]
         else:  # R3: the second motion put where the transition lands (the root's horizontal place), the rest spread
             names = configuration.space.names[columns.start // 3 : columns.stop // 3]

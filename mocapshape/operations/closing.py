@@ -27,7 +27,7 @@ joints) are left open.
 Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +42,6 @@ from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
 from ..geometry.srv import srv_inverse, srv_steps, srv_transform
 from ..io.bvh import as_motion
-from ..model.bone_directions import DirectionConfiguration
 from ..model.configuration import Configuration
 from ..model.metric import Metric
 from ..model.motion import Motion
@@ -59,7 +58,7 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     where the metric's weight is > 0."""
     masks = []
     for family in configuration.space.families:
-        closed = np.ones((family.count, family.axes), bool)
+        closed = np.ones((family.count, 3), bool)
         if family.kind == "R3" and root != "closed":
             closed[:] = False
             if root == "travel":
@@ -86,10 +85,10 @@ def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray
 
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
     """End-to-start gaps of the curve with SRV u (N, dimension) from the one-frame curve ``start``, one array
-    (count, axes) per family: translations in file units, rotation vectors in radians."""
+    (count, 3) per family: translations in file units, rotation vectors in radians."""
     steps = srv_steps(u, diagonal)[1]
     return [
-        family.end_gap(steps[:, columns].reshape(len(u), family.count, family.axes), points[0])
+        family.end_gap(steps[:, columns].reshape(len(u), family.count, 3), points[0])
         for family, columns, points in zip(space.families, space.slices, start.points)
     ]
 
@@ -107,7 +106,7 @@ def closure_error_and_gradient(
     norms, steps = srv_steps(u, diagonal)
     twice_phi, step_gradient = 0.0, np.empty_like(u)
     for family, columns, points in zip(space.families, space.slices, start.points):
-        shape = (n, family.count, family.axes)
+        shape = (n, family.count, 3)
         _, part, gradient = family.closure(
             steps[:, columns].reshape(shape),
             points[0],
@@ -330,7 +329,7 @@ def close(
     if not np.all(np.isfinite(q0)):
         raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
-    closed_factors = space.per_factor_norms(closed.astype(float)) > 0
+    closed_factors = closed.reshape(-1, 3).any(axis=1)
     start = curve.frames(slice(0, 1))
     # rotations and directions in radians, translations in body heights
     scale = np.ones(space.factor_count)
@@ -339,9 +338,9 @@ def close(
     def gaps(u):
         """Each factor's gap (factors,): the norm of its closed coordinates' gap."""
         vectors = np.concatenate([gap.reshape(-1) for gap in closure_errors(u, start, space, diagonal)])
-        translation = np.concatenate([np.full(f.axes * f.count, f.kind == "R3") for f in space.families])
+        translation = np.concatenate([np.full(3 * f.count, f.kind == "R3") for f in space.families])
         vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
-        return space.per_factor_norms(vectors)
+        return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
 
     def done(u):
         return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
@@ -368,13 +367,11 @@ def close(
         iterations += 1
     curve = srv_inverse(u, start, space, diagonal)
     twists = _closed_rotations(motion.rotations())
-    if isinstance(configuration, DirectionConfiguration):  # rebuild the twists for a closed loop (holonomy)
-        configuration = replace(configuration, closed_loop=True)
+    if not keep_last:
+        curve, twists = curve.frames(slice(0, -1)), twists[:-1]
     closed_motion = configuration.to_motion(
         curve, motion, reference_frames=np.arange(curve.frame_count), reference_rotations=twists
     )
-    if not keep_last:
-        closed_motion = closed_motion[:-1]
     enforced = _loop_footplants(closed_motion, motion) if footplants else None
     if enforced is not None:
         closed_motion = enforced.motion

@@ -356,7 +356,7 @@ def pair_result(
 ) -> PairResult:
     """The :class:`PairResult` of a forward elastic result, the backward distance, d_P, the heading angle and the
     joint matching."""
-    squared = np.bincount(configuration.space.coordinate_factors, forward.per_coordinate)  # per factor
+    squared = forward.per_coordinate.reshape(-1, 3).sum(axis=1)
     return PairResult(
         forward.distance,
         forward.distance,
