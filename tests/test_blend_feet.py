@@ -79,16 +79,7 @@ def test_blends_keep_the_feet_on_the_ground(first, second, skip, geometry):
         result = blend_with_plan(plan, weight)
         feet = measure_feet(result.motion, result.floor)
         assert feet.sliding <= max(feet_a.sliding, feet_b.sliding), weight
-        # a plant whose lift would bend a knee past the inputs' range is released (the do-no-harm rule): there
-        # the foot may stay in the floor, never deeper than without footplants, and the report says so
-        knee_released = result.footplants is not None and any(
-            r["reason"].startswith("knee") and r["part"] == "all" for r in result.footplants.released
-        )
-        if knee_released:
-            unplanted = blend_with_plan(plan, weight, footplants=False)
-            assert feet.penetration_max < measure_feet(unplanted.motion, unplanted.floor).penetration_max, weight
-        else:
-            assert feet.penetration_max <= 0.005, weight
+        assert feet.penetration_max <= 0.005, weight
         assert contact_time_ok(feet.contact_time, feet_a.contact_time, feet_b.contact_time, weight), weight
         np.testing.assert_allclose(
             bone_lengths(result.motion),
