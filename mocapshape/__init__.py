@@ -16,39 +16,60 @@ result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contac
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
 blend. Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
+
+Names are imported on first use (PEP 562), so ``import mocapshape`` and the command line's ``--help`` load no
+numerical library beyond numpy until a name that needs one is used.
 """
 
-from .batch import DistanceMatrix, distance_matrix
-from .elastic import Warp
-from .errors import (
-    ArgumentError,
-    BvhSyntaxError,
-    InputNotFoundError,
-    MocapshapeError,
-    MotionDataError,
-    NotConvergedError,
-    OutputError,
-    SkeletonMismatchError,
-)
-from .feet.contacts import Contacts, detect_contacts
-from .feet.footskate import FootQuality, measure_feet
-from .feet.landmarks import Landmark, read_landmarks
-from .io.bvh import read_bvh, write_bvh
-from .model.metric import Metric
-from .model.motion import Motion
-from .model.skeleton import Skeleton
-from .operations.alignment import Alignment, align
-from .operations.blending import Transition, WeightCurve, blend, blend_series
-from .operations.closing import Closure, close
-from .operations.comparison import PairResult, distance
+from typing import TYPE_CHECKING
+
 from .version import __version__
 
-read = read_bvh
-write = write_bvh
+# public name -> (module, name in it); one place for the facade
+_NAMES = {
+    "DistanceMatrix": ("batch.matrix", "DistanceMatrix"),
+    "distance_matrix": ("batch.matrix", "distance_matrix"),
+    "Warp": ("elastic", "Warp"),
+    "ArgumentError": ("errors", "ArgumentError"),
+    "BvhSyntaxError": ("errors", "BvhSyntaxError"),
+    "InputNotFoundError": ("errors", "InputNotFoundError"),
+    "MocapshapeError": ("errors", "MocapshapeError"),
+    "MotionDataError": ("errors", "MotionDataError"),
+    "NotConvergedError": ("errors", "NotConvergedError"),
+    "OutputError": ("errors", "OutputError"),
+    "SkeletonMismatchError": ("errors", "SkeletonMismatchError"),
+    "Contacts": ("feet.contacts", "Contacts"),
+    "detect_contacts": ("feet.contacts", "detect_contacts"),
+    "FootQuality": ("feet.footskate", "FootQuality"),
+    "measure_feet": ("feet.footskate", "measure_feet"),
+    "Landmark": ("feet.landmarks", "Landmark"),
+    "read_landmarks": ("feet.landmarks", "read_landmarks"),
+    "read_bvh": ("io.bvh", "read_bvh"),
+    "write_bvh": ("io.bvh", "write_bvh"),
+    "read": ("io.bvh", "read_bvh"),
+    "write": ("io.bvh", "write_bvh"),
+    "Metric": ("model.metric", "Metric"),
+    "Motion": ("model.motion", "Motion"),
+    "Skeleton": ("model.skeleton", "Skeleton"),
+    "Alignment": ("operations.alignment", "Alignment"),
+    "align": ("operations.alignment", "align"),
+    "BlendResult": ("operations.blend_results", "BlendResult"),
+    "BlendSeries": ("operations.blend_results", "BlendSeries"),
+    "blend": ("operations.blending", "blend"),
+    "blend_series": ("operations.blending", "blend_series"),
+    "Transition": ("operations.transitions", "Transition"),
+    "WeightCurve": ("operations.transitions", "WeightCurve"),
+    "Closure": ("operations.closing", "Closure"),
+    "close": ("operations.closing", "close"),
+    "PairResult": ("operations.comparison", "PairResult"),
+    "distance": ("operations.comparison", "distance"),
+}
 
 __all__ = [
     "Alignment",
     "ArgumentError",
+    "BlendResult",
+    "BlendSeries",
     "BvhSyntaxError",
     "Closure",
     "Contacts",
@@ -83,3 +104,50 @@ __all__ = [
     "write",
     "write_bvh",
 ]
+
+
+def __getattr__(name: str):
+    """A facade name, imported from its module on first use."""
+    if name not in _NAMES:
+        raise AttributeError(f"module 'mocapshape' has no attribute {name!r}")
+    from importlib import import_module
+
+    module, attribute = _NAMES[name]
+    value = getattr(import_module(f".{module}", __name__), attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_NAMES))
+
+
+if TYPE_CHECKING:
+    from .batch.matrix import DistanceMatrix, distance_matrix
+    from .elastic import Warp
+    from .errors import (
+        ArgumentError,
+        BvhSyntaxError,
+        InputNotFoundError,
+        MocapshapeError,
+        MotionDataError,
+        NotConvergedError,
+        OutputError,
+        SkeletonMismatchError,
+    )
+    from .feet.contacts import Contacts, detect_contacts
+    from .feet.footskate import FootQuality, measure_feet
+    from .feet.landmarks import Landmark, read_landmarks
+    from .io.bvh import read_bvh, write_bvh
+    from .model.metric import Metric
+    from .model.motion import Motion
+    from .model.skeleton import Skeleton
+    from .operations.alignment import Alignment, align
+    from .operations.blend_results import BlendResult, BlendSeries
+    from .operations.blending import blend, blend_series
+    from .operations.closing import Closure, close
+    from .operations.comparison import PairResult, distance
+    from .operations.transitions import Transition, WeightCurve
+
+    read = read_bvh
+    write = write_bvh

@@ -42,7 +42,7 @@ def walk_and_run():
 
 def test_blend_weight_zero_reproduces_the_first_motion(walk_and_run):
     walk, run_ = walk_and_run
-    blended = blend_series(walk, run_, [0.0])[0]
+    blended = blend_series(walk, run_, [0.0])[0].motion
     assert blended.frame_count == walk.frame_count and blended.frame_time == walk.frame_time
     assert np.max(np.abs(wrapped_degrees(blended.channel_values, walk.channel_values))) < 1e-6
 
@@ -52,7 +52,7 @@ def test_blend_weight_one_reproduces_the_second_motion_on_the_blend_grid(walk_an
     clips go opposite ways) and moved to start where the walk starts. (Blends pin the warp through both clips'
     contacts by default, which moves the angle a little: it is the distance's through the same landmarks.)"""
     walk, run_ = walk_and_run
-    blended = blend_series(walk, run_, [1.0])[0]
+    blended = blend_series(walk, run_, [1.0])[0].motion
     assert blended.frame_count == run_.frame_count  # its duration at the first motion's (equal) frame rate
     angle = distance(walk, run_, ROTATIONS, landmarks="contacts").angle
     assert abs(abs(np.degrees(angle)) - 180) < 10
@@ -66,7 +66,7 @@ def test_blend_weight_one_keeps_every_frame_of_a_faster_second_motion():
     """Walk onto hop: the warp runs up to several hop frames per walk frame; the subdivided grid loses none."""
     walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh").frames(1, None)
     hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh").frames(1, None)
-    blended = blend_series(walk, hop, [1.0], Metric(geometry="rotations", heading="fixed"))[0]
+    blended = blend_series(walk, hop, [1.0], Metric(geometry="rotations", heading="fixed"))[0].motion
     reference = resampled_rotations(hop, blended.frame_count)
     gaps = np.linalg.norm(so3.log(blended.rotations() @ np.swapaxes(reference, -1, -2)), axis=-1)
     assert np.percentile(gaps, 99) < 0.005 and np.median(gaps) < 1e-9
@@ -76,7 +76,7 @@ def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and
     """The SRV geodesic itself (footplants off: IK may turn a leg faster than either input does; bone lengths with
     footplants are checked in test_blend_feet.py)."""
     walk, run_ = walk_and_run
-    for blended in blend_series(walk, run_, [0.25, 0.5, 0.75], footplants=False):
+    for blended in blend_series(walk, run_, [0.25, 0.5, 0.75], footplants=False).motions:
         positions = blended.world_positions()
         skeleton = blended.skeleton
         for joint in range(1, skeleton.joint_count):
@@ -84,14 +84,16 @@ def test_walk_to_run_blend_keeps_bone_lengths_and_bounds_rotation_steps(walk_and
             np.testing.assert_allclose(lengths, np.linalg.norm(skeleton.offsets[joint]), atol=1e-9)
         bound = np.maximum(joint_steps(walk).max(axis=0), joint_steps(run_).max(axis=0))
         assert np.all(joint_steps(blended).max(axis=0) <= bound + 1e-9)
-    durations = [m.duration for m in blend_series(walk, run_, [0.0, 0.5, 1.0])]
+    durations = [m.duration for m in blend_series(walk, run_, [0.0, 0.5, 1.0]).motions]
     assert durations[1] == pytest.approx((durations[0] + durations[2]) / 2, abs=walk.frame_time)
 
 
 def test_blend_without_alignment_differs_and_frame_options_apply(walk_and_run):
     walk, run_ = walk_and_run
-    aligned = blend_series(walk, run_, [0.5], frames=200, frame_time=1 / 60)[0]
-    plain = blend_series(walk, run_, [0.5], Metric(geometry="rotations", align=False), frames=200, frame_time=1 / 60)[0]
+    aligned = blend_series(walk, run_, [0.5], frames=200, frame_time=1 / 60)[0].motion
+    plain = blend_series(walk, run_, [0.5], Metric(geometry="rotations", align=False), frames=200, frame_time=1 / 60)[
+        0
+    ].motion
     assert aligned.frame_count == plain.frame_count == 200 and aligned.frame_time == 1 / 60
     assert not np.allclose(aligned.channel_values, plain.channel_values)
 

@@ -18,9 +18,12 @@ from mocapshape.feet.footskate import measure_feet
 from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh
 from mocapshape.model.configuration import body_root
-from mocapshape.operations.blending import Transition, blend_report, blend_with_plan, plan_blend
+from mocapshape.operations.blend_plan import plan_blend
+from mocapshape.operations.blend_results import blend_report
+from mocapshape.operations.blending import blend_with_plan
 from mocapshape.operations.closing import close
 from mocapshape.operations.prepared import configuration_for
+from mocapshape.operations.transitions import Transition
 
 from conftest import FIXTURES, run_cli, shared
 
@@ -249,7 +252,7 @@ def test_close_command_reports_the_feet(tmp_path):
 )
 def test_bad_weight_curve_files_are_one_clear_error(tmp_path, text, message):
     from mocapshape.errors import MotionDataError
-    from mocapshape.operations.blending import read_weight_curve
+    from mocapshape.operations.transitions import read_weight_curve
 
     path = tmp_path / "curve.csv"
     path.write_text(text)

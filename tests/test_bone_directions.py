@@ -84,16 +84,16 @@ def test_a_blend_with_itself_turned_and_moved_is_itself_under_a_free_heading(geo
     walk = read_bvh(FIXTURE_FILES[0])[1:300]
     up = walk.up_axis()
     turned = walk.moved(so3.axis_rotation("XYZ"[up], np.array(np.pi / 2)), np.array([100.0, 0.0, 50.0]))
-    free = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry), footplants=False)
+    free = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry), footplants=False).motion
     assert np.abs(free.world_positions() - walk.world_positions()).max() < 1e-9 * walk.body_height()
-    fixed = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry, heading="fixed"), footplants=False)
+    fixed = mocapshape.blend(walk, turned, 0.5, Metric(geometry=geometry, heading="fixed"), footplants=False).motion
     assert np.abs(fixed.world_positions() - walk.world_positions()).max() > 0.5 * walk.body_height()
 
 
 def test_a_blend_on_directions_keeps_bone_lengths_and_reaches_both_ends():
     walk = read_bvh(FIXTURE_FILES[1])[1:400]
     hop = read_bvh(FIXTURE_FILES[2])[1:400]
-    first, half, last = mocapshape.blend_series(walk, hop, [0.0, 0.5, 1.0], DIRECTIONS)
+    first, half, last = mocapshape.blend_series(walk, hop, [0.0, 0.5, 1.0], DIRECTIONS).motions
     assert first is walk
     skeleton = walk.skeleton
     for motion in (half, last):

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape.cli import _StdoutConsole
+from mocapshape.cli.common import StdoutConsole
 from mocapshape.errors import OutputError
 from mocapshape.io.bvh import read_bvh
 from mocapshape.limits import MAX_FRAMES
@@ -237,7 +237,7 @@ def test_row05_stdout_on_a_full_device_is_exit_73(args):
 
 def test_row05_a_closed_pipe_on_stdout_is_the_same_error():
     with pytest.raises(OutputError, match="stdout: cannot write"):
-        _StdoutConsole().on_broken_pipe()
+        StdoutConsole().on_broken_pipe()
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")

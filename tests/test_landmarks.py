@@ -74,8 +74,10 @@ def test_distance_through_landmarks_is_at_least_the_free_distance_and_reports_re
     walk = FIXTURES / "cmu_12_01_walk.bvh"
     a, b = read_bvh(walk)[1:260], read_bvh(walk)[250:520]
     free = distance(a, b)
-    pinned = distance(a, b, landmarks=[(50, 30), (200, 150)])
+    pinned = distance(a, b, landmarks=[(51, 280), (201, 400)])  # file frames: frames (50, 30), (200, 150) of a, b
     assert pinned.distance >= free.distance - 1e-9 and len(pinned.residuals) == 2
+    assert [(m.first, m.second) for m in pinned.landmarks] == [(50, 30), (200, 150)]
+    assert [(m["first"], m["second"]) for m in pinned.to_dict()["landmarks"]] == [(51, 280), (201, 400)]
     assert max(abs(r) for r in pinned.residuals) < 1e-9
     path = tmp_path / "marks.csv"
     path.write_text("first,second\n# file frames\n51,280\n201,400\n")

@@ -112,3 +112,30 @@ def test_the_table_sees_relative_imports():
 def test_an_upward_import_is_found():
     """The rule itself: a model module importing an operation would rank above its own layer."""
     assert rank("operations.blending") > rank("model.editing") > rank("geometry.so3") > rank("elastic")
+
+
+def test_the_group_help_loads_no_numerical_library_beyond_numpy():
+    """``mocapshape --help`` imports the command modules only: library modules are imported inside the commands,
+    and choices that are library constants are read when first needed."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from click.testing import CliRunner\n"
+        "from mocapshape.cli import cli\n"
+        "result = CliRunner().invoke(cli, ['--help'])\n"
+        "assert result.exit_code == 0 and 'blend' in result.output, result.output\n"
+        "print(' '.join(sorted(m for m in ('numba', 'scipy', 'matplotlib') if m in sys.modules)))\n"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert loaded == []
+
+
+def test_library_choices_are_the_library_constants():
+    from mocapshape.cli.types import LibraryChoice
+    from mocapshape.model.metric import GEOMETRIES
+
+    choice = LibraryChoice("..model.metric", "GEOMETRIES")
+    assert choice.choices == tuple(GEOMETRIES)
+    assert choice.convert("rotations", None, None) == "rotations"

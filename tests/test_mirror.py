@@ -348,8 +348,8 @@ def test_blend_common_joints_on_skeletons_that_share_only_some_joints(tmp_path):
     assert "--common-joints leaves out" in result.stderr and "LFingers" in result.stderr
     blended = read_bvh(out)
     assert blended.skeleton.joint_names == tuple(kept)
-    library = mocapshape.blend(a, b, 0.5, common_joints=True)
+    library = mocapshape.blend(a, b, 0.5, common_joints=True).motion
     np.testing.assert_allclose(library.world_positions(), blended.world_positions(), atol=1e-6 * walk.body_height())
-    first = mocapshape.blend(a, b, 0.0, common_joints=True)
+    first = mocapshape.blend(a, b, 0.0, common_joints=True).motion
     joints = walk.world_transforms()[0][:, list(map(walk.skeleton.index, kept))]
     np.testing.assert_allclose(first.world_transforms()[0], joints, rtol=0, atol=1e-9 * walk.body_height())

@@ -11,7 +11,7 @@ import mocapshape
 
 def public_modules():
     for info in pkgutil.walk_packages(mocapshape.__path__, "mocapshape."):
-        if info.name.split(".")[-1].startswith("_") or info.name == "mocapshape.cli":
+        if info.name.split(".")[-1].startswith("_") or info.name.split(".")[:2] == ["mocapshape", "cli"]:
             continue  # the CLI's commands are documented by their --help
         yield importlib.import_module(info.name)
 
@@ -74,7 +74,7 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
         "PairResult": (pair, pair.to_dict()),
         "Alignment": (aligned := mocapshape.align(walk, hop), aligned.to_dict()),
         "Closure": (closed, closed.to_dict()),
-        "BlendResult": (blended, blended.to_dict(walk, hop)),
+        "BlendResult": (blended, blended.to_dict()),
         "Footplants": (blended.footplants, blended.footplants.to_dict()),
         "FootQuality": (measure_feet(walk), measure_feet(walk).to_dict()),
         "Contacts": (detect_contacts(walk), detect_contacts(walk).to_dict()),

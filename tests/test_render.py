@@ -348,7 +348,7 @@ def test_pose_distance_curve(walk, hop):
 
 def test_plot_blend(walk, hop, tmp_path):
     a, b = walk.frames(1, 150), hop.frames(1, 180)
-    blended = blend_series(a, b, [0.0, 0.5])
+    blended = blend_series(a, b, [0.0, 0.5]).motions
     assert np.allclose(pose_distance_curve(blended[0], a), 0, atol=1e-6)
     plot_blend(blended[1], a, b, tmp_path / "blend.png", fraction=0.5)
     check_plot(tmp_path / "blend.png", (800, 500))

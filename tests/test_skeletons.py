@@ -110,11 +110,14 @@ def test_the_cli_distance_of_a_relisted_skeleton_is_zero(walk_relisted, tmp_path
 def test_a_blend_with_a_relisted_skeleton_reproduces_the_original(walk, walk_relisted, weight):
     """The SRV blend of a motion with itself relisted is the motion; with footplants (which hold the feet still over
     their contacts, so they change even a self-blend) it is the self-blend in the original order."""
-    blended = mocapshape.blend(walk, walk_relisted, weight, footplants=False)
+    blended = mocapshape.blend(walk, walk_relisted, weight, footplants=False).motion
     assert blended.skeleton is walk.skeleton and blended.frame_count == walk.frame_count
     assert rotation_gaps_degrees(blended.rotations(), walk.rotations()).max() < 1e-6
     assert np.abs(blended.positions() - walk.positions()).max() < 1e-9 * walk.body_height()
-    planted, same_order = mocapshape.blend(walk, walk_relisted, weight), mocapshape.blend(walk, walk, weight)
+    planted, same_order = (
+        mocapshape.blend(walk, walk_relisted, weight).motion,
+        mocapshape.blend(walk, walk, weight).motion,
+    )
     assert planted.skeleton is walk.skeleton
     assert rotation_gaps_degrees(planted.rotations(), same_order.rotations()).max() < 1e-6
 
@@ -273,7 +276,7 @@ def test_blend_between_proportions_scales_the_second_root_path_by_leg_lengths():
         cmu_common, [n for n in names if n in cmu_common.skeleton.joint_names]
     )
     bandai_common = mocapshape.model.correspondence.restricted(bandai, [n for n in names if n != "joint_Root"])
-    last = mocapshape.blend(bandai_common, cmu_common, 1.0, Metric(geometry="rotations", heading="fixed"))
+    last = mocapshape.blend(bandai_common, cmu_common, 1.0, Metric(geometry="rotations", heading="fixed")).motion
     up = bandai.up_axis()
     travel = np.ptp(np.delete(last.world_positions()[:, 0], up, axis=1), axis=0).max()
     expected = np.ptp(np.delete(cmu.world_positions()[:, 0], up, axis=1), axis=0).max()

@@ -306,6 +306,9 @@ class Contacts:
     source : str or None
     point_names : tuple of str
         The skeleton's point names (for reports).
+    first_frame : int
+        The file frame of frame 0 (the motion's :attr:`~mocapshape.model.motion.Motion.first_frame`); reports
+        give file frames.
     """
 
     feet: tuple[FootContacts, ...]
@@ -316,6 +319,7 @@ class Contacts:
     rule: ContactRule = field(default=CONTACT_RULE)
     source: str | None = None
     point_names: tuple[str, ...] = ()
+    first_frame: int = 0
 
     @property
     def frame_count(self) -> int:
@@ -329,8 +333,9 @@ class Contacts:
         """Intervals [start, stop) of frames in which no foot is in contact, shape (k, 2)."""
         return intervals_of(~np.any([foot.contact for foot in self.feet], axis=0))
 
-    def to_dict(self, first_frame: int = 0) -> dict[str, Any]:
-        """JSON-ready description; frame numbers are offset by ``first_frame`` (the file frame of frame 0)."""
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description; frames are file frames."""
+        first_frame = self.first_frame
 
         def frames(values):
             return (np.asarray(values, np.int64) + first_frame).tolist()
@@ -379,8 +384,9 @@ class Contacts:
     def _name(self, point: int) -> str:
         return self.point_names[point] if self.point_names else str(point)
 
-    def to_csv(self, first_frame: int = 0) -> str:
+    def to_csv(self) -> str:
         """One row per frame: file frame, seconds, 1/0 contact of each foot, and 1/0 airborne."""
+        first_frame = self.first_frame
         header = ["frame", "seconds"] + [f"{foot.leg.side} contact" for foot in self.feet] + ["airborne"]
         flags = np.array([foot.contact for foot in self.feet]).T.astype(int)
         airborne = (~flags.any(axis=1)).astype(int)
@@ -459,4 +465,6 @@ def detect_contacts(motion: Motion, rule: ContactRule | None = None, *, floor: f
                 clearance,
             )
         )
-    return Contacts(tuple(feet), floor, up, scale, dt, rule, motion.source, motion.skeleton.point_names)
+    return Contacts(
+        tuple(feet), floor, up, scale, dt, rule, motion.source, motion.skeleton.point_names, motion.first_frame
+    )

@@ -13,12 +13,13 @@ Where they come from:
   ``{"first": f, "second": g}``), or CSV lines ``first,second`` (a header line and ``#`` comments allowed);
 - a list of (first, second) frame pairs in the library.
 
-Frames are 0-based frames of each motion as given (the command line takes file frames and subtracts its
-``--frames`` start); they may be fractional. Pairs must not cross (both frames rise together; ties are allowed) and
+Frames given and reported are 0-based file frames (a motion sliced from a file knows the file frame of its frame
+0, :attr:`~mocapshape.model.motion.Motion.first_frame`; inside, :class:`Landmark` holds frames of each motion as
+given); they may be fractional. Pairs must not cross (both frames rise together; ties are allowed) and
 must lie inside both motions.
 
 Public names: Landmark, contact_landmarks, read_landmarks, checked_landmarks, landmark_parameters, residuals,
-resolve_landmarks, LandmarkSpec.
+resolve_landmarks, landmark_rows, LandmarkSpec.
 """
 
 import math
@@ -225,4 +226,33 @@ def resolve_landmarks(
                 "in both motions to pair as landmarks"
             )
         return checked_landmarks(pairs, first.frame_count, second.frame_count)
-    return checked_landmarks(list(spec), first.frame_count, second.frame_count)
+    return checked_landmarks(
+        [_in_motion_frames(mark, first.first_frame, second.first_frame) for mark in spec],
+        first.frame_count,
+        second.frame_count,
+    )
+
+
+def _in_motion_frames(mark: Any, first_offset: int, second_offset: int) -> Any:
+    """A given landmark (file frames: a Landmark or a pair) in frames of both motions; other items unchanged (for
+    :func:`checked_landmarks` to refuse)."""
+    if not first_offset and not second_offset:
+        return mark
+    if isinstance(mark, Landmark):
+        return Landmark(mark.first - first_offset, mark.second - second_offset, mark.label)
+    try:
+        first, second = mark
+        return (first - first_offset, second - second_offset)
+    except (TypeError, ValueError):
+        return mark
+
+
+def landmark_rows(
+    marks: Sequence[Landmark], found: Sequence[float], first_frames: tuple[int, int] = (0, 0)
+) -> list[dict[str, Any]]:
+    """JSON-ready rows of landmarks with their residuals, in file frames (``first_frames``: the file frame of each
+    motion's frame 0)."""
+    return [
+        {**mark.to_dict(residual), "first": mark.first + first_frames[0], "second": mark.second + first_frames[1]}
+        for mark, residual in zip(marks, found)
+    ]

@@ -7,17 +7,20 @@ Public functions: export_positions, describe, EXPORT_SUFFIXES.
 
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ArgumentError
-from ..model.motion import Motion
+
+if TYPE_CHECKING:  # the command line reads EXPORT_SUFFIXES without loading the maths
+    from ..model.motion import Motion
 from .output import atomic_write, json_text
 
 EXPORT_SUFFIXES = (".csv", ".npz", ".json")
 
 
-def export_positions(motion: Motion, path: str | Path) -> None:
+def export_positions(motion: "Motion", path: str | Path) -> None:
     """Write world positions of every joint and End Site, per frame, in the format named by ``path``'s suffix."""
     suffix = Path(str(path)).suffix.lower()
     positions = motion.world_positions()
@@ -51,7 +54,7 @@ def _csv_field(text: str) -> str:
     return '"' + text.replace('"', '""') + '"' if any(c in text for c in ',"\n') else text
 
 
-def describe(motion: Motion, warnings: list[str]) -> dict:
+def describe(motion: "Motion", warnings: list[str]) -> dict:
     """A JSON-ready summary: skeleton (joints, parents, channels, orders), frames, timing, warnings."""
     skeleton = motion.skeleton
     joints = [

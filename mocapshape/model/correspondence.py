@@ -119,7 +119,7 @@ def reordered(motion: Motion, first: Skeleton, order: np.ndarray) -> Motion:
     )
     starts, widths = skeleton.channel_starts, [len(c) for c in skeleton.channels]
     columns = np.concatenate([np.arange(starts[k], starts[k] + widths[k]) for k in order]).astype(np.int64)
-    return Motion(layout, motion.channel_values[:, columns], motion.frame_time, motion.source)
+    return Motion(layout, motion.channel_values[:, columns], motion.frame_time, motion.source, motion.first_frame)
 
 
 def leg_length(motion: Motion) -> float:
@@ -176,7 +176,7 @@ def in_layout(motion: Motion, template: Motion) -> Motion:
     scale = leg_length(template) / leg_length(motion)
     positions = translations[:, skeleton.position_joints] * scale
     written = template.with_pose(positions, rotations, frame_time=motion.frame_time)
-    return replace(written, source=motion.source)
+    return replace(written, source=motion.source, first_frame=motion.first_frame)
 
 
 def common_joint_names(first: Skeleton, second_names: tuple[str, ...]) -> tuple[str, ...]:
@@ -237,7 +237,7 @@ def restricted(motion: Motion, names: tuple[str, ...] | list[str]) -> Motion:
     blank = Motion(layout, np.zeros((motion.frame_count, layout.channel_count)), motion.frame_time, motion.source)
     positions = relative_translations[:, layout.position_joints]
     rotations = relative_rotations[:, layout.rotation_joints]
-    return blank.with_pose(positions, rotations)
+    return replace(blank.with_pose(positions, rotations), first_frame=motion.first_frame)
 
 
 def read_through(

@@ -166,7 +166,7 @@ def mirror(
     layout = Skeleton(
         skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] * reflect, skeleton.channels, tuple(ends)
     )
-    return Motion(layout, out, motion.frame_time, motion.source)
+    return Motion(layout, out, motion.frame_time, motion.source, motion.first_frame)
 
 
 def _mirror_through(motion: Motion, partner: np.ndarray, normal: np.ndarray) -> Motion:
@@ -192,7 +192,7 @@ def _mirror_through(motion: Motion, partner: np.ndarray, normal: np.ndarray) -> 
     mirrored = template.with_pose(
         translations[:, layout.position_joints], rotations[:, layout.rotation_joints], reference_frames=None
     )
-    return replace(mirrored, source=motion.source)
+    return replace(mirrored, source=motion.source, first_frame=motion.first_frame)
 
 
 def _mirror_converted(motion: Motion, joint: int, source: int, reflect: np.ndarray, out: np.ndarray) -> None:
@@ -246,7 +246,7 @@ def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = 
         if channels[joint] == names:
             start, width = skeleton.channel_starts[joint], len(names)
             values[:, start : start + width] = motion.channel_values[:, start : start + width]
-    return Motion(layout, values, motion.frame_time, motion.source)
+    return Motion(layout, values, motion.frame_time, motion.source, motion.first_frame)
 
 
 def renamed(motion: Motion, mapping: Mapping[str, str]) -> Motion:

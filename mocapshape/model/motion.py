@@ -34,12 +34,17 @@ class Motion:
         Seconds per frame.
     source : str or None
         Where it was read from, for messages.
+    first_frame : int
+        The file frame (0-based) of frame 0: slicing a read motion keeps count, so that landmarks given and
+        frames reported by the library are file frames. Operations that make new frames (resampling, blending)
+        start at 0.
     """
 
     skeleton: Skeleton
     channel_values: np.ndarray
     frame_time: float
     source: str | None = None
+    first_frame: int = 0
 
     def __post_init__(self):
         values = np.asarray(self.channel_values, dtype=float)
@@ -72,7 +77,8 @@ class Motion:
                 f"{where}frame range {'' if start is None else start}:{'' if stop is None else stop} "
                 f"of a {self.frame_count}-frame motion is empty"
             )
-        return replace(self, channel_values=values)
+        start_frame = range(self.frame_count)[slice(start, stop)].start
+        return replace(self, channel_values=values, first_frame=self.first_frame + start_frame)
 
     def __getitem__(self, index: slice | int) -> "Motion":
         """Frames by slice (``motion[1:]``, steps allowed) or one frame by index, as a new Motion.
@@ -83,7 +89,8 @@ class Motion:
             position = int(index) + (self.frame_count if index < 0 else 0)
             if not 0 <= position < self.frame_count:
                 raise IndexError(f"frame {index} of a {self.frame_count}-frame motion")
-            return replace(self, channel_values=self.channel_values[position : position + 1])
+            values = self.channel_values[position : position + 1]
+            return replace(self, channel_values=values, first_frame=self.first_frame + position)
         if not isinstance(index, slice):
             raise TypeError(f"motion frames are indexed by a slice or an int, not {type(index).__name__}")
         step = 1 if index.step is None else index.step
@@ -187,7 +194,8 @@ class Motion:
             moved = placed @ rotation.T + translation - origin
             positions[:, p_slot] = np.einsum("fji,fj->fi", world, moved)
             rotations[:, r_slot] = np.swapaxes(world, -1, -2) @ rotation @ world @ rotations[:, r_slot]
-        return self.with_pose(positions, rotations, reference_frames=np.arange(self.frame_count))
+        moved = self.with_pose(positions, rotations, reference_frames=np.arange(self.frame_count))
+        return replace(moved, first_frame=self.first_frame)
 
     def sample(self, fractional_frames: np.ndarray, *, frame_time: float | None = None) -> "Motion":
         """The motion at fractional frame numbers (0..frames-1, clipped): rotations on the geodesics between

@@ -105,12 +105,17 @@ class Alignment:
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
             "footplants": self.footplants.to_dict() if self.footplants is not None else None,
-            "window": self.window.to_dict() if self.window is not None else None,
+            "window": self.window.to_dict(self._first_frames[self.window.axis]) if self.window is not None else None,
             "output_reference_frames": None if self.reference_frames is None else self.reference_frames.tolist(),
             **self._pose(),
         }
 
     report = to_dict  # the former name
+
+    @property
+    def _first_frames(self) -> tuple[int, int]:
+        """The file frames of the reference's and the moving motion's frame 0."""
+        return self.reference.first_frame, self.moving.first_frame
 
     def __repr__(self) -> str:
         return (

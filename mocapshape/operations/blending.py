@@ -41,265 +41,33 @@ which is the constant rule where s is constant. The frame time is c0's unless gi
 ``round(duration / frame_time) + 1`` unless given. So s = 0 gives c0 (its channel values, unchanged), and s = 1 gives
 c1 with its own timing, resampled to the blend's frames.
 
-Public names: blend, blend_series, BlendPlan, plan_blend, blend_with_plan, BlendResult, blend_report, Transition,
-WeightCurve, read_weight_curve, BLEND_METRIC.
+The plan is :mod:`.blend_plan`, the footplants :mod:`.blend_feet`, the results and report :mod:`.blend_results`
+and the varying fractions :mod:`.transitions`.
+
+Public names: blend, blend_series, blend_with_plan.
 """
 
-import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ..easing import smoothstep
-from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
-from ..feet.contacts import Contacts, detect_contacts
-from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_footplants, input_bounds
-from ..feet.footskate import measure_feet
-from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..feet.landmarks import LandmarkSpec
 from ..geometry import so3
 from ..geometry.manifold import Curve, Directions
-from ..geometry.srv import srv_inverse_on_grid, srv_on_grid
+from ..geometry.srv import srv_inverse_on_grid
 from ..io.bvh import as_motion
-from ..io.output import REPORT_VERSION
-from ..io.tables import read_number_pairs
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
 from ..model.configuration import body_root
-from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
 from ..model.motion import Motion
-from .comparison import JointMap, compare_prepared, corresponding
-from .pose import nearest_frames, pose_report
-from .prepared import PreparedMotion, configuration_for, prepare
-
-
-@dataclass(frozen=True)
-class Transition:
-    """A blend fraction over the blend's time (seconds): 0 until ``start``, then the smoothstep ``3 x^2 - 2 x^3``
-    (x the share of the window gone) up to 1 at ``start + length``, then 1; continuous with its first derivative."""
-
-    start: float
-    length: float
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.start) and self.start >= 0 and math.isfinite(self.length) and self.length > 0):
-            raise ArgumentError(
-                f"a transition needs a start >= 0 and a length > 0 (seconds), got {self.start!r} and {self.length!r}"
-            )
-
-    def __call__(self, seconds: np.ndarray) -> np.ndarray:
-        return smoothstep((np.asarray(seconds, dtype=float) - self.start) / self.length)
-
-    def describe(self) -> dict[str, Any]:
-        """JSON-ready description for reports."""
-        return {"transition": {"start_seconds": self.start, "length_seconds": self.length, "ease": "smoothstep"}}
-
-
-@dataclass(frozen=True, eq=False)
-class WeightCurve:
-    """A blend fraction over the blend's time: knots (``seconds``, ``weights``), linear between them, constant
-    before the first and after the last; weights in [0, 1], seconds strictly increasing."""
-
-    seconds: np.ndarray
-    weights: np.ndarray
-    source: str | None = None
-
-    def __post_init__(self) -> None:
-        seconds, weights = np.asarray(self.seconds, dtype=float), np.asarray(self.weights, dtype=float)
-        where = f"{self.source}: " if self.source else ""
-        if seconds.ndim != 1 or seconds.shape != weights.shape or not len(seconds):
-            raise ArgumentError(f"{where}a weight curve needs as many times as weights, at least one")
-        if not (np.all(np.isfinite(seconds)) and np.all(np.isfinite(weights))):
-            raise ArgumentError(f"{where}weight-curve times and weights must be finite numbers")
-        if np.any(np.diff(seconds) <= 0):
-            raise ArgumentError(f"{where}weight-curve times must increase strictly")
-        if np.any((weights < 0) | (weights > 1)):
-            raise ArgumentError(f"{where}weights must be in [0, 1]")
-        object.__setattr__(self, "seconds", seconds)
-        object.__setattr__(self, "weights", weights)
-
-    def __call__(self, seconds: np.ndarray) -> np.ndarray:
-        return np.interp(np.asarray(seconds, dtype=float), self.seconds, self.weights)
-
-    def describe(self) -> dict[str, Any]:
-        """JSON-ready description for reports."""
-        return {
-            "weight_curve": {"source": self.source, "seconds": self.seconds.tolist(), "weights": self.weights.tolist()}
-        }
-
-
-def read_weight_curve(path: str | Path) -> WeightCurve:
-    """A :class:`WeightCurve` from JSON ``[[seconds, weight], ...]`` or CSV lines ``seconds,weight`` (a header
-    line and ``#`` comments allowed); bad files raise :class:`MotionDataError` naming the line."""
-    knots = read_number_pairs(path, what="weight curve", columns=("seconds", "weight"), item="knot")
-    try:
-        return WeightCurve(np.array([k[0] for k in knots]), np.array([k[1] for k in knots]), str(path))
-    except ArgumentError as error:
-        raise MotionDataError(str(error)) from None
-
-
-Fraction = float | np.ndarray | Transition | WeightCurve
-BLEND_METRIC = Metric(geometry="rotations")  # blends and loops interpolate joint rotations unless told otherwise
-
-
-@dataclass(frozen=True, eq=False)
-class BlendPlan:
-    """What every fraction of a blend shares: the warp path and both raw curves on its lambda grid.
-
-    Attributes
-    ----------
-    first, second : PreparedMotion
-    warp : Warp
-        The optimal warp path (theta, phi) of the second motion onto the first, on [0, 1].
-    theta, phi : ndarray, shape (nodes,)
-        Both motions' parameters at the nodes of the lambda grid (every frame of each is a node).
-    lengths : ndarray, shape (nodes - 1,)
-        The lambda length of each interval (positive).
-    first_on_path, second_on_path : Curve
-        The raw curves at the nodes.
-    q_first, q_second : ndarray, shape (nodes - 1, dimension)
-        Their SRVs on the lambda grid.
-    contacts : (Contacts or None, Contacts or None)
-        Both motions' foot contacts (None where the skeleton has no feet).
-    landmarks : tuple of Landmark
-        The frame pairs the warp passes through.
-    residuals : tuple of float
-        Per landmark, where the warp sends its frame of the first motion, minus its frame of the second.
-    matching : Matching
-        How the second motion's joints were read against the first's (with ``common_joints``, the joints left out).
-    """
-
-    first: PreparedMotion
-    second: PreparedMotion
-    warp: Warp
-    theta: np.ndarray
-    phi: np.ndarray
-    lengths: np.ndarray
-    first_on_path: Curve
-    second_on_path: Curve
-    q_first: np.ndarray
-    q_second: np.ndarray
-    contacts: tuple[Contacts | None, Contacts | None] = (None, None)
-    landmarks: tuple[Landmark, ...] = ()
-    residuals: tuple[float, ...] = ()
-    matching: Matching = field(default_factory=Matching)
-
-
-def path_nodes(warp: Warp, frames0: int, frames1: int) -> tuple[np.ndarray, np.ndarray]:
-    """(theta, phi) at the nodes of the lambda grid along the warp path: its knots and the crossings of every frame
-    of both motions, in path order (``frames0``, ``frames1`` frames on [0, 1])."""
-    t, phi = np.asarray(warp.t, float), np.asarray(warp.phi, float)
-    along = np.concatenate([[0.0], np.cumsum(np.diff(t) + np.diff(phi))])  # an L1 length along the path
-    grid0, grid1 = np.linspace(0, 1, frames0), np.linspace(0, 1, frames1)
-
-    def crossings(values, grid):  # path positions where the coordinate ``values`` passes each grid value
-        rising = np.flatnonzero(np.diff(values) > 0)
-        segment = np.clip(np.searchsorted(values[rising + 1], grid, side="left"), 0, len(rising) - 1)
-        k = rising[segment]
-        fraction = (grid - values[k]) / (values[k + 1] - values[k])
-        return along[k] + np.clip(fraction, 0.0, 1.0) * (along[k + 1] - along[k])
-
-    nodes = np.unique(np.concatenate([along, crossings(t, grid0), crossings(phi, grid1)]))
-    # crossings that land on a knot up to rounding (held frames) would make intervals of zero length: merge them
-    tolerance = 1e-12 * max(float(along[-1]), 1.0)
-    keep = np.concatenate([[True], np.diff(nodes) > tolerance])
-    keep[-1] = True  # the path's end, in place of an interior node within the tolerance of it
-    keep[1:-1] &= nodes[-1] - nodes[1:-1] > tolerance
-    nodes = nodes[keep]
-    return np.interp(nodes, along, t), np.interp(nodes, along, phi)
-
-
-def _registered(a: PreparedMotion, b: PreparedMotion, angle: float) -> PreparedMotion:
-    """b turned about the up axis by ``angle`` (radians, the free heading's) and shifted along the floor so that
-    the joints carrying both bodies start at one place (as registration curves align coordinate frames); b's
-    analysis curve and SRV are kept (they are what found the angle). Unchanged when b's root cannot be moved."""
-    motion, up = b.motion, a.configuration.up
-    skeleton = motion.skeleton
-    root = int(np.flatnonzero(skeleton.parents < 0)[0])
-    if root not in skeleton.position_joints or root not in skeleton.rotation_joints:
-        return b
-    turn = so3.axis_rotation("XYZ"[up], np.array(angle))
-    carrier = body_root(a.motion)[-1]
-    gap = a.motion.world_transforms()[0][0, carrier] - turn @ motion.world_transforms()[0][0, carrier]
-    gap[up] = 0.0
-    # a static reference root (Bandai-Namco's joint_Root) stays as it is: the body under it is moved
-    movable = carrier in skeleton.position_joints and carrier in skeleton.rotation_joints
-    moved = motion.moved(turn, gap, joint=carrier if movable and carrier in body_root(motion) else None)
-    return replace(b, motion=moved, raw=b.configuration.curve(moved))
-
-
-def _same_motion(a: Motion, b: Motion) -> bool:
-    """Whether two motions of one layout are the same samples (a blend of a motion with itself is the motion)."""
-    return (
-        a.frame_time == b.frame_time
-        and a.channel_values.shape == b.channel_values.shape
-        and np.array_equal(a.channel_values, b.channel_values)
-        and np.array_equal(a.skeleton.offsets, b.skeleton.offsets)
-    )
-
-
-def _contacts_or_none(motion: Motion) -> Contacts | None:
-    try:
-        return detect_contacts(motion)
-    except MotionDataError:  # no two feet in the tree
-        return None
-
-
-def plan_blend(
-    first: Motion,
-    second: Motion,
-    metric: Metric | None = None,
-    *,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
-    landmarks: LandmarkSpec = "auto",
-) -> BlendPlan:
-    """Prepare blends of ``first`` and ``second``: the second read through the joint correspondence into the
-    first's layout (its rotations by name, translations scaled by the ratio of leg lengths; with
-    ``common_joints``, both restricted to the joints they share first), both motions' contacts,
-    the optimal warp of the second onto the first (found on their analysis curves, through the landmarks: by
-    default both motions' footstrikes when both show some), and both raw curves and their SRVs on the warp path's
-    lambda grid."""
-    first, second, matching = corresponding(first, second, joint_map, common_joints)
-    second = in_layout(second, first)
-    configuration = configuration_for(first, metric or BLEND_METRIC)
-    a = prepare(first, configuration=configuration)
-    b = prepare(second, configuration=configuration)
-    space, diagonal = configuration.space, configuration.diagonal
-    contacts = _contacts_or_none(first), _contacts_or_none(second)
-    if not configuration.metric.align and landmarks == "auto":
-        landmarks = None
-    marks = resolve_landmarks(landmarks, first, second, contacts=contacts)
-    frames = first.frame_count, second.frame_count
-    comparison = compare_prepared(a, b, landmarks=landmark_parameters(marks, *frames))
-    warp = comparison.forward.warp
-    if configuration.metric.heading == "free" and not _same_motion(first, second):
-        b = _registered(a, b, comparison.angle)
-    theta, phi = path_nodes(warp, first.frame_count, second.frame_count)
-    lengths = np.diff(theta) + np.diff(phi)
-    on_path = (
-        space.sample(a.raw, theta * (first.frame_count - 1)),
-        space.sample(b.raw, phi * (second.frame_count - 1)),
-    )
-    q_first, q_second = (srv_on_grid(curve, space, lengths, diagonal) for curve in on_path)
-    return BlendPlan(
-        a,
-        b,
-        warp,
-        theta,
-        phi,
-        lengths,
-        *on_path,
-        q_first,
-        q_second,
-        contacts,
-        tuple(marks),
-        tuple(residuals(warp, marks, *frames)),
-        matching,
-    )
+from .blend_feet import blend_footplants
+from .blend_plan import BlendPlan, plan_blend, same_motion
+from .blend_results import BlendResult, BlendSeries
+from .comparison import JointMap
+from .transitions import Fraction, Transition, checked_fraction
 
 
 def blend(
@@ -314,8 +82,8 @@ def blend(
     common_joints: bool = False,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
-) -> Motion:
-    """The motion a fraction ``s`` of the way from ``first`` to ``second`` on the elastic SRV geodesic.
+) -> BlendResult:
+    """The blend a fraction ``s`` of the way from ``first`` to ``second`` on the elastic SRV geodesic.
 
     Parameters
     ----------
@@ -324,7 +92,8 @@ def blend(
     s : float, ndarray of shape (samples,), Transition or WeightCurve
         The fraction in [0, 1] (0 gives ``first``, 1 ``second`` retimed); or fractions sampled uniformly over the
         blend's time line from its first frame to its last (interpolated linearly in between); or a function of
-        the blend's time in seconds (:class:`Transition`: play ``first``, move into ``second``, play ``second``).
+        the blend's time in seconds (:class:`~.transitions.Transition`, in seconds or frames of the blend: play
+        ``first``, move into ``second``, play ``second``; or a :class:`~.transitions.WeightCurve`).
     metric : Metric, optional
         The geometry blended and how the warp is found; default ``BLEND_METRIC`` (joint rotations, the other
         fields as ``Metric()``); ``align=False`` gives the plain geodesic.
@@ -341,19 +110,25 @@ def blend(
         Blend on the joints both motions have (as :func:`mocapshape.distance`): both are restricted to them
         first (a dropped joint's motion composed into its kept children), so the result has the first one's
         skeleton without the joints the second lacks.
-    landmarks : "auto", "contacts", sequence of (frame of first, frame of second), or None
+    landmarks : "auto", "contacts", sequence of (file frame of first, file frame of second), or None
         Frame pairs the warp passes through (:mod:`mocapshape.feet.landmarks`); "auto" pairs both motions' footstrikes
         when both show some (else none); None pins nothing.
     footplants : bool
         Hold the blend's planted feet still and on the floor (:mod:`mocapshape.feet.footplant`); False gives the plain
         SRV blend.
 
+    Returns
+    -------
+    BlendResult
+        ``.motion`` is the blend; ``.to_dict()`` its report (landmarks, feet of inputs and output, footplants,
+        pose change against both inputs); ``.warnings`` what the caller should hear.
+
     Examples
     --------
     >>> import mocapshape
     >>> walk = mocapshape.read("data/fixtures/cmu_131_01_walk.bvh")[1:300]
     >>> hop = mocapshape.read("data/fixtures/cmu_131_03_hop.bvh")[1:300]
-    >>> half = mocapshape.blend(walk, hop, 0.5)
+    >>> half = mocapshape.blend(walk, hop, 0.5).motion
     >>> half.skeleton is walk.skeleton and half.frame_time == walk.frame_time
     True
     """
@@ -383,69 +158,16 @@ def blend_series(
     common_joints: bool = False,
     landmarks: LandmarkSpec = "auto",
     footplants: bool = True,
-) -> list[Motion]:
-    """One blend per fraction (see :func:`blend`), sharing the alignment."""
+) -> BlendSeries:
+    """One blend per fraction (see :func:`blend`), sharing the alignment; ``.to_dict(outputs)`` is their report."""
     _check_timing(frames, frame_time)
-    checked = [_checked_fraction(s) for s in fractions]
+    checked = [checked_fraction(s) for s in fractions]
     first, second = as_motion(first), as_motion(second)
     plan = plan_blend(first, second, metric, joint_map=joint_map, common_joints=common_joints, landmarks=landmarks)
-    return [
-        blend_with_plan(plan, s, frames=frames, frame_time=frame_time, footplants=footplants).motion for s in checked
-    ]
-
-
-@dataclass(frozen=True, eq=False)
-class BlendResult:
-    """One blend of a plan (:func:`blend_with_plan`).
-
-    Attributes
-    ----------
-    motion : Motion
-    fraction : float, ndarray, Transition or WeightCurve
-    footplants : Footplants or None
-        What footplant enforcement did (None when it was off or the skeleton has no feet).
-    floor : ndarray, shape (frames,)
-        The blend's floor (file units along the up axis): the inputs' floors, interpolated by the fraction.
-    fractions : ndarray, shape (frames,)
-        The fraction at each frame.
-    first_frames, second_frames : ndarray, shape (frames,)
-        The (fractional) frames of the first and second motion each frame is made from (through the warp).
-    """
-
-    motion: Motion
-    fraction: Fraction
-    footplants: Footplants | None
-    floor: np.ndarray
-    fractions: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    first_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    second_frames: np.ndarray = field(default_factory=lambda: np.zeros(0))
-
-    def to_dict(
-        self, first: Motion | None = None, second: Motion | None = None, output: str | None = None
-    ) -> dict[str, Any]:
-        """JSON-ready entry of a blend report: its output's name, the fraction, frames and frame time, the foot
-        quality against the interpolated floor, what footplant enforcement did and, given both inputs, the pose
-        change against the input frames each frame comes from."""
-        fraction = self.fraction
-        if isinstance(fraction, float):
-            described: Any = fraction
-        elif isinstance(fraction, (Transition, WeightCurve)):
-            described = fraction.describe()
-        else:
-            described = {"samples": np.asarray(fraction).tolist()}
-        return {
-            "output": output,
-            "fraction": described,
-            "frames": self.motion.frame_count,
-            "frame_time": self.motion.frame_time,
-            "feet": _feet(self.motion, self.floor),
-            "footplants": self.footplants.to_dict() if self.footplants is not None else None,
-            **(blend_pose_report(self, first, second) if first is not None and second is not None else {}),
-        }
-
-    def __repr__(self) -> str:
-        fraction = self.fraction if isinstance(self.fraction, float) else type(self.fraction).__name__
-        return f"BlendResult({self.motion.frame_count} frames at {self.motion.fps:.6g} fps, fraction={fraction})"
+    return BlendSeries(
+        plan,
+        tuple(blend_with_plan(plan, s, frames=frames, frame_time=frame_time, footplants=footplants) for s in checked),
+    )
 
 
 def _check_timing(frames: int | None, frame_time: float | None) -> None:
@@ -460,15 +182,6 @@ def _check_timing(frames: int | None, frame_time: float | None) -> None:
         )
 
 
-def _checked_fraction(s: Fraction) -> Fraction:
-    if isinstance(s, (Transition, WeightCurve)):
-        return s
-    values = np.asarray(s, dtype=float)
-    if values.ndim > 1 or values.size == 0 or not np.all(np.isfinite(values)) or np.any((values < 0) | (values > 1)):
-        raise ArgumentError(f"a blend fraction must be a number or a 1-D array of numbers in [0, 1], got {s!r}")
-    return float(values) if values.ndim == 0 else values
-
-
 def blend_with_plan(
     plan: BlendPlan,
     fraction: Fraction,
@@ -477,13 +190,33 @@ def blend_with_plan(
     frame_time: float | None = None,
     footplants: bool = True,
 ) -> BlendResult:
-    """The blend at ``fraction`` of a plan (see :func:`blend`), with what footplant enforcement did."""
-    fraction = _checked_fraction(fraction)
+    """The blend at ``fraction`` of a plan (see :func:`blend`), with what footplant enforcement did and the plan."""
+    fraction = checked_fraction(fraction)
     _check_timing(frames, frame_time)
+    if isinstance(fraction, Transition):
+        fraction = fraction.in_seconds(plan.first.motion.frame_time if frame_time is None else frame_time)
+    result = _blend_at(plan, fraction, frames, frame_time, footplants)
+    return replace(result, plan=plan, warnings=_unfinished(fraction, result))
+
+
+def _unfinished(fraction: Fraction, result: BlendResult) -> tuple[str, ...]:
+    """A warning when a transition's blend ends before it reaches the second motion."""
+    if not isinstance(fraction, Transition) or result.fractions.max() >= 1.0:
+        return ()
+    end = (result.motion.frame_count - 1) * result.motion.frame_time
+    return (
+        f"the blend ends at {end:.3g} s, before the transition ({fraction.start:.3g} s + {fraction.length:.3g} s) "
+        f"reaches SECOND (weight {result.fractions.max():.3g} at the end)",
+    )
+
+
+def _blend_at(
+    plan: BlendPlan, fraction: Fraction, frames: int | None, frame_time: float | None, footplants: bool
+) -> BlendResult:
     first = plan.first.motion
     floors = [c.floor if c is not None else 0.0 for c in plan.contacts]
     second = plan.second.motion
-    same = _same_motion(first, second)
+    same = same_motion(first, second)
     if (  # the first motion itself, its channel values unchanged (so is any blend of a motion with itself)
         (same or (isinstance(fraction, float) and fraction == 0.0))
         and frames in (None, first.frame_count)
@@ -553,106 +286,8 @@ def blend_with_plan(
     floor = (1 - shown_fraction) * floors[0] + shown_fraction * floors[1]
     enforced = None
     if footplants and plan.contacts[0] is not None and plan.contacts[1] is not None:
-        enforced = _blend_footplants(plan, motion, nodes, position, theta, phi, shown_fraction, floor)
+        enforced = blend_footplants(plan, motion, nodes, position, theta, phi, shown_fraction, floor)
     return BlendResult(enforced.motion if enforced else motion, fraction, enforced, floor, shown_fraction, theta, phi)
-
-
-def _signed_seconds(inside: np.ndarray, frame_time: float) -> np.ndarray:
-    """Signed time (seconds, positive inside) from each frame to the nearest boundary of ``inside`` (frames,); a
-    boundary sits midway between two frames that differ."""
-    frames = np.arange(len(inside), dtype=float)
-    change = np.flatnonzero(inside[1:] != inside[:-1])
-    if not len(change):
-        return np.where(inside, 1.0, -1.0) * (len(inside) + 1.0) * frame_time
-    boundaries = change + 0.5
-    k = np.clip(np.searchsorted(boundaries, frames), 0, len(boundaries) - 1)
-    nearest = np.minimum(np.abs(frames - boundaries[k]), np.abs(frames - boundaries[np.maximum(k - 1, 0)]))
-    return np.where(inside, nearest, -nearest) * frame_time
-
-
-def _blend_footplants(
-    plan: BlendPlan,
-    motion: Motion,
-    nodes: np.ndarray,
-    position: np.ndarray,
-    theta: np.ndarray,
-    phi: np.ndarray,
-    fraction: np.ndarray,
-    floor: np.ndarray,
-) -> Footplants | None:
-    """Footplants of a blend from both inputs' plants (each input's signed time to its plant boundaries, on its own
-    clock, interpolated by the fraction along the warp), lifts and clearances; corrections only where the fraction
-    is strictly between 0 and 1."""
-    contacts_a, contacts_b = plan.contacts
-    assert contacts_a is not None and contacts_b is not None
-    motion_a, motion_b = plan.first.motion, plan.second.motion
-    frames_a, frames_b = motion_a.frame_count, motion_b.frame_count
-    node_index = np.arange(len(plan.theta), dtype=float)
-    plants, lifts, plant_lifts, pitches, clearances = [], [], [], [], []
-    weight = float(np.mean(fraction))
-    partners = [next((f for f in contacts_b.feet if f.leg.ankle == foot.leg.ankle), None) for foot in contacts_a.feet]
-    if any(partner is None for partner in partners):  # the legs found differ (extreme poses): nothing to pair
-        return None
-    for foot_a, foot_b in zip(contacts_a.feet, partners):
-        assert foot_b is not None
-        seconds_a = np.interp(
-            plan.theta * (frames_a - 1), np.arange(frames_a), _signed_seconds(foot_a.planted, motion_a.frame_time)
-        )
-        seconds_b = np.interp(
-            plan.phi * (frames_b - 1), np.arange(frames_b), _signed_seconds(foot_b.planted, motion_b.frame_time)
-        )
-        mixed = (1 - nodes) * seconds_a + nodes * seconds_b
-        shown = np.interp(position, node_index, mixed) > 0
-        # a gap between two plants that falls between two frames of the blend (where the warp runs fast) is kept
-        lifted = np.concatenate([[0], np.cumsum(mixed <= 0)])
-        low = np.floor(position[:-1]).astype(np.int64) + 1  # nodes strictly between consecutive frames
-        high = np.maximum(np.ceil(position[1:]).astype(np.int64), low)
-        shown[1:] &= lifted[np.minimum(high, len(mixed))] - lifted[np.minimum(low, len(mixed))] == 0
-        plants.append(shown)
-        lift_a = np.interp(theta, np.arange(frames_a), foot_a.lift)
-        lift_b = np.interp(phi, np.arange(frames_b), foot_b.lift)
-        lifts.append((1 - fraction) * lift_a + fraction * lift_b)
-        plant_lifts.append(np.minimum(lift_a, lift_b))
-        pitch_a = np.interp(theta, np.arange(frames_a), foot_a.pitch)
-        pitch_b = np.interp(phi, np.arange(frames_b), foot_b.pitch)
-        pitches.append((1 - fraction) * pitch_a + fraction * pitch_b)
-        clearances.append((1 - weight) * foot_a.clearance + weight * foot_b.clearance)
-    blending = (fraction > 0) & (fraction < 1)
-    if not np.any(blending):
-        return None
-    # where the fraction reaches 0 or 1 (a transition's ends) the corrections fade in over half the blending
-    # stretch (at least RAMP_SECONDS), so they grow no faster than the blend departs from its inputs
-    index = np.arange(len(blending))
-    outside = np.flatnonzero(~blending)
-    ramp = max(round(RAMP_SECONDS / motion.frame_time), int(blending.sum()) // 2, 1)
-    if len(outside):
-        k = np.clip(np.searchsorted(outside, index), 0, len(outside) - 1)
-        distance = np.minimum(np.abs(index - outside[k]), np.abs(index - outside[np.maximum(k - 1, 0)]))
-        strength = np.where(blending, smoothstep(distance / ramp), 0.0)
-    else:
-        strength = np.ones(len(blending))
-    # the target follows both inputs' own feet through the warp and the weights, so only added slide is removed
-    targets = [
-        carried_target(motion_a, foot_a, theta, motion.frame_time).mixed(
-            carried_target(motion_b, foot_b, phi, motion.frame_time), fraction
-        )
-        for foot_a, foot_b in zip(contacts_a.feet, partners)
-        if foot_b is not None
-    ]
-    legs = contacts_a.legs
-    return enforce_footplants(
-        motion,
-        plants,
-        floor=floor,
-        clearances=clearances,
-        lift=lifts,
-        plant_lift=plant_lifts,
-        pitch=pitches,
-        strength=strength,
-        legs=legs,
-        targets=targets,
-        bounds=input_bounds((motion_a, motion_b), legs, (contacts_a.floor, contacts_b.floor), weight),
-    )
 
 
 def _window(nodes: np.ndarray) -> tuple[int, int] | None:
@@ -735,45 +370,3 @@ def _varying_timing(plan: BlendPlan, fraction_at: Callable[[np.ndarray], np.ndar
             break
         fractions = updated
     return updated, times
-
-
-def blend_pose_report(result: BlendResult, first: Motion, second: Motion) -> dict[str, Any]:
-    """Pose change of a blend against the frames of each input (``first``, ``second``: the plan's, the second in
-    the first's layout and heading) it is made from (nearest, through the warp), and the knee and elbow flexion
-    ranges of the blend and of both inputs (:func:`.pose.pose_report`)."""
-    if not len(result.first_frames):
-        return {}
-    sources = {
-        "first": nearest_frames(first, result.first_frames),
-        "second": nearest_frames(second, result.second_frames),
-    }
-    return pose_report(result.motion, sources)
-
-
-def _feet(motion: Motion, floor: Any = None) -> dict[str, Any] | None:
-    """The foot quality of ``motion`` (:func:`~mocapshape.feet.footskate.measure_feet`), None without feet."""
-    try:
-        return measure_feet(motion, floor).to_dict()
-    except MotionDataError:
-        return None
-
-
-def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str] | None = None) -> dict[str, Any]:
-    """JSON-ready report of blends of one plan: landmarks and their residuals, the inputs' and each output's foot
-    quality (:func:`~mocapshape.feet.footskate.measure_feet`; outputs against their interpolated floor) and what
-    footplant enforcement did."""
-    first, second = plan.first.motion, plan.second.motion
-    entries = [result.to_dict(first, second, outputs[k] if outputs else None) for k, result in enumerate(results)]
-    return {
-        "version": REPORT_VERSION,
-        "first": first.source,
-        "second": second.source,
-        "settings": plan.first.configuration.describe(),
-        "landmarks": [m.to_dict(r) for m, r in zip(plan.landmarks, plan.residuals)],
-        "landmark_units": "frames of the first and second motion; residual in frames of the second",
-        "inputs": {"first": _feet(first), "second": _feet(second)},
-        "blends": entries,
-        "feet_definitions": "contact: a foot's lowest point within 2.5 % of body height of the floor; sliding: in "
-        "contact and faster than 0.1 body heights/s horizontally; penetration: depth below the floor; outputs are "
-        "measured against their inputs' floors interpolated by the fraction",
-    }

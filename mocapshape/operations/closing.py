@@ -191,27 +191,27 @@ class Closure:
     source: Motion | None = None
     window: LoopWindow | None = None
 
-    def loop_report(self, first_frame: int = 0) -> dict[str, Any] | None:
-        """The window (file frames: offset by ``first_frame``, and seconds), the seam before and after, and the pose
-        change of the loop from the input frames it comes from (degrees); None without an input."""
+    def loop_report(self) -> dict[str, Any] | None:
+        """The window (file frames and seconds), the seam before and after, and the pose change of the loop from
+        the input frames it comes from (degrees); None without an input."""
         if self.source is None:
             return None
         seam = seam_report(self.motion, self.source, keep_last=self.motion.frame_count == self.source.frame_count)
         rotations = [v for k, v in self.errors_after.items() if "position" not in k]
         seam["gap_after_max_degrees"] = float(np.degrees(max(rotations))) if rotations else 0.0
         window = self.window or LoopWindow(0, self.source.frame_count, "whole", 0.0, 0.0)
+        input_first_frame = self.source.first_frame - window.start  # the file frame of the input's frame 0
         return {
-            "window": window.to_dict(self.source.frame_time, first_frame),
+            "window": window.to_dict(self.source.frame_time, input_first_frame),
             "seam": seam,
             "pose_change": pose_change(self.motion, self.source[: self.motion.frame_count]).to_dict(),
             "flexion_degrees": {"output": flexion_ranges(self.motion), "input": flexion_ranges(self.source)},
         }
 
-    def to_dict(self, first_frame: int = 0) -> dict[str, Any]:
-        """JSON-ready summary of the closing; frames of the loop window are offset by ``first_frame`` (the file
-        frame of the input's frame 0)."""
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary of the closing; frames of the loop window are file frames."""
         return {
-            **(self.loop_report(first_frame) or {}),
+            **(self.loop_report() or {}),
             "iterations": self.iterations,
             "converged": self.converged,
             "relative_change": self.relative_change,

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..elastic import FIXED, ElasticResult, Ends, Warp, elastic_distance, pinned, warp_cost, warp_pieces
 from ..errors import ArgumentError, MocapshapeError, SkeletonMismatchError
-from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, landmark_rows, residuals, resolve_landmarks
 from ..geometry.heading import Heading, anchor_angle, best_angle, rotate, search
 from ..io.bvh import as_motion
 from ..model.configuration import Configuration
@@ -306,6 +306,7 @@ class PairResult:
     landmarks: tuple[Landmark, ...] = ()
     residuals: tuple[float, ...] = ()
     window: "Window | None" = None
+    first_frames: tuple[int, int] = (0, 0)
 
     @property
     def per_joint(self) -> list[dict[str, Any]]:
@@ -317,10 +318,9 @@ class PairResult:
         ]
         return sorted(rows, key=lambda row: -row["squared"])
 
-    def to_dict(self, files: Sequence[str] | None = None, offsets: tuple[float, float] = (0, 0)) -> dict[str, Any]:
+    def to_dict(self, files: Sequence[str] | None = None) -> dict[str, Any]:
         """JSON-ready report: the distances, the heading angle, the settings, the landmarks with their residuals
-        (frames moved by ``offsets``, the file frames of each motion's frame 0) and the per-joint shares; with
-        ``files``, their names first."""
+        (file frames) and the per-joint shares; with ``files``, their names first."""
         report: dict[str, Any] = {} if files is None else {"files": list(files)}
         report.update(
             {
@@ -329,10 +329,7 @@ class PairResult:
                 "unaligned": self.unaligned,
                 "heading_angle_degrees": math.degrees(self.angle),
                 "settings": self.configuration.describe(),
-                "landmarks": [
-                    {**mark.to_dict(residual), "first": mark.first + offsets[0], "second": mark.second + offsets[1]}
-                    for mark, residual in zip(self.landmarks, self.residuals)
-                ],
+                "landmarks": landmark_rows(self.landmarks, self.residuals, self.first_frames),
                 "landmark_units": "file frames of the first and second file; residual in frames of the second",
                 "per_joint": self.per_joint,
             }
@@ -424,6 +421,7 @@ def distance(
     )
     configuration = first.configuration
     frames = first.motion.frame_count, second.motion.frame_count
+    first_frames = first.motion.first_frame, second.motion.first_frame
     marks = resolve_landmarks(landmarks, first.motion, second.motion)
     if match != "whole":
         from .windows import compare_prepared_matched
@@ -433,10 +431,11 @@ def distance(
         comparison, window = compare_prepared_matched(first, second, match, both_directions=True)
         backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
         result = pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle)
-        return replace(result, matching=matching, window=window)
+        return replace(result, matching=matching, window=window, first_frames=first_frames)
     comparison = compare_prepared(first, second, both_directions=True, landmarks=landmark_parameters(marks, *frames))
     backward = comparison.backward.distance if comparison.backward is not None else comparison.forward.distance
     result = pair_result(comparison.forward, backward, comparison.unaligned, configuration, comparison.angle, matching)
     if not marks:
-        return result
-    return replace(result, landmarks=tuple(marks), residuals=tuple(residuals(result.warp, marks, *frames)))
+        return replace(result, first_frames=first_frames)
+    found = tuple(residuals(result.warp, marks, *frames))
+    return replace(result, landmarks=tuple(marks), residuals=found, first_frames=first_frames)

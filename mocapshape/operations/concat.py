@@ -15,7 +15,10 @@ from ..model.correspondence import in_layout, match_joints, reordered, same_layo
 from ..model.editing import resample
 from ..model.motion import Motion
 from ..model.skeleton import POSITION_CHANNELS
-from .blending import BLEND_METRIC, Transition, blend_pose_report, blend_with_plan, plan_blend
+from .blend_plan import BLEND_METRIC, plan_blend
+from .blend_results import blend_pose_report
+from .blending import blend_with_plan
+from .transitions import Transition
 
 
 def _root_shifted(motion: Motion, root: int, shift: np.ndarray) -> Motion:

@@ -61,7 +61,7 @@ def test_a_self_blend_with_the_defaults_is_its_input(relative, skip, geometry):
 def test_a_self_blend_of_a_copy_read_again_through_the_library_is_its_input():
     path = FIXTURES / "cmu_12_01_walk.bvh"
     first, again = read(path)[1:300], read(path)[1:300]
-    out = blend(first, again, 0.5)
+    out = blend(first, again, 0.5).motion
     assert np.array_equal(out.channel_values, first.channel_values)
 
 

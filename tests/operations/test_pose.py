@@ -8,7 +8,9 @@ import pytest
 
 from mocapshape import read
 from mocapshape.geometry import so3
-from mocapshape.operations.blending import blend_report, blend_with_plan, plan_blend
+from mocapshape.operations.blend_plan import plan_blend
+from mocapshape.operations.blend_results import blend_report
+from mocapshape.operations.blending import blend_with_plan
 from mocapshape.operations.pose import find_arms, flexion_ranges, nearest_frames, pose_change
 
 from conftest import FIXTURES, run_cli, shared

@@ -1,0 +1,68 @@
+"""The ``mocapshape`` command line: each command parses its arguments, makes one library call, and prints or
+writes what it got back.
+
+The only package that imports click or rich. One module per command family: :mod:`.files` (info, convert, concat),
+:mod:`.compare` (distance, align), :mod:`.synthesis` (blend, close), :mod:`.feet` (contacts), :mod:`.pictures`
+(render); shared option types in :mod:`.types`, option decorators in :mod:`.options`, consoles and the error path in
+:mod:`.common`. Library modules are imported inside the commands, so ``mocapshape --help`` loads no numerical
+library beyond what click needs. Data (tables, JSON, CSV) goes to stdout; messages go to stderr. Exit codes: 0 ok,
+1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
+"""
+
+import logging
+import os
+import signal
+import sys
+
+import click
+
+from ..version import __version__
+from . import compare, feet, files, pictures, synthesis
+from .common import EXIT_CODES_HELP, Group, stderr, stdout_broken
+
+
+@click.group(cls=Group, epilog=EXIT_CODES_HELP)
+@click.version_option(__version__, prog_name="mocapshape")
+def cli():
+    """Elastic shape analysis of BVH motion capture: blend, close, distance, align."""
+
+
+for _command in (
+    files.info,
+    files.convert,
+    files.concat,
+    compare.distance,
+    compare.align,
+    synthesis.blend,
+    synthesis.close_command,
+    feet.contacts_command,
+    pictures.render,
+):
+    cli.add_command(_command)
+
+
+def _terminate(signum, frame):
+    """SIGTERM: leave as Ctrl-C does, through every cleanup (temporary files, worker processes)."""
+    raise SystemExit(128 + signum)
+
+
+def main():
+    """The console entry point: SIGTERM cleans up like SIGINT, and a stdout that cannot take the output (a full
+    device, a closed pipe) is one error line and exit 73, with nothing more printed at exit."""
+    signal.signal(signal.SIGTERM, _terminate)
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its notes about an unwritable config folder
+    try:
+        cli(prog_name="mocapshape")
+        code = 0
+    except SystemExit as done:
+        code = done.code if isinstance(done.code, int) else (0 if done.code is None else 1)
+        if code == 128 + signal.SIGTERM:
+            stderr.print("Error: terminated (SIGTERM); no partial output was left")
+    except KeyboardInterrupt:
+        code = 128 + signal.SIGINT
+    if stdout_broken():
+        if code == 0:
+            stderr.print("Error: stdout: cannot write the output")
+            code = 73
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to fail at exit
+    sys.exit(code)
