@@ -61,7 +61,9 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
     from mocapshape.feet.contacts import detect_contacts
     from mocapshape.feet.footskate import measure_feet
     from mocapshape.operations.blending import blend_with_plan, plan_blend
-    from mocapshape.operations.comparison import distance
+    from mocapshape.operations.comparison import compare_prepared, distance, prepare_pair
+    from mocapshape.operations.concat import concatenate_with_seams
+    from mocapshape.operations.transitions import Transition
 
     from conftest import FIXTURES
 
@@ -78,6 +80,12 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
         "Footplants": (blended.footplants, blended.footplants.to_dict()),
         "FootQuality": (measure_feet(walk), measure_feet(walk).to_dict()),
         "Contacts": (detect_contacts(walk), detect_contacts(walk).to_dict()),
+        "BlendSeries": (series := mocapshape.blend_series(walk, hop, [0.25, 0.75]), series.to_dict()),
+        "Comparison": (comparison := compare_prepared(*prepare_pair(walk, hop, None)[:2]), comparison.to_dict()),
+        "ElasticResult": (comparison.forward, comparison.forward.to_dict()),
+        "Concatenation": (joined := concatenate_with_seams([walk, hop]), joined.to_dict()),
+        "Transition": (Transition(1.0, 0.5), Transition(1.0, 0.5).to_dict()),
+        "Motion": (walk, {}),
     }
     for name, (result, document) in results.items():
         assert isinstance(document, dict) and json.dumps(document, allow_nan=False), name
@@ -86,3 +94,5 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
     assert pair.to_dict(["a.bvh", "b.bvh"])["files"] == ["a.bvh", "b.bvh"] and "files" not in pair.to_dict()
     assert aligned.report() == aligned.to_dict() and closed.report() == closed.to_dict()
     assert blended.footplants.report() == blended.footplants.to_dict()
+    assert len(series) == 2 and series.to_dict()["blends"][1] == series[1].to_dict()["blends"][0]
+    assert repr(walk).endswith("cmu_131_01_walk.bvh': 199 frames at 120 fps, 31 joints, from file frame 1)")

@@ -124,7 +124,7 @@ class DistanceMatrix:
             "version": REPORT_VERSION,
             "files": self.names,
             "frames": self.frames,
-            "settings": self.configuration.describe(),
+            "settings": self.configuration.to_dict(),
             "skipped": list(self.skipped),
             "translations": {
                 "unit": "body heights of each motion (its own head-to-toe chain length, file units)",

@@ -38,6 +38,21 @@ class ElasticResult:
     refinements: int = 0
     fallback: bool = False
 
+    def to_dict(self) -> dict:
+        """JSON-ready: the distance, the warp as its nodes (t, phi on [0, 1]), the refinements and the fallback."""
+        return {
+            "distance": float(self.distance),
+            "warp": {"t": self.warp.t.tolist(), "phi": self.warp.phi.tolist()},
+            "refinements": self.refinements,
+            "fallback": self.fallback,
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"ElasticResult(distance={self.distance:.6g}, warp nodes={len(self.warp.t)}, "
+            f"refinements={self.refinements}, fallback={self.fallback})"
+        )
+
 
 def _pins(landmarks, n0: int, n1: int, ends: Ends = FIXED) -> tuple[list[tuple[int, int]], list[Ends]]:
     """(0, 0), the landmark grid points sorted, (n0, n1), and the ends of each piece between consecutive ones.

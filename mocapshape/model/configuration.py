@@ -119,7 +119,7 @@ class Configuration:
         and rotation joints for ``curve`` (see :meth:`to_motion`)."""
         raise NotImplementedError
 
-    def describe(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """The metric as resolved for this skeleton, for reports."""
         metric = self.metric
         return {
@@ -141,6 +141,8 @@ class Configuration:
             "onto the first); each pair is solved in one canonical order, so d(a, b) = d(b, a)",
             **({"heading_search": heading_search()} if metric.heading == "free" else {}),
         }
+
+    describe = to_dict  # the former name
 
 
 def heading_search() -> dict[str, Any]:

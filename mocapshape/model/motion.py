@@ -59,6 +59,13 @@ class Motion:
     def frame_count(self) -> int:
         return self.channel_values.shape[0]
 
+    def __repr__(self) -> str:
+        start = f", from file frame {self.first_frame}" if self.first_frame else ""
+        return (
+            f"Motion({self.source!r}: {self.frame_count} frames at {1 / self.frame_time:.6g} fps, "
+            f"{self.skeleton.joint_count} joints{start})"
+        )
+
     @property
     def fps(self) -> float:
         return 1.0 / self.frame_time

@@ -101,7 +101,7 @@ class Alignment:
             "heading_angle_degrees": float(np.degrees(self.angle)),
             "fallback": self.fallback,
             "joints": self.matching.to_dict(),
-            "settings": self.configuration.describe(),
+            "settings": self.configuration.to_dict(),
             "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
             "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
             "footplants": self.footplants.to_dict() if self.footplants is not None else None,

@@ -69,7 +69,7 @@ class BlendResult:
         if isinstance(fraction, float):
             described: Any = fraction
         elif isinstance(fraction, (Transition, WeightCurve)):
-            described = fraction.describe()
+            described = fraction.to_dict()
         else:
             described = {"samples": np.asarray(fraction).tolist()}
         return {
@@ -119,7 +119,7 @@ def blend_report(plan: BlendPlan, results: list[BlendResult], outputs: list[str]
         "version": REPORT_VERSION,
         "first": first.source,
         "second": second.source,
-        "settings": plan.first.configuration.describe(),
+        "settings": plan.first.configuration.to_dict(),
         "landmarks": landmark_rows(plan.landmarks, plan.residuals, first_frames),
         "landmark_units": "frames of the first and second motion; residual in frames of the second",
         "inputs": {"first": _feet(first), "second": _feet(second)},

@@ -59,6 +59,21 @@ class Comparison:
         """The elastic distance d_S, b warped onto a (the DP is symmetric, so one direction is the distance)."""
         return self.forward.distance
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: both directions (:meth:`ElasticResult.to_dict`), d_P and the heading angle in degrees."""
+        return {
+            "forward": self.forward.to_dict(),
+            "backward": self.backward.to_dict() if self.backward is not None else None,
+            "unaligned": float(self.unaligned),
+            "heading_angle_degrees": math.degrees(self.angle),
+        }
+
+    def __repr__(self) -> str:
+        return (
+            f"Comparison(distance={self.distance:.6g}, unaligned={self.unaligned:.6g}, "
+            f"angle={math.degrees(self.angle):.3g} deg, backward={self.backward is not None})"
+        )
+
 
 def compare_srvs(
     q_a: np.ndarray,
@@ -328,7 +343,7 @@ class PairResult:
                 "backward": self.backward,
                 "unaligned": self.unaligned,
                 "heading_angle_degrees": math.degrees(self.angle),
-                "settings": self.configuration.describe(),
+                "settings": self.configuration.to_dict(),
                 "landmarks": landmark_rows(self.landmarks, self.residuals, self.first_frames),
                 "landmark_units": "file frames of the first and second file; residual in frames of the second",
                 "per_joint": self.per_joint,

@@ -55,6 +55,9 @@ class Concatenation:
             "seams": list(self.seams),
         }
 
+    def __repr__(self) -> str:
+        return f"Concatenation({self.motion.frame_count} frames at {self.motion.fps:.6g} fps, {len(self.seams)} seams)"
+
 
 def concatenate_with_seams(
     motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic", transition: float = 0.0

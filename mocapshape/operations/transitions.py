@@ -65,7 +65,7 @@ class Transition:
             raise ArgumentError("a transition in frames needs the blend's frame time: use in_seconds(frame_time)")
         return smoothstep((np.asarray(seconds, dtype=float) - self.start) / self.length)
 
-    def describe(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready description for reports."""
         start_unit, length_unit = self._unit_pair
         return {
@@ -75,6 +75,8 @@ class Transition:
                 "ease": "smoothstep",
             }
         }
+
+    describe = to_dict  # the former name
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,11 +105,13 @@ class WeightCurve:
     def __call__(self, seconds: np.ndarray) -> np.ndarray:
         return np.interp(np.asarray(seconds, dtype=float), self.seconds, self.weights)
 
-    def describe(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, Any]:
         """JSON-ready description for reports."""
         return {
             "weight_curve": {"source": self.source, "seconds": self.seconds.tolist(), "weights": self.weights.tolist()}
         }
+
+    describe = to_dict  # the former name
 
 
 def read_weight_curve(path: str | Path) -> WeightCurve:
