@@ -5,14 +5,15 @@ configuration space, its analysis curve (low-pass filtered on the group and resa
 rate, :mod:`mocapshape.geometry.smoothing`) and the SRV of that analysis curve. Distances and warps use the SRV; blends,
 loops and retimed outputs use the raw curve, so they keep the capture's detail.
 
-Public names: configuration_for, PreparedMotion, prepare.
+Public names: GEOMETRIES, configuration_for, PreparedMotion, prepare.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MotionDataError
+from ..errors import ArgumentError, MotionDataError
 from ..geometry.manifold import Curve
 from ..geometry.smoothing import analysis_curve
 from ..geometry.srv import srv_nodes
@@ -23,12 +24,20 @@ from ..model.metric import Metric
 from ..model.motion import Motion
 
 
+GEOMETRIES: dict[str, Callable[[Motion, Metric], Configuration]] = {
+    "rotations": rotation_configuration,
+    "directions": direction_configuration,
+}  # the one map from a metric's geometry name to the factory of its Configuration
+
+
 def configuration_for(reference: Motion, metric: Metric | None = None) -> Configuration:
-    """The configuration space of ``reference``'s skeleton in the metric's geometry (default ``Metric()``)."""
+    """The configuration space of ``reference``'s skeleton in the metric's geometry (default ``Metric()``);
+    raises :class:`ArgumentError` for a geometry no factory is registered for."""
     metric = metric or Metric()
-    if metric.geometry == "rotations":
-        return rotation_configuration(reference, metric)
-    return direction_configuration(reference, metric)
+    factory = GEOMETRIES.get(metric.geometry)
+    if factory is None:
+        raise ArgumentError(f"no geometry {metric.geometry!r}: one of {', '.join(GEOMETRIES)}")
+    return factory(reference, metric)
 
 
 @dataclass(frozen=True, eq=False)
