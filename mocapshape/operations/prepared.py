@@ -23,7 +23,6 @@ from ..model.joint_rotations import rotation_configuration
 from ..model.metric import Metric
 from ..model.motion import Motion
 
-
 GEOMETRIES: dict[str, Callable[[Motion, Metric], Configuration]] = {
     "rotations": rotation_configuration,
     "directions": direction_configuration,
