@@ -139,4 +139,3 @@ def test_library_choices_are_the_library_constants():
     choice = LibraryChoice("..model.metric", "GEOMETRIES")
     assert choice.choices == tuple(GEOMETRIES)
     assert choice.convert("rotations", None, None) == "rotations"
-
