@@ -98,6 +98,7 @@ def test_align_takes_a_landmarks_file_of_file_frames(tmp_path):
     report = json.loads(result.stdout)
     shown = report["frames_of_moving"]  # frames of the range: file frame f is index f - 1
     assert shown[100] == pytest.approx(150, abs=1e-9) and shown[299] == pytest.approx(319, abs=1e-9)
+    assert [(m["first"], m["second"]) for m in report["landmarks"]] == [(101, 151), (300, 320)]  # file frames
     assert [m["label"] for m in report["landmarks"]] == [f"{path} pair 1", f"{path} pair 2"]
 
 

@@ -14,7 +14,7 @@ from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import detect_contacts
 from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
-from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, landmark_rows, residuals, resolve_landmarks
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..model.configuration import Configuration
@@ -102,8 +102,8 @@ class Alignment:
             "fallback": self.fallback,
             "joints": self.matching.to_dict(),
             "settings": self.configuration.to_dict(),
-            "landmarks": [m.to_dict(r) for m, r in zip(self.landmarks, self.residuals)],
-            "landmark_units": "frames of reference (first) and moving (second); residual in frames of moving",
+            "landmarks": landmark_rows(self.landmarks, self.residuals, self._first_frames),
+            "landmark_units": "file frames of reference (first) and moving (second); residual in frames of moving",
             "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             "window": self.window.to_dict(self._first_frames[self.window.axis]) if self.window is not None else None,
             "output_reference_frames": None if self.reference_frames is None else self.reference_frames.tolist(),
