@@ -11,10 +11,10 @@ from typing import Any
 import numpy as np
 
 from ..elastic import Warp
-from ..errors import ArgumentError, MotionDataError
-from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
+from ..errors import ArgumentError
+from ..feet.footplant import Footplants
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, landmark_rows, residuals, resolve_landmarks
+from ..feet.retimed import source_footplants
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..model.configuration import Configuration
@@ -213,25 +213,4 @@ def align(
 def _retimed_footplants(aligned: Motion, moving: Motion, frames_of_moving: np.ndarray) -> Footplants | None:
     """Footplants on ``aligned`` from ``moving``'s own plants and lifts, shown at ``frames_of_moving`` (None when
     the skeleton has no feet)."""
-    try:
-        found = detect_contacts(moving)
-    except MotionDataError:
-        return None
-    nearest = np.clip(np.rint(frames_of_moving).astype(np.int64), 0, moving.frame_count - 1)
-    source = np.arange(moving.frame_count)
-    plants = []
-    for foot in found.feet:
-        shown = foot.planted[nearest]
-        plant = np.cumsum(np.diff(np.concatenate([[0], foot.planted.astype(np.int8)])) > 0)[nearest]
-        shown[1:] &= plant[1:] == plant[:-1]  # a warp that jumps from one plant to the next leaves a gap
-        plants.append(shown)
-    return enforce_footplants(
-        aligned,
-        plants,
-        floor=found.floor,
-        clearances=[foot.clearance for foot in found.feet],
-        lift=[np.interp(frames_of_moving, source, foot.lift) for foot in found.feet],
-        legs=found.legs,
-        targets=[carried_target(moving, foot, frames_of_moving, aligned.frame_time) for foot in found.feet],
-        bounds=input_bounds((moving,), found.legs, (found.floor,), frames=frames_of_moving),
-    )
+    return source_footplants(aligned, moving, frames_of_moving, pitch=False)

@@ -35,9 +35,9 @@ import numpy as np
 
 from ..easing import smoothstep
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
-from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
+from ..feet.footplant import Footplants
 from ..feet.footskate import measure_feet
+from ..feet.retimed import source_footplants
 from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
 from ..geometry.srv import srv_inverse, srv_steps, srv_transform
@@ -133,27 +133,16 @@ SEAM_SECONDS = 0.35  # near the seam, a loop's feet pass from the input's target
 
 
 def _loop_footplants(loop: Motion, source: Motion) -> Footplants | None:
-    """Footplants on ``loop`` from ``source``'s plants, foot heights and pitches, applied fully inside the clip and
-    not at all at its two ends (see the module docstring); None when the skeleton has no feet."""
-    try:
-        found = detect_contacts(source)
-    except MotionDataError:
-        return None
+    """Footplants on ``loop`` from ``source``'s plants, foot heights and pitches, frame for frame, applied fully
+    inside the clip and not at all at its two ends (see the module docstring); None when the skeleton has no feet."""
     frames = loop.frame_count
     index = np.arange(frames)
-    own = np.arange(frames, dtype=float)  # the loop's frames are the input's, frame for frame
-    return enforce_footplants(
+    return source_footplants(
         loop,
-        [foot.planted[:frames] for foot in found.feet],
-        floor=found.floor,
-        clearances=[foot.clearance for foot in found.feet],
-        lift=[foot.lift[:frames] for foot in found.feet],
-        pitch=[foot.pitch[:frames] for foot in found.feet],
+        source,
+        np.arange(frames, dtype=float),  # the loop's frames are the input's, frame for frame
         target_weight=smoothstep(np.minimum(index, frames - 1 - index) * loop.frame_time / SEAM_SECONDS),
-        legs=found.legs,
         free_ends=True,
-        targets=[carried_target(source, foot, own, loop.frame_time) for foot in found.feet],
-        bounds=input_bounds((source,), found.legs, (found.floor,), frames=own),
     )
 
 
