@@ -7,10 +7,14 @@ from click.testing import CliRunner, Result
 
 from mocapshape.cli import cli
 
-ROOT = Path(__file__).resolve().parent.parent
+# Test modules live in package folders (tests/io, tests/model, ...): build paths from these, not from their __file__.
+TESTS = Path(__file__).resolve().parent
+ROOT = TESTS.parent
 FIXTURES = ROOT / "data" / "fixtures"
 SHARED_BVH = ROOT.parent / "shared" / "bvh"
-BLENDER_REFERENCES = Path(__file__).resolve().parent / "data" / "blender"
+TEST_DATA = TESTS / "data"
+BLENDER_REFERENCES = TEST_DATA / "blender"
+CONTACT_REFERENCES = TEST_DATA / "contacts"
 
 # a script that runs inside Blender (imports bpy), not a test module
 collect_ignore = ["blender_readback.py"]

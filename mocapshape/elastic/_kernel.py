@@ -4,8 +4,9 @@ This is the one module of the package that is long on purpose. The DP's inner lo
 time adding weighted Gram entries to the cross terms of every cell, and numba only turns that into tight vector code
 when each pass is written out: :func:`_add_terms` is unrolled by hand for 12, 10, 8, 6, 4, 2 and 1 terms a pass
 (about 5 % faster on the 500-node table than any uniform pass size), with each sum spelled in the order a plain loop
-would add it, so that the tables equal plain reference loops bit for bit (tests/test_elastic_kernel.py). A loop over
-the terms, or a helper per pass size, either changes that order or loses the registers, so the repetition stays.
+would add it, so that the tables equal plain reference loops bit for bit (tests/elastic/test_elastic_kernel.py). A
+loop over the terms, or a helper per pass size, either changes that order or loses the registers, so the repetition
+stays.
 
 Boundary conditions (:class:`mocapshape.elastic.Ends`) enter as start cells at cost 0 (:func:`_dp_kernel`) and as the
 cell a path is traced back from (:func:`_trace`); with fixed ends the only start is (0, 0) and the end (N0, N1).

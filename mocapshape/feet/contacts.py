@@ -41,7 +41,7 @@ Measured against footstrikes found independently (Zeni et al. 2008 on Blender's 
 footstrikes: CMU, Xia and Bandai-Namco; ``tests/data/contacts/README.md``): every one is matched, within 2 frames at
 30 fps (mean 0.5 frames after), and so for every ``speed_off`` from 0.6 to 1.0, ``cutoff`` from 6 to 12 Hz,
 ``height_on`` from 1.5 to 3 %, ``height_off`` from 3 to 6 % and ``speed_on`` from 0.1 to 0.25 (checked by
-``tests/test_contacts.py``).
+``tests/feet/test_contacts.py``).
 
 Public names: Leg, find_legs, floor_height, ContactRule, CONTACT_RULE, FootContacts, Contacts, detect_contacts,
 foot_pitch, intervals_of, mask_of, LEG_SPLIT.

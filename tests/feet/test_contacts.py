@@ -6,7 +6,6 @@ of the files (not ours): see tests/data/contacts/README.md.
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,9 +24,8 @@ from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh
 from mocapshape.model.skeleton import Skeleton
 
-from conftest import FIXTURES, run_cli, shared
+from conftest import CONTACT_REFERENCES, FIXTURES, run_cli, shared
 
-REFERENCES = Path(__file__).resolve().parent / "data" / "contacts"
 WALKS = {
     "cmu_12_01_walk": "cmu_pybvh/cmu_12_01_walk.bvh",
     "neutral_01_000": "xia_dme/neutral_01_000.bvh",
@@ -42,7 +40,7 @@ WALKS = {
 def footstrike_errors(name: str, clip: str, rule=None) -> tuple[list[float], list[int]]:
     """Per reference footstrike, the nearest detected footstrike of that foot minus it, in frames at 30 fps; and the
     detected footstrikes inside the reference's complete range with no reference within 6 frames at 30 fps."""
-    reference = json.loads((REFERENCES / f"{name}.json").read_text())
+    reference = json.loads((CONTACT_REFERENCES / f"{name}.json").read_text())
     first = reference["first_frame_used"]
     motion = read_bvh(shared(clip))[first:]
     found = detect_contacts(motion, rule)
@@ -102,7 +100,7 @@ def test_the_default_rule_is_not_tuned_to_a_knife_edge(change):
 
 
 def airborne_reference(name):
-    return json.loads((REFERENCES / f"{name}_airborne.json").read_text())
+    return json.loads((CONTACT_REFERENCES / f"{name}_airborne.json").read_text())
 
 
 @pytest.mark.parametrize(
