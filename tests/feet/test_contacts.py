@@ -21,10 +21,12 @@ from mocapshape.feet.contacts import (
     mask_of,
 )
 from mocapshape.geometry import so3
-from mocapshape.io.bvh import read_bvh
+from mocapshape.io.bvh import read_bvh, write_bvh
+from mocapshape.model import editing
 from mocapshape.model.skeleton import Skeleton
 
 from conftest import CONTACT_REFERENCES, FIXTURES, run_cli, shared
+from helpers import cmu_style
 
 WALKS = {
     "cmu_12_01_walk": "cmu_pybvh/cmu_12_01_walk.bvh",
@@ -216,3 +218,20 @@ def test_contacts_command_table_json_csv_and_plot(tmp_path):
     assert lines[1].startswith("1,") and (tmp_path / "c.png").stat().st_size > 10_000
     assert run_cli("contacts", walk, "--json", "--csv").exit_code == 2
     assert run_cli("contacts", tmp_path / "missing.bvh").exit_code == 66
+
+
+def test_lhip_rhip_contacts_are_labelled_left_and_right(tmp_path):
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    named = cmu_style(walk, "lHip")
+    contacts, original = detect_contacts(named), detect_contacts(walk)
+    assert [foot.leg.side for foot in contacts.feet] == ["left", "right"]
+    for foot, reference in zip(contacts.feet, original.feet):
+        assert foot.leg == reference.leg and np.array_equal(foot.intervals, reference.intervals)
+    path = tmp_path / "lhip.bvh"
+    write_bvh(named, path)
+    result = run_cli("contacts", path, "--json")
+    assert result.exit_code == 0, result.stderr
+    assert [foot["side"] for foot in json.loads(result.stdout)["feet"]] == ["left", "right"]
+    # the mirror's left foot steps where the original's right foot stepped
+    mirrored = detect_contacts(editing.mirror(named))
+    assert np.array_equal(mirrored.feet[0].intervals, contacts.feet[1].intervals)

@@ -7,7 +7,7 @@ import pytest
 
 from mocapshape.io.bvh import parse_bvh, read_bvh
 
-from conftest import BLENDER_REFERENCES, SHARED_FILES, TINY_BVH, shared
+from conftest import BLENDER_REFERENCES, SHARED_FILES, TINY_BVH, corpus_files, shared
 
 REFERENCES = sorted(BLENDER_REFERENCES.glob("*.json"))
 
@@ -75,3 +75,10 @@ def test_body_height_is_one_value_per_skeleton_whatever_the_clip_does():
     walk = read_bvh(shared("bandai2_classes/dataset-2_walk_normal_022.bvh"))
     assert wave.body_height() == pytest.approx(walk.body_height(), rel=1e-12)
     assert wave.body_height() == pytest.approx(146.215, abs=1e-3)
+
+
+@pytest.mark.parametrize("path", corpus_files())
+def test_up_axis_is_found_on_every_real_file(path):
+    """All the corpus is Y-up except pybvh's test clip, which is Z-up (its spine offsets point along +Z)."""
+    expected = 2 if path.name == "bvh_test1.bvh" else 1
+    assert read_bvh(path, warnings=[]).up_axis() == expected

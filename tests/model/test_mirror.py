@@ -1,14 +1,12 @@
 """Mirroring from the tree: left/right partners from the skeleton's symmetry (names only break ties), the mirror
-plane from the body's lateral axis, the same sides for foot contacts; and blend --common-joints."""
-
-import json
-import re
+plane from the body's lateral axis; and blend --common-joints. The same sides for foot contacts are checked in
+tests/feet/test_contacts.py."""
 
 import numpy as np
 import pytest
 
 import mocapshape
-from mocapshape.feet.contacts import detect_contacts, find_legs
+from mocapshape.feet.contacts import find_legs
 from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh, write_bvh
 from mocapshape.model import editing, symmetry
@@ -18,6 +16,7 @@ from mocapshape.model.motion import Motion
 from mocapshape.model.skeleton import EndSite, Skeleton
 
 from conftest import FIXTURES, SHARED_BVH, SHARED_FILES, run_cli, shared
+from helpers import STYLES, cmu_style
 
 
 def family_files():
@@ -28,46 +27,6 @@ def family_files():
     if firsts:
         return [pytest.param(p, id=name) for name, p in firsts.items()]
     return [pytest.param(None, marks=pytest.mark.skip(reason=f"real-file corpus {SHARED_BVH} not present"))]
-
-
-# the anatomical names of the CMU skeleton's side joints (CMU stem after Left/Right/L/R -> name in the variants)
-ANATOMY = {
-    "HipJoint": "Pelvis",
-    "UpLeg": "Hip",
-    "Leg": "Knee",
-    "Foot": "Ankle",
-    "ToeBase": "Toe",
-    "Shoulder": "Clavicle",
-    "Arm": "Shoulder",
-    "ForeArm": "Elbow",
-    "Hand": "Wrist",
-    "FingerBase": "Hand",
-    "HandIndex1": "Index",
-    "Fingers": "Fingers",
-    "Thumb": "Thumb",
-}
-# how each naming convention writes side (L or R) and stem
-STYLES = {
-    "lHip": lambda side, stem: f"{side.lower()}{stem}",
-    "l_hip": lambda side, stem: f"{side.lower()}_{stem.lower()}",
-    "Hip.L": lambda side, stem: f"{stem}.{side}",
-    "Hip_L": lambda side, stem: f"{stem}_{side}",
-    "HipL": lambda side, stem: f"{stem}{side}",
-    "mixamorig:LeftArm": lambda side, stem: f"mixamorig:{'Left' if side == 'L' else 'Right'}{stem}",
-    "lhand": lambda side, stem: f"{side.lower()}{stem.lower()}",
-}
-
-
-def cmu_style(motion: Motion, style: str) -> Motion:
-    """A CMU-skeleton motion with its side joints renamed in ``style`` (lHip/rHip, lKnee/rKnee, lShoulder...)."""
-    mapping = {}
-    for name in motion.skeleton.joint_names:
-        found = re.fullmatch(r"(Left|Right|L|R)([A-Z]\w*)", name)
-        if found:
-            side, stem = found.group(1)[0], found.group(2)
-            mapping[name] = STYLES[style](side, ANATOMY[stem])
-    assert len(mapping) == 24
-    return editing.renamed(motion, mapping)
 
 
 def by_name(skeleton: Skeleton) -> np.ndarray:
@@ -314,23 +273,6 @@ def test_convert_mirror_by_axis_and_by_default(tmp_path):
     write_bvh(cmu_style(motion, "lHip"), renamed)
     assert run_cli("convert", renamed, "--mirror", "-o", out).exit_code == 0
     assert np.array_equal(read_bvh(out).channel_values, editing.mirror(motion, 0).channel_values)
-
-
-def test_lhip_rhip_contacts_are_labelled_left_and_right(tmp_path):
-    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
-    named = cmu_style(walk, "lHip")
-    contacts, original = detect_contacts(named), detect_contacts(walk)
-    assert [foot.leg.side for foot in contacts.feet] == ["left", "right"]
-    for foot, reference in zip(contacts.feet, original.feet):
-        assert foot.leg == reference.leg and np.array_equal(foot.intervals, reference.intervals)
-    path = tmp_path / "lhip.bvh"
-    write_bvh(named, path)
-    result = run_cli("contacts", path, "--json")
-    assert result.exit_code == 0, result.stderr
-    assert [foot["side"] for foot in json.loads(result.stdout)["feet"]] == ["left", "right"]
-    # the mirror's left foot steps where the original's right foot stepped
-    mirrored = detect_contacts(editing.mirror(named))
-    assert np.array_equal(mirrored.feet[0].intervals, contacts.feet[1].intervals)
 
 
 def test_blend_common_joints_on_skeletons_that_share_only_some_joints(tmp_path):

@@ -1,5 +1,5 @@
-"""Skeletons as users meet them: joints by name and tree in any order, joint maps and presets, common joints,
-other proportions, and the convert utilities (frame rate, mirror, Euler order, rename) and concat."""
+"""Skeletons as users meet them: joints by name and tree in any order, joint maps and presets, common joints and
+other proportions (the convert utilities are in test_editing.py, concat in tests/operations/test_concat.py)."""
 
 import json
 
@@ -8,61 +8,17 @@ import pytest
 
 import mocapshape
 from mocapshape import Metric
-from mocapshape.geometry import so3
 from mocapshape.io.bvh import read_bvh, write_bvh
 from mocapshape.model import editing
-from mocapshape.model.configuration import body_root
 from mocapshape.model.correspondence import leg_length
 from mocapshape.model.joint_maps import PRESETS, preset_map
 from mocapshape.model.motion import Motion
-from mocapshape.model.skeleton import EndSite, Skeleton
-from mocapshape.operations import concat
+from mocapshape.model.skeleton import Skeleton
 
-from conftest import FIXTURES, SHARED_FILES, corpus_files, run_cli, shared
+from conftest import FIXTURES, run_cli, shared
+from helpers import relisted, rotation_gaps_degrees
 
 ROTATIONS = Metric(geometry="rotations")
-
-
-def rotation_gaps_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.degrees(np.linalg.norm(so3.log(np.swapaxes(a, -1, -2) @ b), axis=-1))
-
-
-def relisted(motion: Motion) -> Motion:
-    """The same animation listed otherwise: the root's children in reverse order, the root's rotation channels
-    before its position channels, and the first child's rotations in another Euler order."""
-    skeleton = motion.skeleton
-    root = int(np.flatnonzero(skeleton.parents < 0)[0])
-    order: list[int] = []
-
-    def visit(joint, children_reversed):
-        order.append(joint)
-        children = skeleton.children(joint)
-        for child in reversed(children) if children_reversed else children:
-            visit(child, False)
-
-    visit(root, True)
-    new_index = {old: new for new, old in enumerate(order)}
-    channels = [skeleton.channels[j] for j in order]
-    root_channels = channels[0]
-    channels[0] = tuple(c for c in root_channels if "rotation" in c) + tuple(
-        c for c in root_channels if "position" in c
-    )
-    layout = Skeleton(
-        tuple(skeleton.joint_names[j] for j in order),
-        np.array([new_index[skeleton.parents[j]] if skeleton.parents[j] >= 0 else -1 for j in order]),
-        skeleton.offsets[order],
-        tuple(channels),
-        tuple(sorted((EndSite(new_index[e.parent], e.offset) for e in skeleton.end_sites), key=lambda e: e.parent)),
-    )
-    columns = []
-    for new, old in enumerate(order):
-        start = skeleton.channel_starts[old]
-        columns += [start + skeleton.channels[old].index(c) for c in channels[new]]
-    moved = Motion(layout, motion.channel_values[:, columns], motion.frame_time, motion.source)
-    first_child = layout.joint_names[1]
-    current = layout.rotation_order(1)
-    other = "".join(reversed(current)) if len(current) == 3 else None
-    return editing.with_euler_order(moved, other, [first_child]) if other else moved
 
 
 @pytest.fixture(scope="module")
@@ -281,161 +237,3 @@ def test_blend_between_proportions_scales_the_second_root_path_by_leg_lengths():
     assert travel == pytest.approx(expected * ratio, rel=0.05)
     heights = bandai_common.body_height() / cmu_common.body_height()
     assert ratio == pytest.approx(heights, rel=0.1)  # other units (cm against cgspeed units), similar bodies
-
-
-# ---- convert utilities --------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("path", corpus_files())
-def test_mirroring_twice_gives_back_every_value_bit_for_bit(path):
-    if path is None:
-        pytest.skip("corpus absent")
-    motion = read_bvh(path, warnings=[])[:200]
-    twice = editing.mirror(editing.mirror(motion))
-    assert np.array_equal(twice.channel_values, motion.channel_values)
-    assert np.array_equal(twice.skeleton.offsets, motion.skeleton.offsets)
-    assert [e.offset for e in twice.skeleton.end_sites] == [e.offset for e in motion.skeleton.end_sites]
-
-
-def heading_change(motion: Motion) -> float:
-    """Signed change (radians, about the up axis) of the root's travel direction from the first to the last
-    second."""
-    up = motion.up_axis()
-    path = motion.world_positions()[:, body_root(motion)[-1]]
-    second = max(round(1 / motion.frame_time), 2)
-    start, end = path[second] - path[0], path[-1] - path[-1 - second]
-    h1, h2 = (up + 1) % 3, (up + 2) % 3
-    angle = np.arctan2(end[h2], end[h1]) - np.arctan2(start[h2], start[h1])
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
-
-
-def test_a_mirrored_left_turn_is_a_right_turn():
-    left = read_bvh(shared("bandai2_classes/dataset-2_walk-turn-left_active_011.bvh"))
-    mirrored = editing.mirror(left)
-    assert abs(heading_change(left)) > np.radians(45)
-    assert heading_change(mirrored) == pytest.approx(-heading_change(left), abs=1e-6)
-    positions, mirrored_positions = left.world_positions(), mirrored.world_positions()
-    axis = editing.lateral_axis(left, editing.mirror_partners(left.skeleton))
-    names = left.skeleton.joint_names
-    k_left, k_right = names.index("Hand_L"), names.index("Hand_R")
-    reflected = positions[:, k_right].copy()
-    reflected[:, axis] *= -1
-    np.testing.assert_allclose(mirrored_positions[:, k_left], reflected, atol=1e-9 * left.body_height())
-    assert mocapshape.distance(editing.mirror(mirrored), left).distance == 0.0
-
-
-def test_a_frame_rate_round_trip_keeps_the_kept_frames_and_bounds_the_rest():
-    """120 -> 30 -> 120 fps. The 30 fps frames are the source's (exact); between them, what the source does above
-    15 Hz is gone (CMU toes jitter by up to 15 degrees per 120 Hz frame), so the bound there is statistical."""
-    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
-    down = editing.resample(walk, 30)
-    back = editing.resample(down, 1 / walk.frame_time)
-    assert down.frame_count == 131 and down.frame_time == 1 / 30
-    n = back.frame_count
-    gaps = rotation_gaps_degrees(walk.rotations()[:n], back.rotations()[:n])
-    assert gaps[::4].max() < 1e-6  # the frames 30 fps kept
-    assert np.percentile(gaps, 99) < 2.5 and np.median(gaps) < 0.3
-    smooth = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
-    back = editing.resample(editing.resample(smooth, 30), 1 / smooth.frame_time)
-    gaps = rotation_gaps_degrees(smooth.rotations()[: back.frame_count], back.rotations())
-    assert gaps.max() < 2.0 and gaps[::4].max() < 1e-6
-    down = editing.resample(smooth, 30, interpolation="linear")
-    linear = editing.resample(down, 1 / smooth.frame_time, interpolation="linear")
-    linear_gaps = rotation_gaps_degrees(smooth.rotations()[: linear.frame_count], linear.rotations())
-    assert np.percentile(gaps, 99) < 0.5 * np.percentile(linear_gaps, 99)  # cubic beats slerp
-
-
-@pytest.mark.parametrize("path", [pytest.param(p, id=p.name) for p in SHARED_FILES if "bandai2" not in str(p)][:40])
-def test_an_euler_order_change_keeps_forward_kinematics(path):
-    motion = read_bvh(path, warnings=[])[:300]
-    for order in ("XYZ", "ZXY", "YZX"):
-        changed = editing.with_euler_order(motion, order)
-        assert all(
-            changed.skeleton.rotation_order(j) == order
-            for j in changed.skeleton.rotation_joints
-            if len(set(motion.skeleton.rotation_order(j))) == 3
-        )
-        error = np.abs(changed.world_positions() - motion.world_positions()).max()
-        assert error <= 1e-9 * motion.skeleton.characteristic_length()
-
-
-def test_convert_options_chain_and_write_what_they_say(tmp_path):
-    out = tmp_path / "walk.bvh"
-    result = run_cli(
-        "convert",
-        FIXTURES / "cmu_12_01_walk.bvh",
-        "--frames",
-        "1:",
-        "--euler-order",
-        "zxy",
-        "--mirror",
-        "--fps",
-        "30",
-        "-o",
-        out,
-    )
-    assert result.exit_code == 0, result.stderr
-    motion = read_bvh(out)
-    assert motion.fps == pytest.approx(30) and motion.skeleton.rotation_order(0) == "ZXY"
-    for bad, message in (("--fps", "nan"), ("--euler-order", "XXY"), ("--mirror", "W")):
-        result = run_cli("convert", FIXTURES / "cmu_12_01_walk.bvh", bad, message, "-o", tmp_path / "x.bvh")
-        assert result.exit_code == 2
-
-
-def test_concat_with_a_transition_blends_the_seam_and_keeps_both_clips_outside_it(tmp_path):
-    """A walk into a hop, --transition 0.5: the walk's own frames up to the overlap (2 x 0.5 s), the hop's own
-    rotations after it, and no joint or root step in the seam above the larger input's 99th percentile (measured:
-    0.92 and 0.57 of it), where the cut jumps by 38 times it."""
-    walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh")[1:400]
-    hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh")[1:400]
-    a, b, out = tmp_path / "walk.bvh", tmp_path / "hop.bvh", tmp_path / "seam.bvh"
-    write_bvh(walk, a)
-    write_bvh(relisted(hop), b)
-    result = run_cli("concat", a, b, "--transition", "0.5", "-o", out)
-    assert result.exit_code == 0, result.stderr
-    joined, cut = read_bvh(out), concat.concatenate([read_bvh(a), read_bvh(b)])
-    overlap = round(2 * 0.5 / walk.frame_time) + 1
-    kept = walk.frame_count - overlap
-    assert joined.frame_count < cut.frame_count and joined.skeleton.joint_names == walk.skeleton.joint_names
-    assert np.abs(joined.channel_values[:kept] - read_bvh(a).channel_values[:kept]).max() < 1e-9
-    after = hop.frame_count - overlap
-    assert rotation_gaps_degrees(joined.rotations()[-after:], hop.rotations()[-after:]).max() < 1e-6
-    bound = np.maximum(np.percentile(rotation_steps(walk), 99, axis=0), np.percentile(rotation_steps(hop), 99, axis=0))
-    seam = slice(kept - 1, joined.frame_count - after + 1)
-    assert np.all(rotation_steps(joined)[seam] <= np.maximum(bound, 1e-4))
-    assert (rotation_steps(cut)[walk.frame_count - 1] / np.maximum(bound, 1e-4)).max() > 10
-    root_bound = max(np.percentile(root_steps(m), 99) for m in (walk, hop))
-    assert root_steps(joined)[seam].max() <= 1.05 * root_bound
-    too_long = run_cli("concat", a, b, "--transition", "5", "-o", tmp_path / "x.bvh")
-    assert too_long.exit_code == 65 and "needs clips longer than that" in too_long.stderr
-    too_short = run_cli("concat", a, b, "--transition", "0.001", "-o", tmp_path / "x.bvh")
-    assert too_short.exit_code == 2 and "shorter than a frame" in too_short.stderr
-
-
-def rotation_steps(motion) -> np.ndarray:
-    """Per-frame rotation change of every joint, radians, shape (frames - 1, joints)."""
-    rotations = motion.rotations()
-    return np.linalg.norm(so3.log(rotations[1:] @ np.swapaxes(rotations[:-1], -1, -2)), axis=-1)
-
-
-def root_steps(motion) -> np.ndarray:
-    """Per-frame root displacement, file units, shape (frames - 1,)."""
-    return np.linalg.norm(np.diff(motion.world_positions()[:, 0], axis=0), axis=1)
-
-
-def test_concat_plays_clips_one_after_another_and_continues_the_root(tmp_path):
-    walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh")[1:]
-    a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
-    write_bvh(walk[:300], a)
-    write_bvh(relisted(walk[300:600]), b)
-    out = tmp_path / "ab.bvh"
-    result = run_cli("concat", a, b, "-o", out)
-    assert result.exit_code == 0, result.stderr
-    joined = read_bvh(out)
-    assert joined.frame_count == 600 and joined.skeleton.joint_names == walk.skeleton.joint_names
-    assert np.array_equal(joined.channel_values[:300], read_bvh(a).channel_values)
-    root = joined.world_positions()[:, 0]
-    steps = np.linalg.norm(np.diff(root, axis=0), axis=1)
-    assert steps[299] <= 1.5 * np.percentile(steps, 99)  # no jump at the seam
-    assert rotation_gaps_degrees(joined.rotations()[300:], walk.rotations()[300:600]).max() < 1e-6
-    assert run_cli("concat", a, "-o", out).exit_code == 2

@@ -13,7 +13,7 @@ from mocapshape.operations.blending import blend_series
 from mocapshape.operations.closing import close, closure_error_and_gradient
 from mocapshape.operations.prepared import configuration_for
 
-from conftest import FIXTURES, corpus_files, run_cli, shared
+from conftest import FIXTURES, run_cli, shared
 
 
 def wrapped_degrees(a, b):
@@ -185,10 +185,3 @@ def test_close_root_modes():
         motion.positions()[-1, 0] - motion.positions()[0, 0]
     )
     np.testing.assert_allclose(closed[-1], closed[0], atol=1e-6 * motion.skeleton.characteristic_length())
-
-
-@pytest.mark.parametrize("path", corpus_files())
-def test_up_axis_is_found_on_every_real_file(path):
-    """All the corpus is Y-up except pybvh's test clip, which is Z-up (its spine offsets point along +Z)."""
-    expected = 2 if path.name == "bvh_test1.bvh" else 1
-    assert read_bvh(path, warnings=[]).up_axis() == expected
