@@ -6,7 +6,6 @@ of the files (not ours): see tests/data/contacts/README.md.
 
 import json
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,12 +21,13 @@ from mocapshape.feet.contacts import (
     mask_of,
 )
 from mocapshape.geometry import so3
-from mocapshape.io.bvh import read_bvh
+from mocapshape.io.bvh import read_bvh, write_bvh
+from mocapshape.model import editing
 from mocapshape.model.skeleton import Skeleton
 
-from conftest import FIXTURES, run_cli, shared
+from conftest import CONTACT_REFERENCES, FIXTURES, run_cli, shared
+from helpers import cmu_style
 
-REFERENCES = Path(__file__).resolve().parent / "data" / "contacts"
 WALKS = {
     "cmu_12_01_walk": "cmu_pybvh/cmu_12_01_walk.bvh",
     "neutral_01_000": "xia_dme/neutral_01_000.bvh",
@@ -42,7 +42,7 @@ WALKS = {
 def footstrike_errors(name: str, clip: str, rule=None) -> tuple[list[float], list[int]]:
     """Per reference footstrike, the nearest detected footstrike of that foot minus it, in frames at 30 fps; and the
     detected footstrikes inside the reference's complete range with no reference within 6 frames at 30 fps."""
-    reference = json.loads((REFERENCES / f"{name}.json").read_text())
+    reference = json.loads((CONTACT_REFERENCES / f"{name}.json").read_text())
     first = reference["first_frame_used"]
     motion = read_bvh(shared(clip))[first:]
     found = detect_contacts(motion, rule)
@@ -102,7 +102,7 @@ def test_the_default_rule_is_not_tuned_to_a_knife_edge(change):
 
 
 def airborne_reference(name):
-    return json.loads((REFERENCES / f"{name}_airborne.json").read_text())
+    return json.loads((CONTACT_REFERENCES / f"{name}_airborne.json").read_text())
 
 
 @pytest.mark.parametrize(
@@ -218,3 +218,20 @@ def test_contacts_command_table_json_csv_and_plot(tmp_path):
     assert lines[1].startswith("1,") and (tmp_path / "c.png").stat().st_size > 10_000
     assert run_cli("contacts", walk, "--json", "--csv").exit_code == 2
     assert run_cli("contacts", tmp_path / "missing.bvh").exit_code == 66
+
+
+def test_lhip_rhip_contacts_are_labelled_left_and_right(tmp_path):
+    walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
+    named = cmu_style(walk, "lHip")
+    contacts, original = detect_contacts(named), detect_contacts(walk)
+    assert [foot.leg.side for foot in contacts.feet] == ["left", "right"]
+    for foot, reference in zip(contacts.feet, original.feet):
+        assert foot.leg == reference.leg and np.array_equal(foot.intervals, reference.intervals)
+    path = tmp_path / "lhip.bvh"
+    write_bvh(named, path)
+    result = run_cli("contacts", path, "--json")
+    assert result.exit_code == 0, result.stderr
+    assert [foot["side"] for foot in json.loads(result.stdout)["feet"]] == ["left", "right"]
+    # the mirror's left foot steps where the original's right foot stepped
+    mirrored = detect_contacts(editing.mirror(named))
+    assert np.array_equal(mirrored.feet[0].intervals, contacts.feet[1].intervals)
