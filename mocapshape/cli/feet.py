@@ -13,7 +13,7 @@ from .types import FRAMES
 @click.option("--json", "as_json", is_flag=True, help="Print the contacts as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print one row per frame: 1/0 contact of each foot, airborne.")
 @click.option("-o", "--output", help="Write the JSON or CSV here instead of stdout.")
-@click.option("--frames", "--range", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
+@click.option("--range", "--frames", "frame_range", type=FRAMES, help="Use frames START:END (1: drops a T-pose).")
 @strict_option
 @force_option
 @plot_option

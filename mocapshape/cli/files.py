@@ -73,8 +73,8 @@ def _info_table(report: dict) -> Table:
     "-o", "--output", required=True, help=f"BVH file, '-' for stdout, or positions as {', '.join(EXPORT_SUFFIXES)}."
 )
 @click.option(
-    "--frames",
     "--range",
+    "--frames",
     "frames",
     type=FRAMES,
     help="Keep frames START:END (0-based, END exclusive), e.g. 1: to drop a T-pose.",
@@ -183,15 +183,13 @@ def concat(sources, output, root, joint_map, strict, force, transition, report_p
     With --transition the seams are blended (see blend --transition) and the result is shorter by the overlaps.
     """
     from ..io.bvh import write_bvh
-    from ..operations.comparison import corresponding
     from ..operations.concat import concatenate_with_seams
 
     if len(sources) < 2:
         raise click.UsageError("concat needs at least two clips")
     check_outputs([output, report_path], list(sources), force=force)
     motions = [read_motion(path, strict) for path in sources]
-    motions = [motions[0]] + [corresponding(motions[0], m, joint_map)[1] for m in motions[1:]]
-    result = concatenate_with_seams(motions, root=root, transition=transition)
+    result = concatenate_with_seams(motions, root=root, transition=transition, joint_map=joint_map)
     joined = result.motion
     write_bvh(joined, output)
     if report_path:

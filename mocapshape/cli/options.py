@@ -100,8 +100,8 @@ def analysis_options(function):
     """Options shared by the commands that compare motions; they become a Metric."""
     options = [
         click.option(
-            "--frames",
             "--range",
+            "--frames",
             "frames",
             type=FRAMES,
             help="Use frames START:END of every input (1: drops a CMU T-pose).",

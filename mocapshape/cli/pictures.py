@@ -24,7 +24,7 @@ from .types import FRAMES, Number, Size
     type=click.Path(dir_okay=False),
     help="More motions drawn side by side on the same scale (repeat, e.g. --compare blend.bvh --compare b.bvh).",
 )
-@click.option("--frames", "--range", "frame_range", type=FRAMES, help="Render frames START:END.")
+@click.option("--range", "--frames", "frame_range", type=FRAMES, help="Render frames START:END.")
 @click.option(
     "--fps",
     type=Number(*FPS_RANGE),

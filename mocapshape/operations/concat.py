@@ -18,6 +18,7 @@ from ..model.skeleton import POSITION_CHANNELS
 from .blend_plan import BLEND_METRIC, plan_blend
 from .blend_results import blend_pose_report
 from .blending import blend_with_plan
+from .comparison import JointMap, corresponding
 from .transitions import Transition
 
 
@@ -60,14 +61,20 @@ class Concatenation:
 
 
 def concatenate_with_seams(
-    motions: Sequence[Motion], *, root: str = "continue", interpolation: str = "cubic", transition: float = 0.0
+    motions: Sequence[Motion],
+    *,
+    root: str = "continue",
+    interpolation: str = "cubic",
+    transition: float = 0.0,
+    joint_map: JointMap = None,
 ) -> Concatenation:
     """The clips one after another, in the first one's skeleton and frame rate.
 
     Joints correspond by name and parent (:mod:`mocapshape.model.correspondence`; a clip of another layout is read
     through it, a clip of another frame rate is resampled to the first's). ``root="continue"`` moves each clip along
     the floor so its root starts one step (the previous clip's last root step) past where the previous clip ends;
-    ``"keep"`` leaves every root where it was captured.
+    ``"keep"`` leaves every root where it was captured. ``joint_map`` renames the later clips' joints into the first's
+    (as :func:`mocapshape.distance`'s).
 
     ``transition`` (seconds T, 0 for a cut) overlaps each clip's first 2 T seconds with the previous clip's last
     2 T and plays the overlap as the elastic transition of the two (:class:`~mocapshape.operations.blending.Transition`
@@ -84,6 +91,7 @@ def concatenate_with_seams(
     if not (np.isfinite(transition) and transition >= 0):
         raise ArgumentError(f"a transition must be a number of seconds >= 0, got {transition!r}")
     first = motions[0]
+    motions = [first] + [corresponding(first, motion, joint_map)[1] for motion in motions[1:]]
     overlap = round(2 * transition / first.frame_time) + 1 if transition > 0 else 0  # frames shared by two clips
     joined = first
     seams: list[dict[str, Any]] = []
