@@ -9,7 +9,7 @@ Public names: resample, mirror, mirror_normal, mirror_partners (from :mod:`~moca
 with_euler_order, renamed, INTERPOLATIONS, AXIS_SNAP_DEGREES.
 """
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from fractions import Fraction
 
@@ -154,18 +154,7 @@ def mirror(
                 channel in ROTATION_CHANNELS and channel[0] != letter
             )
             out[:, starts[joint] + k] = -values[:, column] if flips else values[:, column]
-    ends_by_joint: dict[int, list[EndSite]] = {}
-    for end in skeleton.end_sites:
-        ends_by_joint.setdefault(end.parent, []).append(end)
-    ends = []
-    for end in skeleton.end_sites:
-        mates = ends_by_joint.get(int(partner[end.parent]), [])
-        position = ends_by_joint[end.parent].index(end)
-        offset = mates[position].offset if position < len(mates) else end.offset
-        ends.append(EndSite(end.parent, tuple(float(v) for v in np.asarray(offset) * reflect)))  # type: ignore[arg-type]
-    layout = Skeleton(
-        skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] * reflect, skeleton.channels, tuple(ends)
-    )
+    layout = _mirrored_layout(skeleton, partner, lambda offsets: offsets * reflect)
     return Motion(layout, out, motion.frame_time, motion.source, motion.first_frame)
 
 
@@ -176,6 +165,18 @@ def _mirror_through(motion: Motion, partner: np.ndarray, normal: np.ndarray) -> 
     reflection = np.eye(3) - 2.0 * np.outer(normal, normal)
     rotations = reflection @ motion.local_rotations()[:, partner] @ reflection
     translations = motion.local_translations()[:, partner] @ reflection
+    layout = _mirrored_layout(skeleton, partner, lambda offsets: offsets @ reflection)
+    template = Motion(layout, motion.channel_values, motion.frame_time, motion.source)
+    mirrored = template.with_pose(
+        translations[:, layout.position_joints], rotations[:, layout.rotation_joints], reference_frames=None
+    )
+    return replace(mirrored, source=motion.source, first_frame=motion.first_frame)
+
+
+def _mirrored_layout(skeleton: Skeleton, partner: np.ndarray, reflect: Callable[[np.ndarray], np.ndarray]) -> Skeleton:
+    """The skeleton with each joint's offset its partner's, reflected by ``reflect`` (rows of 3-vectors); each End
+    Site takes the offset of the End Site at the same place under the joint's partner (its own where the partner has
+    fewer), reflected."""
     ends_by_joint: dict[int, list[EndSite]] = {}
     for end in skeleton.end_sites:
         ends_by_joint.setdefault(end.parent, []).append(end)
@@ -184,15 +185,11 @@ def _mirror_through(motion: Motion, partner: np.ndarray, normal: np.ndarray) -> 
         mates = ends_by_joint.get(int(partner[end.parent]), [])
         position = ends_by_joint[end.parent].index(end)
         offset = mates[position].offset if position < len(mates) else end.offset
-        ends.append(EndSite(end.parent, tuple(float(v) for v in reflection @ np.asarray(offset))))  # type: ignore[arg-type]
-    layout = Skeleton(
-        skeleton.joint_names, skeleton.parents, skeleton.offsets[partner] @ reflection, skeleton.channels, tuple(ends)
+        reflected = reflect(np.asarray(offset, dtype=float))
+        ends.append(EndSite(end.parent, (float(reflected[0]), float(reflected[1]), float(reflected[2]))))
+    return Skeleton(
+        skeleton.joint_names, skeleton.parents, reflect(skeleton.offsets[partner]), skeleton.channels, tuple(ends)
     )
-    template = Motion(layout, motion.channel_values, motion.frame_time, motion.source)
-    mirrored = template.with_pose(
-        translations[:, layout.position_joints], rotations[:, layout.rotation_joints], reference_frames=None
-    )
-    return replace(mirrored, source=motion.source, first_frame=motion.first_frame)
 
 
 def _mirror_converted(motion: Motion, joint: int, source: int, reflect: np.ndarray, out: np.ndarray) -> None:
