@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from mocapshape.errors import BvhSyntaxError, InputNotFoundError, OutputError
-from mocapshape.io.bvh import format_bvh, parse_bvh, read_bvh, write_bvh
+from mocapshape.io.bvh import format_bvh, read_bvh, write_bvh
+from mocapshape.io.bvh_parse import parse_bvh
 
 from conftest import FIXTURE_FILES, TINY_BVH, corpus_files
 

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from mocapshape.io.bvh import parse_bvh, read_bvh
+from mocapshape.io.bvh import read_bvh
+from mocapshape.io.bvh_parse import parse_bvh
 
 from conftest import BLENDER_REFERENCES, SHARED_FILES, TINY_BVH, shared
 

@@ -14,7 +14,8 @@ import pytest
 from PIL import Image
 
 from mocapshape.errors import MotionDataError, OutputError, SkeletonMismatchError
-from mocapshape.io.bvh import parse_bvh, read_bvh
+from mocapshape.io.bvh import read_bvh
+from mocapshape.io.bvh_parse import parse_bvh
 from mocapshape.operations.alignment import align
 from mocapshape.operations.blending import blend_series
 from mocapshape.operations.closing import close
