@@ -19,17 +19,10 @@ from mocapshape.io.bvh_parse import parse_bvh
 from mocapshape.operations.alignment import align
 from mocapshape.operations.blending import blend_series
 from mocapshape.operations.closing import close
+from mocapshape.pictures.camera import fit_cameras, project
 from mocapshape.pictures.plots import plot_blend, plot_close, plot_distances, plot_warp, pose_distance_curve
-from mocapshape.pictures.render import (
-    CONTACT_COLOR,
-    GIF_MAX_FPS,
-    JOINT_COLOR,
-    ffmpeg_available,
-    fit_cameras,
-    frame_plan,
-    project,
-    render_motions,
-)
+from mocapshape.pictures.render import GIF_MAX_FPS, ffmpeg_available, frame_plan, render_motions
+from mocapshape.pictures.scene import CONTACT_COLOR, JOINT_COLOR
 
 from conftest import FIXTURES, run_cli, shared
 
