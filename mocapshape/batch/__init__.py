@@ -1,6 +1,7 @@
 """Batch distance reports over motion libraries, split by job.
 
 - :mod:`.inputs`: files, folders, globs, list files and labels;
+- :mod:`.preparation`: every input read, matched to one skeleton and transformed once;
 - :mod:`.cache`: prepared SRVs on disk;
 - :mod:`.backends`: in-process, worker processes, Dask;
 - :mod:`.pairlog`: the JSON Lines log and resume;
