@@ -26,8 +26,8 @@ sys.path.insert(0, str(ROOT))
 
 from mocapshape import Metric  # noqa: E402
 from mocapshape.feet.contacts import find_legs  # noqa: E402
-from mocapshape.feet.footplant import input_bounds, knee_flexion  # noqa: E402
 from mocapshape.feet.footskate import measure_feet  # noqa: E402
+from mocapshape.feet.release import input_bounds, knee_flexion  # noqa: E402
 from mocapshape.io.bvh import read_bvh  # noqa: E402
 from mocapshape.model.configuration import body_root  # noqa: E402
 from mocapshape.operations.blending import blend_with_plan, plan_blend  # noqa: E402

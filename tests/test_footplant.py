@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from mocapshape.feet.contacts import detect_contacts, intervals_of
-from mocapshape.feet.footplant import enforce_footplants, two_bone_ik
+from mocapshape.feet.footplant import enforce_footplants
 from mocapshape.feet.footskate import measure_feet
+from mocapshape.feet.ik import two_bone_ik
 from mocapshape.io.bvh import read_bvh
 from mocapshape.model.configuration import body_root
 

@@ -13,8 +13,11 @@ import numpy as np
 from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
+from ..feet.correction import Footplants
+from ..feet.footplant import enforce_footplants
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..feet.release import input_bounds
+from ..feet.targets import carried_target
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
 from ..model.configuration import Configuration

@@ -57,9 +57,12 @@ from ..easing import smoothstep
 from ..elastic import Warp
 from ..errors import ArgumentError, MotionDataError
 from ..feet.contacts import Contacts, detect_contacts
-from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_footplants, input_bounds
+from ..feet.correction import Footplants
+from ..feet.footplant import RAMP_SECONDS, enforce_footplants
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, residuals, resolve_landmarks
+from ..feet.release import input_bounds
+from ..feet.targets import carried_target
 from ..geometry import so3
 from ..geometry.manifold import Curve, Directions
 from ..geometry.srv import srv_inverse_on_grid, srv_on_grid

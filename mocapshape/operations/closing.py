@@ -36,8 +36,11 @@ import numpy as np
 from ..easing import smoothstep
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
 from ..feet.contacts import detect_contacts
-from ..feet.footplant import Footplants, carried_target, enforce_footplants, input_bounds
+from ..feet.correction import Footplants
+from ..feet.footplant import enforce_footplants
 from ..feet.footskate import measure_feet
+from ..feet.release import input_bounds
+from ..feet.targets import carried_target
 from ..geometry import so3
 from ..geometry.manifold import Curve, ProductSpace
 from ..geometry.srv import srv_inverse, srv_steps, srv_transform

@@ -8,16 +8,10 @@ import pytest
 
 from mocapshape import Metric, blend, read
 from mocapshape.feet.contacts import detect_contacts, find_legs
-from mocapshape.feet.footplant import (
-    FLEXION_MARGIN_DEGREES,
-    FootTarget,
-    carried_target,
-    enforce_footplants,
-    input_bounds,
-    knee_flexion,
-    sampled_points,
-)
+from mocapshape.feet.footplant import enforce_footplants
 from mocapshape.feet.footskate import measure_feet
+from mocapshape.feet.release import FLEXION_MARGIN_DEGREES, input_bounds, knee_flexion
+from mocapshape.feet.targets import FootTarget, carried_target, sampled_points
 from mocapshape.geometry import so3
 from mocapshape.operations.blending import blend_with_plan, plan_blend
 
