@@ -9,7 +9,10 @@ import numpy as np
 from ..errors import MotionDataError
 from ..model.motion import Motion
 from .contacts import detect_contacts
-from .footplant import Footplants, carried_target, enforce_footplants, input_bounds
+from .correction import Footplants
+from .footplant import enforce_footplants
+from .release import input_bounds
+from .targets import carried_target
 
 
 def source_footplants(

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..elastic import Warp
 from ..errors import ArgumentError
-from ..feet.footplant import Footplants
+from ..feet.correction import Footplants
 from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, landmark_rows, residuals, resolve_landmarks
 from ..feet.retimed import source_footplants
 from ..io.bvh import as_motion

@@ -11,7 +11,10 @@ Public names: blend_footplants.
 import numpy as np
 
 from ..easing import smoothstep
-from ..feet.footplant import RAMP_SECONDS, Footplants, carried_target, enforce_footplants, input_bounds
+from ..feet.correction import Footplants
+from ..feet.footplant import RAMP_SECONDS, enforce_footplants
+from ..feet.release import input_bounds
+from ..feet.targets import carried_target
 from ..model.motion import Motion
 from .blend_plan import BlendPlan
 

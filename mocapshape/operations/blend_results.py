@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MotionDataError
-from ..feet.footplant import Footplants
+from ..feet.correction import Footplants
 from ..feet.footskate import measure_feet
 from ..feet.landmarks import landmark_rows
 from ..io.output import REPORT_VERSION

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..easing import smoothstep
 from ..errors import ArgumentError, MotionDataError, NotConvergedError
-from ..feet.footplant import Footplants
+from ..feet.correction import Footplants
 from ..feet.footskate import measure_feet
 from ..feet.retimed import source_footplants
 from ..geometry import so3
