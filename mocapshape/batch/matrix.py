@@ -156,6 +156,15 @@ class DistanceMatrix:
             report["nearest"] = nearest_lists(self.names, self.distance, nearest)
         return report
 
+    def __repr__(self) -> str:
+        what = (
+            f"from {self.reference!r} to {len(self.names)} motions" if self.reference else f"{len(self.names)} motions"
+        )
+        return (
+            f"DistanceMatrix({what}, geometry={self.configuration.geometry!r}, match={self.match!r}, "
+            f"skipped={len(self.skipped)}, fallbacks={len(self.fallbacks)})"
+        )
+
     def to_json(self, nearest: int = 0) -> str:
         """:meth:`to_dict` as indented JSON text with a final newline."""
         return json_text(self.to_dict(nearest))
