@@ -59,9 +59,16 @@ class Curve:
 
 
 class _Family:
-    """``count`` copies of one manifold; ``kind`` names it, ``point_shape`` is the shape of one point."""
+    """``count`` copies of one manifold; ``kind`` names it (for display), ``point_shape`` is the shape of one point,
+    ``translational`` says its points are places (moved by adding a vector), not orientations.
+
+    Besides log/exp, a family corrects a curve towards a point: :meth:`correction` is the gap (count, 3) from a
+    target to a point in the family's own coordinates, :meth:`corrected` applies a share of a gap at each frame, and
+    :meth:`moved` adds a translation (only translations move; the others must be given zero).
+    """
 
     kind = ""
+    translational = False
     point_shape: tuple[int, ...] = (3,)
 
     def __init__(self, count: int):
@@ -75,6 +82,19 @@ class Euclidean(_Family):
     """``count`` copies of R^3; increments ``p_{k+1} - p_k``."""
 
     kind = "R3"
+    translational = True
+
+    def correction(self, point: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """``point - target`` (count, 3)."""
+        return point - target
+
+    def corrected(self, points: np.ndarray, gap: np.ndarray, share: np.ndarray) -> np.ndarray:
+        """``points - share gap``: points (frames, count, 3), gap (count, 3), share (frames,)."""
+        return points - share[:, None, None] * gap
+
+    def moved(self, points: np.ndarray, translation: np.ndarray) -> np.ndarray:
+        """``points + translation`` (count, 3)."""
+        return points + translation
 
     def log(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """Steps from ``start`` to ``end``, points (..., count, 3) -> vectors (..., count, 3)."""
@@ -106,6 +126,19 @@ class Rotations(_Family):
 
     kind = "SO3"
     point_shape = (3, 3)
+
+    def correction(self, point: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Rotation vectors (count, 3) of ``g`` with ``point = target g`` (the body-side gap)."""
+        return so3.log(np.swapaxes(target, -1, -2) @ point)
+
+    def corrected(self, points: np.ndarray, gap: np.ndarray, share: np.ndarray) -> np.ndarray:
+        """``R exp(-share gap)`` at each frame: share 1 takes a point with gap ``g`` onto its target."""
+        return points @ so3.exp(-share[:, None, None] * gap)
+
+    def moved(self, points: np.ndarray, translation: np.ndarray) -> np.ndarray:
+        """Orientations do not move: ``translation`` must be zero."""
+        assert not np.any(translation), "only translations move"
+        return points
 
     def log(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """Rotation vectors of ``end start^T``, matrices (..., count, 3, 3) -> (..., count, 3)."""
@@ -142,6 +175,19 @@ class Directions(_Family):
     """``count`` copies of the unit sphere S^2, acted on by SO(3); increments are minimal rotation vectors."""
 
     kind = "S2"
+
+    def correction(self, point: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """Rotation vectors (count, 3) of the minimal rotations taking ``point`` to ``target``."""
+        return self.log(point[None], target[None])[0]
+
+    def corrected(self, points: np.ndarray, gap: np.ndarray, share: np.ndarray) -> np.ndarray:
+        """Each direction turned by ``exp(share gap)``: share 1 takes a point with gap ``g`` onto its target."""
+        return np.einsum("fcij,fcj->fci", so3.exp(share[:, None, None] * gap), points)
+
+    def moved(self, points: np.ndarray, translation: np.ndarray) -> np.ndarray:
+        """Directions do not move: ``translation`` must be zero."""
+        assert not np.any(translation), "only translations move"
+        return points
 
     def log(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """Rotation vectors (..., count, 3) of the minimal rotations taking unit vectors ``start`` to ``end``.

@@ -73,7 +73,7 @@ class Configuration:
     def position_count(self) -> int:
         """Number of translation factors (the first family's, when it is R^3)."""
         first = self.space.families[0]
-        return first.count if first.kind == "R3" else 0
+        return first.count if first.translational else 0
 
     @property
     def geometry(self) -> str:

@@ -56,7 +56,7 @@ import numpy as np
 from ..errors import ArgumentError, MotionDataError
 from ..feet.landmarks import LandmarkSpec
 from ..geometry import so3
-from ..geometry.manifold import Curve, Directions
+from ..geometry.manifold import Curve
 from ..geometry.srv import srv_inverse_on_grid
 from ..io.bvh import as_motion
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
@@ -326,26 +326,17 @@ def _exact_ends(plan: BlendPlan, curve: Curve, nodes: np.ndarray, window: tuple[
         plan.second_on_path.points,
         configuration.space.slices,
     ):
-        result = np.array(blended, copy=True)
-        r = ease[(slice(None),) + (None,) * (blended.ndim - 1)]
-        if family.kind == "SO3":  # C_high = B_high g: C' = C exp(-r log g), so C'_high = B_high
-            gap = so3.log(np.swapaxes(b[high], -1, -2) @ blended[high])
-            result = blended @ so3.exp(-r[..., 0] * gap)
-            result[high:] = b[high:]
-        elif family.kind == "S2":  # each bone turned by the share r of the rotation taking C_high to B_high
-            turn = Directions(family.count).log(blended[high][None], b[high][None])[0]
-            result = np.einsum("fcij,fcj->fci", so3.exp(r * turn), blended)
-            result[high:] = b[high:]
-        else:  # R3: the second motion put where the transition lands (the root's horizontal place), the rest spread
-            names = configuration.space.names[columns.start // 3 : columns.stop // 3]
-            gap = blended[high] - b[high]
-            keep = np.zeros_like(gap)
-            for k, name in enumerate(names):
-                if name == f"{carrier} position":
-                    keep[k] = gap[k]
-                    keep[k, configuration.up] = 0.0
-            result = blended - r * (gap - keep)
-            result[high:] = b[high:] + keep
+        # the gap at the window's end is spread by the ease; the second motion is put where the transition lands
+        # (the root's horizontal place: kept, not spread), so its frames after the window follow on from it
+        gap = family.correction(blended[high], b[high])
+        names = configuration.space.names[columns.start // 3 : columns.stop // 3]
+        keep = np.zeros_like(gap)
+        for k, name in enumerate(names):
+            if name == f"{carrier} position":
+                keep[k] = gap[k]
+                keep[k, configuration.up] = 0.0
+        result = family.corrected(blended, gap - keep, ease)
+        result[high:] = family.moved(b[high:], keep)
         result[: low + 1] = a[: low + 1]
         points.append(result)
     return Curve(tuple(points))

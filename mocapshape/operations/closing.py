@@ -59,7 +59,7 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     masks = []
     for family in configuration.space.families:
         closed = np.ones((family.count, 3), bool)
-        if family.kind == "R3" and root != "closed":
+        if family.translational and root != "closed":
             closed[:] = False
             if root == "travel":
                 closed[:, up] = True
@@ -76,7 +76,7 @@ def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray
     middle = space.geodesic(first, last, 0.5)
     points, offset = [], 0
     for family, own, half in zip(space.families, first.points, middle.points):
-        shifted = closed_factors[offset : offset + family.count] & (family.kind != "R3")
+        shifted = closed_factors[offset : offset + family.count] & (not family.translational)
         offset += family.count
         mask = shifted.reshape((1, -1) + (1,) * (own.ndim - 2))
         points.append(np.where(mask, half, own))
@@ -327,7 +327,7 @@ def close(
     def gaps(u):
         """Each factor's gap (factors,): the norm of its closed coordinates' gap."""
         vectors = np.concatenate([gap.reshape(-1) for gap in closure_errors(u, start, space, diagonal)])
-        translation = np.concatenate([np.full(3 * f.count, f.kind == "R3") for f in space.families])
+        translation = np.concatenate([np.full(3 * f.count, f.translational) for f in space.families])
         vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
         return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
 

@@ -70,3 +70,31 @@ def test_closure_gradient_matches_finite_differences(family):
     numeric = (plus - minus) / 2 / (2 * eps)  # closure returns 2 phi
     assert np.sum(gradient * direction) == pytest.approx(numeric, rel=1e-6)
     assert twice_phi > 0
+
+
+@pytest.mark.parametrize("family", [Euclidean(4), Rotations(4), Directions(4)], ids=lambda f: f.kind)
+def test_a_full_share_of_the_correction_takes_a_point_onto_its_target_and_none_leaves_it(family):
+    """What a transition's end spreads: share 1 of the gap from the target lands on the target, share 0 is the point,
+    share 1/2 is halfway along the family's own geodesic (equal angles or lengths on both sides)."""
+    rng = np.random.default_rng(4)
+    if family.kind == "SO3":
+        points = so3.exp(rng.normal(scale=0.8, size=(3, 4, 3)))
+        distance = lambda p, q: np.linalg.norm(so3.log(np.swapaxes(q, -1, -2) @ p), axis=-1)
+    elif family.kind == "S2":
+        points = rng.normal(size=(3, 4, 3))
+        points /= np.linalg.norm(points, axis=-1, keepdims=True)
+        distance = lambda p, q: np.arccos(np.clip(np.sum(p * q, axis=-1), -1, 1))
+    else:
+        points = rng.normal(size=(3, 4, 3))
+        distance = lambda p, q: np.linalg.norm(p - q, axis=-1)
+    target = points[0]
+    gap = family.correction(points[1], target)
+    moved = family.corrected(np.stack([points[1]] * 3), gap, np.array([0.0, 0.5, 1.0]))
+    np.testing.assert_allclose(moved[0], points[1], atol=1e-12)
+    np.testing.assert_allclose(moved[2], target, atol=1e-12)
+    np.testing.assert_allclose(distance(moved[1], target), distance(moved[1], points[1]), atol=1e-12)
+    assert np.all(distance(points[1], target) > 0.1)
+    if family.translational:
+        np.testing.assert_allclose(family.moved(points, np.ones((4, 3))), points + 1.0)
+    else:
+        assert family.moved(points, np.zeros((4, 3))) is points
