@@ -15,8 +15,12 @@ so this representation keeps reparametrization errors O(h^2) in the frame spacin
 On a grid: a blend samples both motions along its warp path, on intervals of unequal lengths (:func:`srv_on_grid`,
 ``v_i = step_i / length_i``, and back with :func:`srv_inverse_on_grid`, ``step_i = q_i |q_i| length_i``).
 
-Public functions: srv_transform, srv_inverse, srv_nodes, srv_on_grid, srv_inverse_on_grid, srv_of_velocity,
-srv_steps, weighted_norm.
+Back from node SRVs (:func:`srv_nodes_inverse`): the velocity ``q |q|`` of the piecewise-linear SRV integrated over
+each interval by Simpson's rule (ends and midpoint), then the curve's steps from the start pose; this is the ``R^-1``
+of a mean or a mode of node SRVs (:mod:`mocapshape.statistics`).
+
+Public functions: srv_transform, srv_inverse, srv_nodes, srv_nodes_inverse, srv_on_grid, srv_inverse_on_grid,
+srv_of_velocity, srv_steps, weighted_norm.
 """
 
 import numpy as np
@@ -78,3 +82,20 @@ def srv_nodes(curve: Curve, space: ProductSpace, diagonal: np.ndarray) -> np.nda
         raise MotionDataError("a curve needs at least two frames for its SRV")
     pieces = space.increments(curve) * (curve.frame_count - 1)
     return srv_of_velocity(np.concatenate([pieces[:1], 0.5 * (pieces[:-1] + pieces[1:]), pieces[-1:]]), diagonal)
+
+
+def srv_nodes_inverse(q: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> Curve:
+    """The curve (N + 1 frames) from the one-frame curve ``start`` whose node SRV (N + 1, dimension) is ``q``,
+    linear between nodes: each interval's step is the integral of the velocity ``q |q|`` over it, by Simpson's rule
+    (``(v_k + 4 v_mid + v_k+1) / 6 / N``, ``v_mid`` from the mean of the two node values). The inverse of
+    :func:`srv_nodes` up to O(h^2) in the node spacing (that transform averages the intervals next to a node)."""
+    if len(q) < 2:
+        raise MotionDataError("a node SRV needs at least two nodes")
+    middle = 0.5 * (q[:-1] + q[1:])
+
+    def velocity(values: np.ndarray) -> np.ndarray:
+        return values * weighted_norm(values, diagonal)[:, None]
+
+    nodes = velocity(q)
+    steps = (nodes[:-1] + 4.0 * velocity(middle) + nodes[1:]) / (6.0 * (len(q) - 1))
+    return space.integrate(steps, start)
