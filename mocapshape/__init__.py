@@ -14,7 +14,7 @@ True
 Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
 result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
-blend. Errors subclass MocapshapeError (and the builtin they
+blend; statistics of motion sets: mean (MeanResult, the elastic Karcher mean) and modes (ModeModel, tangent PCA). Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
 
 Names are imported on first use (PEP 562), so ``import mocapshape`` and the command line's ``--help`` load no
@@ -63,6 +63,10 @@ _NAMES = {
     "close": ("operations.closing", "close"),
     "PairResult": ("operations.comparison", "PairResult"),
     "distance": ("operations.comparison", "distance"),
+    "MeanResult": ("statistics.mean", "MeanResult"),
+    "mean": ("statistics.mean", "mean"),
+    "ModeModel": ("statistics.modes", "ModeModel"),
+    "modes": ("statistics.modes", "modes"),
 }
 
 __all__ = [
@@ -77,8 +81,10 @@ __all__ = [
     "FootQuality",
     "InputNotFoundError",
     "Landmark",
+    "MeanResult",
     "Metric",
     "MocapshapeError",
+    "ModeModel",
     "Motion",
     "MotionDataError",
     "NotConvergedError",
@@ -97,7 +103,9 @@ __all__ = [
     "detect_contacts",
     "distance",
     "distance_matrix",
+    "mean",
     "measure_feet",
+    "modes",
     "read",
     "read_bvh",
     "read_landmarks",
@@ -148,6 +156,8 @@ if TYPE_CHECKING:
     from .operations.closing import Closure, close
     from .operations.comparison import PairResult, distance
     from .operations.transitions import Transition, WeightCurve
+    from .statistics.mean import MeanResult, mean
+    from .statistics.modes import ModeModel, modes
 
     read = read_bvh
     write = write_bvh

@@ -76,6 +76,11 @@ class MeanResult:
         The tolerances, cap and the iteration's cost (comparisons, seconds).
     footplants : Footplants or None
         What footplant enforcement did to the mean.
+    start_pose : Curve or None
+        The Karcher mean of the registered start poses of the analysis curves (one frame): where ``curve`` and
+        :meth:`motion_of` start.
+    twists : ndarray or None, shape (mean frames, rotation joints, 3, 3)
+        For bone directions, the chordal mean of the registered inputs' local rotations (each joint's twist).
     """
 
     motion: Motion
@@ -94,6 +99,8 @@ class MeanResult:
     start: int
     settings: dict[str, Any] = field(default_factory=dict)
     footplants: Footplants | None = None
+    start_pose: Curve | None = None
+    twists: np.ndarray | None = None
 
     @property
     def energy(self) -> float:
@@ -114,6 +121,27 @@ class MeanResult:
         """Input ``i`` retimed onto the mean's frames and frame time (its own channels resampled at its warp, as
         :func:`~mocapshape.operations.alignment.align` writes it: not turned, in its own skeleton)."""
         return self.inputs[i].sample(self.frames_of(i), frame_time=self.motion.frame_time)
+
+    def motion_of(self, q: np.ndarray, *, footplants: bool = False) -> Motion:
+        """The motion of a node SRV ``q`` (M + 1, d) on the mean's grid (a mode, a sample): mapped back by R^-1 from
+        the mean's start pose, at the mean motion's frames, in the first input's skeleton (twists the mean's); with
+        ``footplants``, its feet held where the inputs' are planted, as the mean's."""
+        configuration = self.configuration
+        first = self.inputs[0]
+        start = self.start_pose if self.start_pose is not None else self.curve.frames(slice(0, 1))
+        curve = mean_curve(np.asarray(q, dtype=float), start, configuration, self.motion.frame_count)
+        motion = configuration.to_motion(
+            curve,
+            first,
+            frame_time=self.motion.frame_time,
+            reference_frames=np.rint(self.frames_of(0)),
+            reference_rotations=self.twists,
+        )
+        if not footplants or len(self.inputs) < 2:
+            return motion
+        layouts = [in_layout(m, first) for m in self.inputs]
+        enforced = mean_footplants(motion, layouts, [self.frames_of(i) for i in range(len(self.inputs))])
+        return enforced.motion if enforced is not None else motion
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready report: the iteration's log, every input's distance, heading and warp (input frames per mean
@@ -291,6 +319,7 @@ def _result(
     projections = np.stack([rotate(p, heading, -first_angle) for p in state.projections])
     warps = tuple(r.warp for r in state.registrations)
     starts = [p.curve.frames(slice(0, 1)) for p in prepared]
+    start_pose = point_mean(placed_starts(starts, configuration, angles), configuration)
     first = inputs[0]
     duration = float(np.mean([m.duration for m in inputs]))
     count = max(round(duration / first.frame_time), 1) + 1
@@ -314,7 +343,7 @@ def _result(
         names,
         configuration,
         q,
-        mean_curve(q, point_mean(placed_starts(starts, configuration, angles), configuration), configuration, len(q)),
+        mean_curve(q, start_pose, configuration, len(q)),
         warps,
         angles,
         np.array([r.distance for r in state.registrations]),
@@ -325,4 +354,6 @@ def _result(
         index,
         settings,
         enforced,
+        start_pose,
+        twists,
     )
