@@ -14,8 +14,8 @@ True
 Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
 result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
-blend; statistics of motion sets: mean (MeanResult, the elastic Karcher mean) and modes (ModeModel, tangent PCA). Errors subclass MocapshapeError (and the builtin they
-resemble). See README.md for the command line.
+blend; statistics of motion sets: mean (MeanResult, the elastic Karcher mean) and modes (ModeModel, tangent
+PCA). Errors subclass MocapshapeError (and the builtin they resemble). See README.md for the command line.
 
 Names are imported on first use (PEP 562), so ``import mocapshape`` and the command line's ``--help`` load no
 numerical library beyond numpy until a name that needs one is used.

@@ -3,10 +3,11 @@ writes what it got back.
 
 The only package that imports click or rich. One module per command family: :mod:`.files` (info, convert, concat),
 :mod:`.compare` (distance, align), :mod:`.synthesis` (blend, close), :mod:`.feet` (contacts), :mod:`.pictures`
-(render); shared option types in :mod:`.types`, option decorators in :mod:`.options`, consoles and the error path in
-:mod:`.common`. Library modules are imported inside the commands, so ``mocapshape --help`` loads no numerical
-library beyond what click needs. Data (tables, JSON, CSV) goes to stdout; messages go to stderr. Exit codes: 0 ok,
-1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
+(render), :mod:`.statistics` (mean, modes); shared option types in :mod:`.types`, option decorators in
+:mod:`.options`, consoles and the error path in :mod:`.common`. Library modules are imported inside the commands, so
+``mocapshape --help`` loads no numerical library beyond what click needs. Data (tables, JSON, CSV) goes to stdout;
+messages go to stderr. Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot
+write output.
 """
 
 import logging
@@ -17,14 +18,14 @@ import sys
 import click
 
 from ..version import __version__
-from . import compare, feet, files, pictures, synthesis
+from . import compare, feet, files, pictures, statistics, synthesis
 from .common import EXIT_CODES_HELP, Group, stderr, stdout_broken
 
 
 @click.group(cls=Group, epilog=EXIT_CODES_HELP)
 @click.version_option(__version__, prog_name="mocapshape")
 def cli():
-    """Elastic shape analysis of BVH motion capture: blend, close, distance, align."""
+    """Elastic shape analysis of BVH motion capture: blend, close, distance, align, mean."""
 
 
 for _command in (
@@ -37,6 +38,8 @@ for _command in (
     synthesis.close_command,
     feet.contacts_command,
     pictures.render,
+    statistics.mean_command,
+    statistics.modes_command,
 ):
     cli.add_command(_command)
 

@@ -5,7 +5,7 @@ Conventions
   and writes it with :func:`mocapshape.io.output.atomic_write`. ``size`` is the picture's (width, height) in pixels.
 - Distances and closure gaps of rotations are in radians; positions in file units.
 
-Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve, plot_contacts.
+Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve, plot_contacts, plot_bands.
 """
 
 import io
@@ -266,4 +266,31 @@ def plot_contacts(
         axes.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
     panels[-1].set_xlabel("file frame")
     figure.suptitle(f"Contacts of {_stem(contacts.source)} (shaded; lines: footstrikes); floor {contacts.floor:.4g}")
+    _save(figure, path)
+
+
+def plot_bands(report: dict, path: str | Path, *, size: tuple[int, int] = (900, 900)) -> None:
+    """Gait bands (:func:`mocapshape.statistics.cycles.gait_bands`): per joint angle, the mean +- 1 SD over 0-100 %
+    of the cycle of the motions read at their elastic warps, beside the same of their plain time-normalized frames."""
+    percent = np.asarray(report["percent"], dtype=float)
+    names = list(report["angles"])
+    figure = _figure(size)
+    styles = (("plain", "#999999", "plain time-normalized"), ("elastic", "#1f77b4", "elastic (registered to the mean)"))
+    for row, name in enumerate(names):
+        axes = figure.add_subplot(len(names), 1, row + 1)
+        for kind, colour, label in styles:
+            band = report["angles"][name][kind]
+            mean, sd = np.asarray(band["mean"]), np.asarray(band["sd"])
+            shown = f"{label}, mean SD {report['mean_sd_degrees'][name][kind]:.1f} deg"
+            axes.fill_between(percent, mean - sd, mean + sd, color=colour, alpha=0.25, linewidth=0)
+            axes.plot(percent, mean, color=colour, linewidth=2, label=shown)
+        axes.set(xlim=(0, 100), ylabel=f"{name} (deg)")
+        axes.grid(alpha=0.3)
+        axes.legend(loc="best", fontsize=8)
+        if row == len(names) - 1:
+            axes.set_xlabel("% of the gait cycle (footstrike to footstrike)")
+    figure.suptitle(
+        f"{report['side']} leg: mean +- 1 SD of {report['motions']} cycles, elastic registration against plain time "
+        "normalization"
+    )
     _save(figure, path)

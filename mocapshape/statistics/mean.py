@@ -289,9 +289,16 @@ def mean(
     settings["seconds"] = time.perf_counter() - begun
     result = _result(inputs, prepared, names, state, index, settings, footplants)
     if not result.converged:
+        last = result.history[-1]
+        change = (
+            (result.history[-2]["energy"] - last["energy"]) / result.history[-2]["energy"]
+            if n > 1 and len(result.history) > 1
+            else float("nan")
+        )
         raise NotConvergedError(
-            f"the mean did not converge in {max_iterations} iterations (energy {result.energy:.6g}, relative change "
-            f"of the last step above {tolerance:g}); the last iterate is the error's result",
+            f"the mean did not converge in {max_iterations} iterations: energy {result.energy:.6g}, last relative "
+            f"decrease {change:.3g} (tolerance {tolerance:g}), relative gradient {last['relative_gradient']:.3g} "
+            f"(tolerance {gradient_tolerance:g})",
             result,
         )
     return result
