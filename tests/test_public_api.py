@@ -51,7 +51,21 @@ def test_public_callable_has_hints_and_a_docstring(name, function):
 
 
 def test_the_facade_exports_the_library():
-    for name in ("read", "write", "distance", "align", "blend", "close", "distance_matrix", "Metric", "Motion"):
+    for name in (
+        "read",
+        "write",
+        "distance",
+        "align",
+        "blend",
+        "close",
+        "distance_matrix",
+        "Metric",
+        "Motion",
+        "mean",
+        "modes",
+        "MeanResult",
+        "ModeModel",
+    ):
         assert name in mocapshape.__all__ and hasattr(mocapshape, name)
 
 
@@ -87,6 +101,8 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
         "Transition": (Transition(1.0, 0.5), Transition(1.0, 0.5).to_dict()),
         "Motion": (walk, {}),
         "DistanceMatrix": (matrix := mocapshape.distance_matrix([walk, hop, walk[:150]]), matrix.to_dict()),
+        "MeanResult": (average := mocapshape.mean([walk[:120], walk[60:180], walk[40:160]]), average.to_dict()),
+        "ModeModel": (model := mocapshape.modes(average), model.to_dict()),
     }
     for name, (result, document) in results.items():
         assert isinstance(document, dict) and json.dumps(document, allow_nan=False), name

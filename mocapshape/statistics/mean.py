@@ -120,7 +120,15 @@ class MeanResult:
     def aligned(self, i: int) -> Motion:
         """Input ``i`` retimed onto the mean's frames and frame time (its own channels resampled at its warp, as
         :func:`~mocapshape.operations.alignment.align` writes it: not turned, in its own skeleton)."""
-        return self.inputs[i].sample(self.frames_of(i), frame_time=self.motion.frame_time)
+        motion, frames = self.inputs[i], self.frames_of(i)
+        own = np.arange(motion.frame_count, dtype=float)
+        if (
+            len(frames) == len(own)
+            and np.allclose(frames, own, atol=1e-9)
+            and motion.frame_time == self.motion.frame_time
+        ):
+            return motion  # on its own frames (its own mean, or a warp that is the identity): as it is
+        return motion.sample(frames, frame_time=self.motion.frame_time)
 
     def motion_of(self, q: np.ndarray, *, footplants: bool = False) -> Motion:
         """The motion of a node SRV ``q`` (M + 1, d) on the mean's grid (a mode, a sample): mapped back by R^-1 from
@@ -270,9 +278,18 @@ def mean(
         state = KarcherState(qs[0], anchors[0], identity, qs[0][None], [_single()], True, "single")
         index = 0
     else:
-        if distances is None and start == "medoid":
-            distances = pairwise(qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler)
-        index = medoid(distances) if start == "medoid" else int(start)
+        if start == "medoid":
+            if distances is None:
+                distances = pairwise(
+                    qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler
+                )
+            elif np.shape(distances) != (n, n):
+                raise ArgumentError(f"distances must be {n} x {n}, got {np.shape(distances)}")
+            index = medoid(distances)
+        elif isinstance(start, str):
+            raise ArgumentError(f"start must be 'medoid' or an index, got {start!r}")
+        else:
+            index = int(start)
         if not 0 <= index < n:
             raise ArgumentError(f"start {start!r} is not one of the {n} motions")
         with Registrar(qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler) as work:
