@@ -95,11 +95,19 @@ def turned_anchors(anchors: np.ndarray, up: int, angle: float) -> np.ndarray:
     return turned
 
 
-def _projections(registrar: Registrar, registrations: list[Registration], nodes: int) -> np.ndarray:
+def _projected(registrar: Registrar, registrations: list[Registration], nodes: int) -> list[Registration]:
+    """The registrations with their registered SRVs projected onto the mean's grid attached."""
     data = registrar.data
-    return np.stack(
-        [registered_projection(rotate(q, data.heading, r.angle), r.warp, nodes) for q, r in zip(data.qs, registrations)]
-    )
+    return [
+        r
+        if r.projection is not None and len(r.projection) == nodes
+        else replace(r, projection=registered_projection(rotate(q, data.heading, r.angle), r.warp, nodes))
+        for q, r in zip(data.qs, registrations)
+    ]
+
+
+def _stacked(registrations: list[Registration]) -> np.ndarray:
+    return np.stack([r.projection for r in registrations if r.projection is not None])
 
 
 def _mean_anchors(registrar: Registrar, registrations: list[Registration]) -> np.ndarray:
@@ -127,7 +135,8 @@ def karcher_mean(
     kept: dict[str, int] = {"search": len(registrations)}
     converged, reason = False, "iterations"
     while True:
-        projections = _projections(registrar, registrations, nodes)
+        registrations = _projected(registrar, registrations, nodes)
+        projections = _stacked(registrations)
         gradient = q - projections.mean(axis=0)
         size = norm(gradient, diagonal)
         relative = size / max(norm(q, diagonal), 1e-300)
@@ -167,18 +176,18 @@ def karcher_mean(
 
 def centred(registrar: Registrar, state: KarcherState) -> KarcherState:
     """``state`` with the mean retimed so that the warps' mean is the identity: gamma = mean_i phi_i (sampled
-    :data:`CENTRING_SAMPLES` times per interval), the mean's SRV reparametrized by gamma^-1, every warp composed
-    with gamma^-1 and the set registered once more to the retimed mean (each composed warp, repriced, kept where
-    the search finds no cheaper one)."""
+    :data:`CENTRING_SAMPLES` times per interval), the mean's SRV reparametrized by gamma^-1 and every warp composed
+    with gamma^-1, each repriced exactly against the retimed mean (a reparametrization of the mean moves it along
+    its orbit, so no new search is needed; the energy changes only by what the grid resolves)."""
     nodes = len(state.q)
-    grid = np.linspace(0.0, 1.0, CENTRING_SAMPLES * (nodes - 1) + 1)
-    gamma = np.maximum.accumulate(np.mean([r.warp(grid) for r in state.registrations], axis=0))
-    gamma[0], gamma[-1] = 0.0, 1.0
-    inverse = Warp(gamma, grid)
+    inverse = _centring(state.registrations, nodes)
     q = reparametrized(state.q, inverse)
-    previous = [Registration(np.inf, composed(r.warp, inverse), r.angle) for r in state.registrations]
-    registrations = registrar.register(q, state.anchors, previous)
-    return replace(state, q=q, registrations=registrations, projections=_projections(registrar, registrations, nodes))
+    moved = []
+    for i, r in enumerate(state.registrations):
+        warp = composed(r.warp, inverse)
+        moved.append(Registration(registrar.price(q, i, warp, r.angle), warp, r.angle, r.source))
+    registrations = _projected(registrar, moved, nodes)
+    return replace(state, q=q, registrations=registrations, projections=_stacked(registrations))
 
 
 def _centring(registrations: list[Registration], nodes: int) -> Warp:

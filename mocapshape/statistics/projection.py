@@ -21,7 +21,8 @@ Public names: mass_banded, inner, norm, registered_projection, reparametrized, c
 import numpy as np
 from scipy.linalg import solve_banded
 
-from ..elastic import Warp, interpolate, warp_pieces
+from ..elastic import Warp, warp_pieces
+from ..jit import cached_njit
 
 
 def mass_banded(nodes: int) -> np.ndarray:
@@ -48,22 +49,33 @@ def norm(f: np.ndarray, diagonal: np.ndarray) -> float:
     return float(np.sqrt(max(inner(f, f, diagonal), 0.0)))
 
 
+@cached_njit
+def _loads_kernel(q, lengths, mean_position, position, root, nodes):
+    """``int r hat_k`` (nodes, d) summed over the pieces, compiled: on a piece r and the two hats nonzero there are
+    linear, and ``int f g = l / 6 (2 f_a g_a + f_a g_b + f_b g_a + 2 f_b g_b)`` from their end values."""
+    n, dimension = q.shape[0] - 1, q.shape[1]
+    loads = np.zeros((nodes, dimension))
+    for p in range(lengths.shape[0]):
+        interval = min(max(int(np.floor(0.5 * (mean_position[p, 0] + mean_position[p, 1]))), 0), nodes - 2)
+        up_a, up_b = mean_position[p, 0] - interval, mean_position[p, 1] - interval
+        j_a = min(max(int(np.floor(position[p, 0])), 0), max(n - 1, 0))
+        j_b = min(max(int(np.floor(position[p, 1])), 0), max(n - 1, 0))
+        f_a, f_b = position[p, 0] - j_a, position[p, 1] - j_b
+        scale = lengths[p] / 6.0
+        for c in range(dimension):
+            start = root[p] * ((1.0 - f_a) * q[j_a, c] + f_a * q[j_a + 1, c])
+            stop = root[p] * ((1.0 - f_b) * q[j_b, c] + f_b * q[j_b + 1, c])
+            both = scale * 3.0 * (start + stop)  # int r (hat_k + hat_k+1) = int r over the piece
+            upper = scale * (2.0 * start * up_a + start * up_b + stop * up_a + 2.0 * stop * up_b)
+            loads[interval + 1, c] += upper
+            loads[interval, c] += both - upper
+    return loads
+
+
 def _loads(q: np.ndarray, warp: Warp, nodes: int) -> np.ndarray:
     """``int (q o phi) sqrt(phi') hat_k`` for the hats of ``nodes`` evenly spaced nodes, shape (nodes, d)."""
-    lengths, mean_position, position, root = warp_pieces(nodes - 1, len(q) - 1, warp)
-    start = root[:, None] * interpolate(q, position[:, 0])  # r at each piece's ends, (P, d)
-    stop = root[:, None] * interpolate(q, position[:, 1])
-    interval = np.clip(np.floor(mean_position.mean(axis=1)).astype(np.int64), 0, nodes - 2)
-    up_a, up_b = (mean_position[:, 0] - interval)[:, None], (mean_position[:, 1] - interval)[:, None]
-    scale = lengths[:, None] / 6.0
-
-    def against(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # int r hat over each piece, hat linear from a to b
-        return scale * (2.0 * start * a + start * b + stop * a + 2.0 * stop * b)
-
-    loads = np.zeros((nodes, q.shape[1]))
-    np.add.at(loads, interval + 1, against(up_a, up_b))
-    np.add.at(loads, interval, against(1.0 - up_a, 1.0 - up_b))
-    return loads
+    pieces = warp_pieces(nodes - 1, len(q) - 1, warp)
+    return _loads_kernel(np.ascontiguousarray(q, dtype=float), *pieces, nodes)  # type: ignore[call-arg]
 
 
 def registered_projection(q: np.ndarray, warp: Warp, nodes: int) -> np.ndarray:

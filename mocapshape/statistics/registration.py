@@ -14,7 +14,7 @@ Public names: Registration, Registrar, pairwise.
 """
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -43,12 +43,15 @@ class Registration:
     source : str
         "search" (the comparison's global search), "refined" (the previous registration composed with a DP on the
         motion as it registered it) or "kept" (the previous one, repriced).
+    projection : ndarray or None, shape (M + 1, d)
+        The registered SRV projected onto the mean's grid, once computed (:mod:`.projection`).
     """
 
     distance: float
     warp: Warp
     angle: float
     source: str = "search"
+    projection: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     @property
     def kept(self) -> bool:
@@ -108,7 +111,9 @@ class _Set:
     def refined(self, q_mean: np.ndarray, i: int, old: Registration) -> Registration:
         """The registration ``old`` composed with the DP's warp from ``q_mean`` to the motion as ``old`` registers
         it (projected onto the mean's grid, where a warp near the identity is a grid path), at ``old``'s angle."""
-        registered = registered_projection(rotate(self.qs[i], self.heading, old.angle), old.warp, len(q_mean))
+        registered = old.projection
+        if registered is None or len(registered) != len(q_mean):
+            registered = registered_projection(rotate(self.qs[i], self.heading, old.angle), old.warp, len(q_mean))
         metric = self.metric
         step = elastic_distance(
             q_mean,
