@@ -75,7 +75,7 @@ def _loads_kernel(q, lengths, mean_position, position, root, nodes):
 def _loads(q: np.ndarray, warp: Warp, nodes: int) -> np.ndarray:
     """``int (q o phi) sqrt(phi') hat_k`` for the hats of ``nodes`` evenly spaced nodes, shape (nodes, d)."""
     pieces = warp_pieces(nodes - 1, len(q) - 1, warp)
-    return _loads_kernel(np.ascontiguousarray(q, dtype=float), *pieces, nodes)  # type: ignore[call-arg]
+    return _loads_kernel(np.ascontiguousarray(q, dtype=float), *pieces, nodes)
 
 
 def registered_projection(q: np.ndarray, warp: Warp, nodes: int) -> np.ndarray:
