@@ -176,17 +176,15 @@ def karcher_mean(
 
 def centred(registrar: Registrar, state: KarcherState) -> KarcherState:
     """``state`` with the mean retimed so that the warps' mean is the identity: gamma = mean_i phi_i (sampled
-    :data:`CENTRING_SAMPLES` times per interval), the mean's SRV reparametrized by gamma^-1 and every warp composed
-    with gamma^-1, each repriced exactly against the retimed mean (a reparametrization of the mean moves it along
-    its orbit, so no new search is needed; the energy changes only by what the grid resolves)."""
+    :data:`CENTRING_SAMPLES` times per interval), the mean's SRV reparametrized by gamma^-1, and every motion
+    registered once more to the retimed mean, its previous warp composed with gamma^-1 (repriced exactly and
+    refined) among the candidates. A reparametrization moves the mean along its orbit; the energy changes only by
+    what the grid resolves (the retimed SRV is projected back onto it)."""
     nodes = len(state.q)
     inverse = _centring(state.registrations, nodes)
     q = reparametrized(state.q, inverse)
-    moved = []
-    for i, r in enumerate(state.registrations):
-        warp = composed(r.warp, inverse)
-        moved.append(Registration(registrar.price(q, i, warp, r.angle), warp, r.angle, r.source))
-    registrations = _projected(registrar, moved, nodes)
+    previous = [Registration(np.inf, composed(r.warp, inverse), r.angle, r.source) for r in state.registrations]
+    registrations = _projected(registrar, registrar.register(q, state.anchors, previous), nodes)
     return replace(state, q=q, registrations=registrations, projections=_stacked(registrations))
 
 
