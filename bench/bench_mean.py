@@ -1,6 +1,6 @@
 """The elastic (Karcher) mean of motion sets: energy per iteration, speed, nearest class mean, fdasrsf, feet.
 
-Run: PYTHONPATH=. .venv/bin/python bench/bench_mean.py [energy] [speed] [classes] [fdasrsf] [feet]
+Run: PYTHONPATH=. .venv/bin/python bench/bench_mean.py [energy] [speed] [classes] [fdasrsf] [feet] [bands]
 (from the repository root; no argument runs every part). Data: ../shared/bvh (a set that is absent is reported
 and left out). The machine's 2 cores are shared, so times are noisy; the load average is printed with them.
 
@@ -19,6 +19,9 @@ and left out). The machine's 2 cores are shared, so times are noisy; the load av
            (fixed heading: fdasrsf's rotation is off) against fdasrsf's ``fdacurve(beta, mode="O", N=100,
            scale=False).karcher_mean(rotation=False)``; the elastic distance between the two means' unit SRVs
            relative to their norm (1), both energies on our DP, and both times.
+  bands    each walk take (CMU 12_01, the Bandai-Namco-1 walks, three Xia walks) cut into its gait cycles and
+           averaged: the mean standard deviation over 0-100 % of the cycle of hip, knee and ankle angles, read at the
+           elastic warps against plain time normalization.
   feet     the mean walk of each Bandai-Namco-1 and Bandai-Namco-2 walk class and of the CMU 12_01 gait cycles:
            its foot quality (measure_feet: contact time, sliding share, deepest penetration) beside its inputs'.
 """
@@ -77,7 +80,7 @@ def sets() -> dict[str, list]:
 
 def energy_part() -> None:
     print(f"\n## Energy per iterate ({load()})")
-    print("set | n | energy at each iterate | rose | iterations | stopped by | s | s per iteration")
+    print("set | n | energy at each iterate | rose | most halvings | iterations | stopped by | s | s per iteration")
     for name, items in sets().items():
         joint_map = "auto" if name == "cmu walks" else None
         started = time.perf_counter()
@@ -87,8 +90,10 @@ def energy_part() -> None:
         rose = any(b > a for a, b in zip(energies, energies[1:]))
         shown = " -> ".join(f"{e:.4g}" for e in energies)
         per = seconds / max(result.iterations, 1)
-        print(f"{name} | {len(items)} | {shown} (centred {result.energy:.4g}) | {rose} | {result.iterations} | "
-              f"{result.reason} | {seconds:.2f} | {per:.2f}")  # fmt: skip
+        halved = max(h["halvings"] for h in result.history)
+        centring = 100 * (result.energy / energies[-1] - 1)
+        print(f"{name} | {len(items)} | {shown} (centred {result.energy:.4g}, {centring:+.1f}%) | {rose} | {halved} | "
+              f"{result.iterations} | {result.reason} | {seconds:.2f} | {per:.2f}")  # fmt: skip
 
 
 def speed_part() -> None:
@@ -292,6 +297,34 @@ def feet_part() -> None:
             f"{mean_feet.penetration_max:.4f} body heights; inputs contact {contact:.2f}, sliding {sliding:.2f}, "
             f"deepest {max(f.penetration_max for f in inputs):.4f}"
         )
+
+
+def bands_part() -> None:
+    from mocapshape.statistics.cycles import gait_bands, gait_cycles, striking_side
+
+    print(f"\n## Gait bands: mean SD (degrees) over the cycles of each walk take, elastic / plain ({load()})")
+    takes = sorted((SHARED / "bandai1").glob("dataset-1_walk_*.bvh")) + [
+        SHARED / "xia_dme" / n for n in ("neutral_01_000.bvh", "sexy_01_000.bvh", "strutting_01_000.bvh")
+    ]
+    takes = [REPOSITORY / "data" / "fixtures" / "cmu_12_01_walk.bvh"] + [t for t in takes if t.is_file()]
+    narrower = total = 0
+    for path in takes:
+        take = mocapshape.read(path)[1:] if path.name.startswith("cmu") else mocapshape.read(path)
+        side = striking_side(take)
+        try:
+            cycles = gait_cycles(take, side=side)
+        except ValueError as error:
+            print(f"{path.name}: {error}")
+            continue
+        if len(cycles) < 2:
+            print(f"{path.name}: one cycle")
+            continue
+        bands = gait_bands(mocapshape.mean(cycles, footplants=False), side=side)["mean_sd_degrees"]
+        cells = ", ".join(f"{name} {v['elastic']:.2f} / {v['plain']:.2f}" for name, v in bands.items())
+        narrower += sum(v["elastic"] < v["plain"] for v in bands.values())
+        total += len(bands)
+        print(f"{path.name} ({len(cycles)} cycles, {side}): {cells}")
+    print(f"elastic band narrower than plain in {narrower} of {total} (take, angle) cases")
 
 
 PARTS = {
