@@ -27,6 +27,7 @@ and left out). The machine's 2 cores are shared, so times are noisy; the load av
 """
 
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -45,6 +46,12 @@ from mocapshape.operations.comparison import compare_srvs  # noqa: E402
 from mocapshape.statistics.karcher import centred, karcher_mean  # noqa: E402
 from mocapshape.statistics.mean import medoid, prepare_set  # noqa: E402
 from mocapshape.statistics.registration import Registrar, pairwise  # noqa: E402
+
+
+def cpu_seconds() -> float:
+    """User and system CPU time of this process and its finished children (worker pools), seconds."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 def load() -> str:
@@ -104,13 +111,14 @@ def speed_part() -> None:
     print(f"\n## Speed: the mean of {len(files)} Bandai-Namco-2 walks from files ({load()})")
     mocapshape.mean(files[:2], footplants=False)  # compile and load the kernels once
     for jobs in (1, 2):
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), cpu_seconds()
         result = mocapshape.mean(files, jobs=jobs)
-        seconds = time.perf_counter() - started
+        seconds, cpu = time.perf_counter() - started, cpu_seconds() - cpu
         n = len(files)
         per = (result.settings["seconds"]) / max(result.iterations, 1)
         print(
-            f"jobs={jobs}: {seconds:.2f} s in all (limit 10 s: {'PASS' if seconds <= 10 else 'FAIL'}); "
+            f"jobs={jobs}: {seconds:.2f} s in all (limit 10 s: {'PASS' if seconds <= 10 else 'FAIL'}), "
+            f"CPU {cpu:.2f} s; "
             f"{result.iterations} iterations, {per:.2f} s per iteration (medoid's {n * (n - 1) // 2} pairs "
             f"included in the mean's {result.settings['seconds']:.2f} s), {result.settings['comparisons']} comparisons"
         )
@@ -234,7 +242,7 @@ def fdasrsf_part() -> None:
     from mocapshape.elastic import elastic_distance
     from mocapshape.geometry.heading import Heading
     from mocapshape.geometry.manifold import Curve, Euclidean, ProductSpace
-    from mocapshape.geometry.srv import srv_nodes
+    from mocapshape.geometry.srv import srv_nodes, srv_nodes_inverse
     from mocapshape.statistics.projection import norm
 
     points = 100
@@ -259,17 +267,43 @@ def fdasrsf_part() -> None:
     with contextlib.redirect_stdout(io.StringIO()):
         model.karcher_mean(rotation=False, parallel=False)
     theirs_seconds = time.perf_counter() - started
-    theirs = srv_nodes(Curve((model.beta_mean.T[:, None],)), space, diagonal)
-    ours, theirs = state.q / norm(state.q, diagonal), theirs / norm(theirs, diagonal)
-    gap = elastic_distance(ours, theirs, diagonal, coarse_to_fine=False).distance
+    import fdasrsf.curve_functions as cf
+    from scipy.interpolate import CubicSpline
+
+    ours_curve = srv_nodes_inverse(state.q, Curve((np.zeros((1, 1, 3)),)), space, diagonal).points[0][:, 0]
+    theirs_curve = model.beta_mean.T
+
+    def unit_srv(curve: np.ndarray, samples: int) -> np.ndarray:  # cubic through the points, then the node SRV
+        fine = CubicSpline(np.linspace(0.0, 1.0, len(curve)), curve, axis=0)(np.linspace(0.0, 1.0, samples))
+        q = srv_nodes(Curve((fine[:, None],)), space, diagonal)
+        return q / norm(q, diagonal)
+
+    def gap(a: np.ndarray, b: np.ndarray, samples: int) -> float:
+        return elastic_distance(unit_srv(a, samples), unit_srv(b, samples), diagonal, coarse_to_fine=False).distance
+
+    arc_length = cf.resamplecurve(ours_curve.T.copy(), points).T  # our mean, reparametrized: a gap of 0 in theory
+    for samples in (points, 1000):
+        between, floor = gap(ours_curve, theirs_curve, samples), gap(ours_curve, arc_length, samples)
+        print(f"elastic distance between the two means' unit SRVs ({samples} samples, cubic): {100 * between:.2f}% "
+              f"of their norm (target 2%: {'PASS' if between <= 0.02 else 'FAIL'}); the DP's floor there (our "
+              f"mean against its own arc-length resampling) {100 * floor:.2f}%")  # fmt: skip
     units = [q / norm(q, diagonal) for q in qs]
 
-    def energy(q_mean: np.ndarray) -> float:
-        return float(sum(elastic_distance(q_mean, q, diagonal, coarse_to_fine=False).distance ** 2 for q in units))
+    def energy(curve: np.ndarray) -> float:
+        q = unit_srv(curve, points)
+        return float(sum(elastic_distance(q, u, diagonal, coarse_to_fine=False).distance ** 2 for u in units))
 
-    print(f"elastic distance between the two means' unit SRVs: {100 * gap:.2f}% of their norm "
-          f"(target 2%: {'PASS' if gap <= 0.02 else 'FAIL'})")  # fmt: skip
-    print(f"energy (our DP, unit SRVs): ours {energy(ours):.5f}, fdasrsf's {energy(theirs):.5f}")
+    def their_energy(curve: np.ndarray) -> float:
+        return float(
+            sum(
+                cf.elastic_distance_curve(curve.T.copy(), model.beta[:, :, i].copy(), rotation=False)[0] ** 2
+                for i in range(len(paths))
+            )
+        )
+
+    print(f"energy on our DP: ours {energy(ours_curve):.5f}, fdasrsf's {energy(theirs_curve):.5f}; on fdasrsf's "
+          f"elastic_distance_curve (rotation off): ours {their_energy(ours_curve):.5f}, fdasrsf's "
+          f"{their_energy(theirs_curve):.5f}")  # fmt: skip
     print(f"time: ours {ours_seconds:.2f} s ({state.iterations} iterations, the medoid's pairs included), "
           f"fdasrsf {theirs_seconds:.2f} s ({len(model.qun) - 1} iterations)")  # fmt: skip
 
@@ -333,6 +367,7 @@ PARTS = {
     "classes": classes_part,
     "fdasrsf": fdasrsf_part,
     "feet": feet_part,
+    "bands": bands_part,
 }
 
 if __name__ == "__main__":

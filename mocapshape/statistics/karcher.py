@@ -4,7 +4,7 @@ docs/METHOD.md section 15. The mean is a node SRV q on one grid of M + 1 nodes (
 One iteration from q:
 
 1. register every motion to q (:class:`~.registration.Registrar`: warp phi_i and heading Q_i, the one comparison
-   path; a previous registration, repriced, is kept where it is cheaper);
+   path; the previous registration, repriced or refined, is kept where it is cheaper);
 2. the energy ``E(q) = sum_i d_i^2`` (exact prices of those registrations) and the mean of the registered SRVs
    projected onto the grid, ``q_bar = mean_i P[Q_i (q_i o phi_i) sqrt(phi_i')]`` (:mod:`.projection`);
 3. the gradient of ``E / 2n`` in the SRV space is ``q - q_bar``; step to ``q + s (q_bar - q)``.
@@ -20,10 +20,11 @@ Stopping rule: after an accepted step whose relative energy decrease ``(E_k - E_
 ``gradient_tolerance``; at most ``max_iterations`` steps (then not converged). Each iterate's energy, gradient
 norm, step and how many registrations were kept are logged.
 
-Then the warps are centred (:func:`centred`): the mean warp gamma = mean_i phi_i is the mean's own drift in time, so
-the mean is retimed by gamma^-1 and every warp composed with it; registered once more. Cost per iteration: n
-elastic comparisons (each about 1.15 full DPs with the free heading's screen), n projections (O(M + N_i) each) and
-one tridiagonal solve.
+After each accepted step the mean is retimed so that the warps' mean is the identity, where that does not raise the
+energy, and once more at the end (:func:`centred`): the mean warp gamma = mean_i phi_i is the mean's own drift in
+time, so the mean is retimed by gamma^-1 and every warp composed with it. Cost per iteration: n elastic comparisons
+(each about 1.15 full DPs with the free heading's screen), n refining DPs on equal grids, n projections (a compiled
+pass over O(M + N_i) pieces) and one tridiagonal solve.
 
 Public names: KarcherState, karcher_mean, centred, turned_anchors, HALVINGS, CENTRING_SAMPLES.
 """

@@ -257,12 +257,12 @@ def mean(
     True
     """
     begun = time.perf_counter()
+    if max_iterations < 0 or not (tolerance >= 0 and gradient_tolerance >= 0):
+        raise ArgumentError("tolerances and the iteration cap must be non-negative numbers")
     inputs, prepared = prepare_set(motions, metric, joint_map=joint_map)
     configuration = prepared[0].configuration
     names = tuple(m.source or f"motion {k}" for k, m in enumerate(inputs))
     n = len(inputs)
-    if max_iterations < 0 or not (tolerance >= 0 and gradient_tolerance >= 0):
-        raise ArgumentError("tolerances and the iteration cap must be non-negative")
     qs, anchors = [p.q for p in prepared], [p.anchors for p in prepared]
     heading, diagonal = configuration.heading, configuration.diagonal
     settings: dict[str, Any] = {

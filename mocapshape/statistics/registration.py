@@ -6,9 +6,10 @@ maps the mean's parameter to the motion's and the angle turns the motion onto th
 to the workers once, when the :class:`Registrar` opens; each iteration sends only the mean's SRV and anchors. Local
 workers are :func:`~mocapshape.batch.backends.worker_pool`'s (one BLAS thread each, dying with this process).
 
-A registration never gets worse than the previous one: the previous warp and angle, repriced exactly against the
-new mean, are kept where they are cheaper than what the search found (:meth:`Registrar.register`). That is what
-makes every accepted step of the mean lower the energy (docs/METHOD.md section 15).
+A registration never gets worse than the previous one: each motion's registration is the cheapest (exact prices) of
+the global search, the previous warp and angle repriced against the new mean, and the previous registration composed
+with a DP from the mean to the motion as previously registered (:meth:`_Set.refined`). That is what makes every
+accepted step of the mean lower the energy (docs/METHOD.md section 15).
 
 Public names: Registration, Registrar, pairwise.
 """
@@ -75,27 +76,26 @@ class _Set:
         anchors: np.ndarray,
         indices: Sequence[int],
         previous: Sequence[Registration | None] | None = None,
-        search: bool = True,
     ) -> list[Registration]:
+        """Motions ``indices`` registered to ``q_mean``: the cheapest of the global search and, given ``previous``
+        registrations (one per index), each refined and repriced."""
         found = []
         for k, i in enumerate(indices):
             best = None
-            if search or previous is None or previous[k] is None:
-                comparison = compare_srvs(
-                    q_mean,
-                    self.qs[i],
-                    self.diagonal,
-                    self.metric,
-                    heading=self.heading,
-                    anchors=(anchors, self.anchors[i]),
-                )
-                best = Registration(comparison.distance, comparison.forward.warp, comparison.angle)
+            comparison = compare_srvs(
+                q_mean,
+                self.qs[i],
+                self.diagonal,
+                self.metric,
+                heading=self.heading,
+                anchors=(anchors, self.anchors[i]),
+            )
+            best = Registration(comparison.distance, comparison.forward.warp, comparison.angle)
             old = previous[k] if previous is not None else None
             if old is not None:
                 for candidate in (self.refined(q_mean, i, old), self.repriced(q_mean, i, old)):
-                    if best is None or candidate.distance < best.distance:
+                    if candidate.distance < best.distance:
                         best = candidate
-            assert best is not None
             found.append(best)
         return found
 
@@ -135,15 +135,15 @@ def _init(data: _Set) -> None:
     _WORKER["set"] = data
 
 
-def _chunk(q_mean: np.ndarray, anchors: np.ndarray, indices: list[int], previous, search: bool) -> list:
-    return _WORKER["set"].register(q_mean, anchors, indices, previous, search)
+def _chunk(q_mean: np.ndarray, anchors: np.ndarray, indices: list[int], previous) -> list:
+    return _WORKER["set"].register(q_mean, anchors, indices, previous)
 
 
-def _on_dask(data: _Set, q_mean: np.ndarray, anchors: np.ndarray, indices: list[int], previous, search: bool) -> list:
+def _on_dask(data: _Set, q_mean: np.ndarray, anchors: np.ndarray, indices: list[int], previous) -> list:
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1):
-        return data.register(q_mean, anchors, indices, previous, search)
+        return data.register(q_mean, anchors, indices, previous)
 
 
 class Registrar:
@@ -223,25 +223,22 @@ class Registrar:
         q_mean: np.ndarray,
         anchors: np.ndarray,
         previous: Sequence[Registration] | None = None,
-        *,
-        search: bool = True,
     ) -> list[Registration]:
         """Every motion registered to ``q_mean`` (M + 1, d) with heading anchors ``anchors`` (k, 3): the cheapest
-        (exact prices) of the global search (unless ``search`` is False and there is a previous registration), and
-        with ``previous`` registrations, each refined (:meth:`_Set.refined`) and repriced."""
+        (exact prices) of the global search and, with ``previous`` registrations, each refined and repriced."""
         self.comparisons += len(self.data.qs)
         chunks = self._chunks()
         before = [None if previous is None else [previous[i] for i in chunk] for chunk in chunks]
         if self._client is not None:
             futures = [
-                self._client.submit(_on_dask, self._shared, q_mean, anchors, chunk, old, search, pure=False)
+                self._client.submit(_on_dask, self._shared, q_mean, anchors, chunk, old, pure=False)
                 for chunk, old in zip(chunks, before)
             ]
             return [r for future in futures for r in future.result()]
         if self._pool is not None:
-            futures = [self._pool.submit(_chunk, q_mean, anchors, c, old, search) for c, old in zip(chunks, before)]
+            futures = [self._pool.submit(_chunk, q_mean, anchors, c, old) for c, old in zip(chunks, before)]
             return [r for future in futures for r in future.result()]
-        return self.data.register(q_mean, anchors, range(len(self.data.qs)), previous, search)
+        return self.data.register(q_mean, anchors, range(len(self.data.qs)), previous)
 
     def price(self, q_mean: np.ndarray, i: int, warp: Warp, angle: float) -> float:
         """The exact distance of motion ``i`` to ``q_mean`` under ``warp`` and ``angle``."""

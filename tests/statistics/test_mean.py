@@ -114,3 +114,18 @@ def test_aligned_inputs_are_on_the_mean_s_frames(recovered):
     result, _ = recovered
     aligned = result.aligned(3)
     assert aligned.frame_count == result.motion.frame_count and aligned.frame_time == result.motion.frame_time
+
+
+def test_local_workers_register_as_this_process_does():
+    from mocapshape.operations.prepared import prepare
+    from mocapshape.statistics.registration import Registrar
+
+    walk = mocapshape.read(FIXTURES / "cmu_131_01_walk.bvh")
+    prepared = [prepare(walk[k : k + 60]) for k in (300, 360, 420, 480)]
+    configuration = prepared[0].configuration
+    arrays = ([p.q for p in prepared], [p.anchors for p in prepared], configuration.diagonal, configuration.heading)
+    found = []
+    for jobs in (1, 2):
+        with Registrar(*arrays, configuration.metric, jobs=jobs) as work:
+            found.append(work.register(prepared[0].q, prepared[0].anchors))
+    assert [r.distance for r in found[0]] == [r.distance for r in found[1]] and found[0][0].distance == 0.0
