@@ -153,8 +153,16 @@ def mean_command(inputs, list_file, output, report_path, aligned_dir, cycles_fil
     result, failure = _mean_of(motions, options, tolerance, gradient_tolerance, max_iterations, keep_last,
                                no_footplants, jobs, scheduler, dask, joint_map)  # fmt: skip
     report = result.to_dict()
+    if plot_path:  # before any output is written: a skeleton without legs has no bands
+        from ..statistics.cycles import gait_bands
+
+        report["bands"] = gait_bands(result, side=side)
     if output:
         write_bvh(result.motion, output)
+    if plot_path:
+        from ..pictures.plots import plot_bands
+
+        plot_bands(report["bands"], plot_path)
     if aligned_dir:
         folder = Path(aligned_dir)
         folder.mkdir(parents=True, exist_ok=True)
@@ -163,12 +171,6 @@ def mean_command(inputs, list_file, output, report_path, aligned_dir, cycles_fil
         for k, name in enumerate(names):
             write_bvh(result.aligned(k), folder / name)
         report["aligned"] = [str(folder / name) for name in names]
-    if plot_path:
-        from ..pictures.plots import plot_bands
-        from ..statistics.cycles import gait_bands
-
-        report["bands"] = gait_bands(result, side=side)
-        plot_bands(report["bands"], plot_path)
     if report_path:
         atomic_write(report_path, json_text(report))
     if as_json:
