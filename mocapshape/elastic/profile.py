@@ -202,7 +202,5 @@ def distance_profile(
         cross = _cross_terms(
             gram, gram_first, first, last - first, steps, term_start, term_row, term_column, term_weight
         )
-        _profile_rows(
-            cross, first, last, energy0, energy1, steps, scales, cost_ring, start_ring, profile, starts
-        )
+        _profile_rows(cross, first, last, energy0, energy1, steps, scales, cost_ring, start_ring, profile, starts)
     return profile, starts

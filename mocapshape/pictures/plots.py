@@ -5,7 +5,8 @@ Conventions
   and writes it with :func:`mocapshape.io.output.atomic_write`. ``size`` is the picture's (width, height) in pixels.
 - Distances and closure gaps of rotations are in radians; positions in file units.
 
-Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve, plot_contacts.
+Public names: plot_warp, plot_distances, plot_close, plot_blend, pose_distance_curve, plot_contacts, plot_cycles,
+plot_search.
 """
 
 import io
@@ -266,4 +267,64 @@ def plot_contacts(
         axes.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
     panels[-1].set_xlabel("file frame")
     figure.suptitle(f"Contacts of {_stem(contacts.source)} (shaded; lines: footstrikes); floor {contacts.floor:.4g}")
+    _save(figure, path)
+
+
+def plot_cycles(report: dict, path: str | Path, *, size: tuple[int, int] = (1000, 360)) -> None:
+    """The take's timeline (seconds of the file) with each cycle of a ``cycles`` report as a bar on its foot's lane
+    (one lane for repetitions), labelled with its seam cost in degrees; footstrikes as ticks."""
+    figure = _figure(size)
+    axes = figure.add_subplot()
+    rows = report["cycles"]
+    lanes = sorted({row["foot"] or "repetitions" for row in rows}) or ["cycles"]
+    step = report["frame_time"]
+    begin = report["first_frame"] * step
+    colours = ("#1f77b4", "#ff7f0e")
+    for k, row in enumerate(rows):
+        lane = lanes.index(row["foot"] or "repetitions")
+        start, width = row["start_seconds"], row["seconds"]
+        axes.broken_barh([(start, width)], (lane - 0.35, 0.7), color=colours[k % 2], alpha=0.75)
+        axes.text(start + width / 2, lane, f"{row['seam_degrees']:.1f}", ha="center", va="center", fontsize=7)
+    for side, strikes in (report.get("footstrikes") or {}).items():
+        if side in lanes:
+            lane = lanes.index(side)
+            axes.plot([f * step for f in strikes], [lane + 0.45] * len(strikes), "|", color="#2ca02c", markersize=9)
+    axes.set(xlim=(begin, begin + report["frames"] * step), ylim=(-0.7, len(lanes) - 0.3), xlabel="seconds of the file")
+    axes.set_yticks(range(len(lanes)), lanes)
+    axes.set_title(
+        f"{len(rows)} cycles of {_stem(report['file'])} by {report['method']} (labels: seam cost, degrees; "
+        "ticks: footstrikes)",
+        fontsize=10,
+    )
+    axes.grid(axis="x", alpha=0.3)
+    _save(figure, path)
+
+
+def plot_search(panels: list[dict], path: str | Path, *, size: tuple[int, int] = (1000, 0)) -> None:
+    """One panel per take searched: the screen's distance profile (the best window ending at each time) over the
+    take's seconds, each match shaded and labelled with its rank. ``panels``: dicts with ``take``, ``query``,
+    ``seconds``, ``values`` (lists) and ``matches`` (dicts with ``rank``, ``start_seconds``, ``stop_seconds``,
+    ``distance``); the height grows with the panels when ``size[1]`` is 0."""
+    height = size[1] or 160 + 200 * max(1, len(panels))
+    figure = _figure((size[0], height))
+    axes_list = figure.subplots(max(1, len(panels)), 1, squeeze=False)[:, 0]
+    for axes, panel in zip(axes_list, panels):
+        values = np.asarray(panel["values"], dtype=float)
+        seconds = np.asarray(panel["seconds"], dtype=float)
+        finite = np.isfinite(values)
+        axes.plot(seconds[finite], values[finite], color="#1f77b4", linewidth=1, label="screen profile")
+        for match in panel["matches"]:
+            axes.axvspan(match["start_seconds"], match["stop_seconds"], color="#d62728", alpha=0.2, linewidth=0)
+            axes.annotate(
+                f"{match['rank']}: {match['distance']:.3g}",
+                (match["start_seconds"], 1.0),
+                xycoords=("data", "axes fraction"),
+                va="top",
+                fontsize=7,
+                color="#d62728",
+            )
+        axes.set_ylabel("distance")
+        axes.set_title(f"{_stem(panel['query'])} in {_stem(panel['take'])}", fontsize=9)
+        axes.grid(alpha=0.3)
+    axes_list[-1].set_xlabel("seconds of the take (a window ending there)")
     _save(figure, path)

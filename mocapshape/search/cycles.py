@@ -218,7 +218,7 @@ def _repetitions(motion: Motion, costs: _SeamCosts, metric: Metric | None) -> Cy
     if not matches:
         return None
     typical = float(np.median([m.distance for m in matches]))
-    kept = sorted((m for m in matches if m.distance <= REPEAT_FACTOR * typical), key=lambda m: m.start)
+    kept = sorted((m for m in matches if m.distance <= REPEAT_FACTOR * typical), key=lambda m: m.start_frame)
     first = motion.first_frame
     spans = [(m.start_frame - first, m.stop_frame - first, m.distance) for m in kept]
     seams = _seams(costs, [a for a, _, _ in spans], [b for _, b, _ in spans], motion.frame_count)

@@ -25,8 +25,8 @@ never solved; ``Matches.pruned`` is the share of candidates left unsolved.
 Takes are searched in this process or on ``jobs`` local worker processes (one take per task, every query against
 it), as the batch does; each take is read and prepared where it is searched.
 
-Public names: search, search_take, Plan, SCREEN_RATE, SCREEN_STEP, EXTRA_CANDIDATES, MARGIN, OVERLAP, MIN_LENGTH,
-MAX_LENGTH.
+Public names: search, search_take, window_length, Plan, SCREEN_RATE, SCREEN_STEP, EXTRA_CANDIDATES, MARGIN,
+OVERLAP, MIN_LENGTH, MAX_LENGTH.
 """
 
 import heapq
@@ -188,7 +188,8 @@ def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int) -> t
             f"{take.prepared.motion.source}: skipped: {n * take.node_seconds:.3g} s, shorter than the shortest "
             f"window ({plan.shortest:.3g} s)"
         )
-        return [], TakeProfile(query_index, take.index, np.zeros(0), np.zeros(0), skipped=note)
+        empty = np.zeros(0)
+        return [], TakeProfile(query_index, take.index, empty, empty, skipped=note, take=take.prepared.motion.source)
     free = metric.heading == "free" and bool(np.any(heading.factors))
     planes = heading.planes() if free else None
     screen = _screen_query(query.q, step)
@@ -223,7 +224,8 @@ def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int) -> t
     matches = [_match(window, query, take) for window in kept]
     seconds = take.origin + np.arange(len(profile)) * step * take.node_seconds
     values = np.sqrt(np.maximum(profile, 0.0))
-    return matches, TakeProfile(query_index, take.index, seconds, values, len(picks), solved)
+    source = take.prepared.motion.source
+    return matches, TakeProfile(query_index, take.index, seconds, values, len(picks), solved, take=source)
 
 
 def _match(window: Solved, query: _Query, take: _Take) -> Match:
@@ -260,7 +262,9 @@ def _search_one(queries, plans, configuration, reference, joint_map, index, take
     if motion.frame_count < 2:
         note = f"{motion.source}: skipped: {motion.frame_count} frame(s), shorter than the shortest window"
         empty = np.zeros(0)
-        return [([], TakeProfile(k, index, empty, empty, skipped=note)) for k in range(len(queries))]
+        return [
+            ([], TakeProfile(k, index, empty, empty, skipped=note, take=motion.source)) for k in range(len(queries))
+        ]
     _, motion, _ = corresponding(reference, motion, joint_map)
     return search_take(queries, plans, prepare(motion, configuration=configuration), index)
 
@@ -271,8 +275,8 @@ def search(
     k: int = 5,
     *,
     metric: Metric | None = None,
-    min_length: float | None = None,
-    max_length: float | None = None,
+    min_length: float | str | None = None,
+    max_length: float | str | None = None,
     overlap: float = OVERLAP,
     joint_map: JointMap = None,
     prune: bool = True,
@@ -291,8 +295,9 @@ def search(
         Matches per query, over all takes (at least 1).
     metric : Metric, optional
         The metric of ``distance`` (default ``Metric()``: bone directions, free heading).
-    min_length, max_length : float, optional
-        Window lengths allowed, seconds (default 0.5 and 2 times each query's duration).
+    min_length, max_length : float or str, optional
+        Window lengths allowed: seconds, or a string ``"<f>x"`` for f times each query's duration (default
+        ``"0.5x"`` and ``"2x"``).
     overlap : float
         The share of a query's duration that two matches in one take may share (the exclusion zone; default 0.1).
     joint_map : dict, str or path, optional
@@ -342,12 +347,29 @@ def search(
     return Matches(ranked, sorted(profiles, key=lambda p: (p.query_index, p.take_index)), settings)
 
 
-def _plan(seconds: float, k: int, shortest: float | None, longest: float | None, overlap: float, prune: bool) -> Plan:
-    low = MIN_LENGTH * seconds if shortest is None else shortest
-    high = MAX_LENGTH * seconds if longest is None else longest
-    for name, value in (("min_length", low), ("max_length", high)):
-        if not (math.isfinite(value) and value > 0):
-            raise ArgumentError(f"{name} must be a positive number of seconds, got {value!r}")
+def window_length(value: float | str | None, default: float, seconds: float, name: str) -> float:
+    """A window length in seconds: ``value`` seconds, ``"<f>x"`` (f times the query's ``seconds``), ``"<s>s"``, or
+    ``default`` times the query's duration for None; ArgumentError for anything else, or a length not above 0."""
+    if value is None:
+        length = default * seconds
+    elif isinstance(value, str):
+        text = value.strip().lower()
+        try:
+            length = float(text[:-1]) * seconds if text.endswith("x") else float(text.removesuffix("s"))
+        except ValueError:
+            raise ArgumentError(
+                f"{name} must be seconds (1.5, 1.5s) or a multiple of the query (0.5x), got {value!r}"
+            ) from None
+    else:
+        length = float(value)
+    if not (math.isfinite(length) and length > 0):
+        raise ArgumentError(f"{name} must be a positive length, got {value!r}")
+    return length
+
+
+def _plan(seconds: float, k: int, shortest, longest, overlap: float, prune: bool) -> Plan:
+    low = window_length(shortest, MIN_LENGTH, seconds, "min_length")
+    high = window_length(longest, MAX_LENGTH, seconds, "max_length")
     if low > high:
         raise ArgumentError(f"min_length ({low:.3g} s) is more than max_length ({high:.3g} s)")
     return Plan(k, low, high, overlap * seconds, prune)

@@ -101,6 +101,8 @@ class TakeProfile:
         lower bound).
     skipped : str or None
         Why the take was not searched (shorter than the shortest window), else None.
+    take : str or None
+        The take's source.
     """
 
     query_index: int
@@ -110,6 +112,7 @@ class TakeProfile:
     candidates: int = 0
     refined: int = 0
     skipped: str | None = None
+    take: str | None = None
 
 
 @dataclass(eq=False)
