@@ -12,7 +12,8 @@ blends along the SRV geodesic and loop closing (Celledoni, Eslitzbichler and Sch
 True
 
 Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
-result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
+result types PairResult, Alignment, Closure, DistanceMatrix; long takes: cycles (Cycles) and search (Matches of
+Match); feet: detect_contacts (Contacts),
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
 blend. Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
@@ -63,6 +64,11 @@ _NAMES = {
     "close": ("operations.closing", "close"),
     "PairResult": ("operations.comparison", "PairResult"),
     "distance": ("operations.comparison", "distance"),
+    "Cycles": ("takes.cycles", "Cycles"),
+    "cycles": ("takes.cycles", "cycles"),
+    "search": ("takes.engine", "search"),
+    "Match": ("takes.matches", "Match"),
+    "Matches": ("takes.matches", "Matches"),
 }
 
 __all__ = [
@@ -73,10 +79,13 @@ __all__ = [
     "BvhSyntaxError",
     "Closure",
     "Contacts",
+    "Cycles",
     "DistanceMatrix",
     "FootQuality",
     "InputNotFoundError",
     "Landmark",
+    "Match",
+    "Matches",
     "Metric",
     "MocapshapeError",
     "Motion",
@@ -94,6 +103,7 @@ __all__ = [
     "blend",
     "blend_series",
     "close",
+    "cycles",
     "detect_contacts",
     "distance",
     "distance_matrix",
@@ -101,6 +111,7 @@ __all__ = [
     "read",
     "read_bvh",
     "read_landmarks",
+    "search",
     "write",
     "write_bvh",
 ]
@@ -148,6 +159,9 @@ if TYPE_CHECKING:
     from .operations.closing import Closure, close
     from .operations.comparison import PairResult, distance
     from .operations.transitions import Transition, WeightCurve
+    from .takes.cycles import Cycles, cycles
+    from .takes.engine import search
+    from .takes.matches import Match, Matches
 
     read = read_bvh
     write = write_bvh

@@ -1,5 +1,5 @@
 """Imports point one way, by an explicit table of packages: base < elastic < geometry < model < io < feet <
-operations < batch < search < pictures < cli.
+operations < batch < takes < pictures < cli.
 
 A module may import modules of its own package and of the packages below it, never above. Terminal libraries
 (click, rich) are imported only by the CLI, picture libraries (matplotlib, Pillow) only by the picture package.
@@ -21,7 +21,7 @@ LAYERS = [
     ("feet", {"feet"}),  # contacts, foot quality, footplants, landmarks
     ("operations", {"operations"}),  # prepare, compare, align, blend, close, concat
     ("batch", {"batch"}),
-    ("search", {"search"}),  # long takes: cycles, and elastic search of a clip in them (uses the batch's workers)
+    ("takes", {"takes"}),  # long takes: cycles, and elastic search of a clip in them (uses the batch's workers)
     ("pictures", {"pictures"}),
     ("cli", {"cli", "__main__"}),
     ("facade", {"__init__"}),

@@ -62,7 +62,7 @@ def cycles_command(source, foot, as_json, as_csv, output, write_dir, frame_range
     are times of the file.
     """
     from ..io.bvh import write_bvh
-    from ..search.cycles import cycles
+    from ..takes.cycles import cycles
 
     as_json, as_csv = _format_choice(as_json, as_csv, output)
     check_outputs([output, plot_path], [source], force=force)
@@ -135,7 +135,7 @@ def search_command(
     take share at most --overlap of the query's duration. A take shorter than the shortest window is skipped with
     a warning. Frames are 0-based file frames of each take, START:STOP with STOP exclusive.
     """
-    from ..search.engine import search
+    from ..takes.engine import search
 
     if not takes:
         raise click.UsageError("give a QUERY and at least one TAKE to search")

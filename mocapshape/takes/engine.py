@@ -10,13 +10,13 @@ Per query and take (docs/METHOD.md section 16):
 2. **Candidates.** The profile's least values, greedily: the cheapest end, then the cheapest whose screen window
    overlaps no chosen one by more than the overlap allowed, and so on, up to ``k + EXTRA_CANDIDATES`` windows.
 3. **Solve.** Each candidate's stretch (its screen window widened by ``MARGIN`` of the query's duration on both
-   sides) is solved exactly (:func:`~mocapshape.search.refine.best_window`: the full metric, free heading, the window
+   sides) is solved exactly (:func:`~mocapshape.takes.refine.best_window`: the full metric, free heading, the window
    length within the bounds).
 4. **Select.** The solved windows in order of distance (ties: the screen's order), each kept unless it overlaps a
    kept one by more than the overlap allowed (the exclusion zone), until K are kept.
 
 **Pruning** (``prune=True``, the default) gives the same matches with fewer solves: the candidates wait in one queue
-keyed by a lower bound of their distance (:func:`~mocapshape.search.refine.stretch_bound`), solved ones by their
+keyed by a lower bound of their distance (:func:`~mocapshape.takes.refine.stretch_bound`), solved ones by their
 distance. The least is taken: a solved candidate is the next of step 4 (every other candidate's distance is at
 least its key, which is at least this one's), an unsolved one is solved and queued again at its distance. Step 4
 therefore keeps the same windows in the same order, and a candidate whose bound exceeds the K-th kept distance is
@@ -131,6 +131,20 @@ def _overlaps(window: Solved, kept: list[Solved], allow: float) -> bool:
     return any(min(window.stop, other.stop) - max(window.start, other.start) > allow for other in kept)
 
 
+def _narrowed(stretch: tuple[int, int], centre: float, kept: list[Solved], allow: float) -> tuple[int, int]:
+    """The part of a stretch on its candidate's side (``centre``, take nodes) of each kept window it overlaps by
+    more than ``allow`` nodes: after a kept window whose middle is before the centre, else before it."""
+    lo, hi = stretch
+    for other in kept:
+        if min(other.stop, hi) - max(other.start, lo) <= allow:
+            continue
+        if (other.start + other.stop) / 2 <= centre:
+            lo = max(lo, math.ceil(other.stop - allow))
+        else:
+            hi = min(hi, math.floor(other.start + allow))
+    return lo, hi
+
+
 @dataclass(frozen=True, eq=False)
 class _Take:
     """What every query's search of one prepared take shares: the take, its node spacing (s), where its frame 0
@@ -158,7 +172,7 @@ class _Take:
         return self.prepared.configuration.anchors(self.prepared.curve.frames(slice(first, last + 1)))
 
     def solve(self, query: _Query, stretch: tuple[int, int], shortest: int, longest: int) -> Solved:
-        """The best window of the stretch for the query (:func:`~mocapshape.search.refine.best_window`)."""
+        """The best window of the stretch for the query (:func:`~mocapshape.takes.refine.best_window`)."""
         lo, hi = stretch
         configuration = self.prepared.configuration
         return best_window(
@@ -198,34 +212,48 @@ def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int) -> t
     picks = _candidates(profile, starts, plan.k + EXTRA_CANDIDATES, allow / step, shortest // (2 * step))
     margin = math.ceil(MARGIN * query.seconds / take.node_seconds) + step
     norms = np.sqrt(np.maximum(block_energies(query.q, diagonal)[-1], 0.0))
-    stretches = []
+    stretches, centres = [], []
     for start, end in picks:
         lo, hi = max(0, start * step - margin), min(n, end * step + margin)
         if hi - lo < shortest:
             lo, hi = max(0, min(lo, hi - shortest)), min(n, max(hi, lo + shortest))
         stretches.append((lo, hi))
-    if plan.prune:
-        bounds = [stretch_bound(norms, take.energies, lo, hi, shortest, min(longest, hi - lo)) for lo, hi in stretches]
-        queue: list[tuple[float, int, int, Solved | None]] = [(bound, 0, i, None) for i, bound in enumerate(bounds)]
-    else:
-        solved_all = [take.solve(query, stretch, shortest, longest) for stretch in stretches]
-        queue = [(window.distance, 1, index, window) for index, window in enumerate(solved_all)]
-    heapq.heapify(queue)
+        centres.append((start + end) * step / 2)
+    queue: list[tuple[float, int, int, Solved | None]] = []  # (key, solved?, candidate, window)
+    solved: set[int] = set()  # the candidates solved at least once
+
+    def enqueue(index: int) -> None:
+        """A candidate's stretch as it stands: keyed by its bound (pruning), or solved now at its distance."""
+        lo, hi = stretches[index]
+        if plan.prune:
+            bound = stretch_bound(norms, take.energies, lo, hi, shortest, min(longest, hi - lo))
+            heapq.heappush(queue, (bound, 0, index, None))
+        else:
+            window = take.solve(query, stretches[index], shortest, longest)
+            solved.add(index)
+            heapq.heappush(queue, (window.distance, 1, index, window))
+
+    for index in range(len(picks)):
+        enqueue(index)
     kept: list[Solved] = []
-    solved = 0 if plan.prune else len(picks)
-    while queue and len(kept) < plan.k:  # (key, solved?, candidate, window)
+    while queue and len(kept) < plan.k:
         _, _, index, window = heapq.heappop(queue)
         if window is None:
             window = take.solve(query, stretches[index], shortest, longest)
-            solved += 1
+            solved.add(index)
             heapq.heappush(queue, (window.distance, 1, index, window))
         elif not _overlaps(window, kept, allow):
             kept.append(window)
+        else:  # its window runs into a kept one: solve it again beside the kept ones, where room is left
+            narrower = _narrowed(stretches[index], centres[index], kept, allow)
+            if narrower[1] - narrower[0] >= shortest:
+                stretches[index] = narrower
+                enqueue(index)
     matches = [_match(window, query, take) for window in kept]
     seconds = take.origin + np.arange(len(profile)) * step * take.node_seconds
     values = np.sqrt(np.maximum(profile, 0.0))
     source = take.prepared.motion.source
-    return matches, TakeProfile(query_index, take.index, seconds, values, len(picks), solved, take=source)
+    return matches, TakeProfile(query_index, take.index, seconds, values, len(picks), len(solved), take=source)
 
 
 def _match(window: Solved, query: _Query, take: _Take) -> Match:

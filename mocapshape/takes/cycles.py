@@ -9,7 +9,7 @@ lists both feet's, each marked with its foot.
 
 Without contacts (no legs, or fewer than two footstrikes of either foot), the repetitions of the take by elastic
 self-similarity: the repetition of least seam cost (:func:`~mocapshape.operations.looping.find_loop_window`'s
-self-similarity, one period long) is searched in the take itself (:func:`~mocapshape.search.search`, windows from
+self-similarity, one period long) is searched in the take itself (:func:`~mocapshape.takes.search`, windows from
 0.75 to 1.33 times its length, at most a tenth of it shared between two), and every match whose elastic distance is
 within ``REPEAT_FACTOR`` times the median match's is a cycle, in time order.
 

@@ -23,6 +23,7 @@ Public names: block_energies, best_window, stretch_bound.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -95,7 +96,7 @@ def best_window(
     query: np.ndarray,
     query_anchors: np.ndarray,
     take: np.ndarray,
-    anchors_of,
+    anchors_of: Callable[[int, int], np.ndarray],
     lo: int,
     hi: int,
     shortest: int,
