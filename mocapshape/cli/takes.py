@@ -208,11 +208,11 @@ def _write(found, queries, takes, folder: Path, retime: bool, options) -> None:
     from ..io.bvh import as_motion, write_bvh
     from ..operations.alignment import align
 
-    cache: dict[int, object] = {}
+    cache = {}
     for match in found:
-        take = cache.get(match.take_index)
-        if take is None:
-            take = cache[match.take_index] = as_motion(takes[match.take_index])
+        if match.take_index not in cache:
+            cache[match.take_index] = as_motion(takes[match.take_index])
+        take = cache[match.take_index]
         first = take.first_frame
         piece = take.frames(match.start_frame - first, match.stop_frame - first)
         if retime:
