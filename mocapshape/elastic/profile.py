@@ -126,25 +126,27 @@ def _profile_rows(
         starts[i] = origin[columns - 1]
 
 
-def _gram_maker(take_w: np.ndarray, query: np.ndarray, planes: tuple[np.ndarray, np.ndarray] | None):
-    """A function of (first, last) giving the Gram entries ``<take_r, W query_c>`` of take rows first .. last - 1
-    (``take_w``: take nodes times W), or with ``planes`` (the horizontal coordinate pairs) their largest value over a
-    turn about the up axis, ``<v> + |<h>|``; the parts are split once, each chunk is three matrix products."""
+def _gram_maker(
+    take: np.ndarray, diagonal: np.ndarray, query: np.ndarray, planes: tuple[np.ndarray, np.ndarray] | None
+):
+    """A function of (first, last) giving the Gram entries ``<take_r, W query_c>`` of take rows first .. last - 1,
+    or with ``planes`` (the horizontal coordinate pairs) their largest value over a turn about the up axis,
+    ``<v> + |<h>|``: three matrix products a chunk, on the chunk's rows only (no copy of the whole take)."""
     if planes is None:
         query_t = np.ascontiguousarray(query.T)
-        return lambda first, last: take_w[first:last] @ query_t
+        return lambda first, last: (take[first:last] * diagonal) @ query_t
     first_axis, second_axis = planes
     still = np.ones(query.shape[1], bool)
     still[first_axis], still[second_axis] = False, False
-    take_v, take_1, take_2 = (np.ascontiguousarray(take_w[:, k]) for k in (still, first_axis, second_axis))
-    query_v, query_1, query_2 = (np.ascontiguousarray(query[:, k].T) for k in (still, first_axis, second_axis))
-    both = np.vstack([query_1, query_2])  # [x1; y1]: (x0, y0) . [x1; y1] is along, (y0, -x0) . [x1; y1] across
+    query_v = np.ascontiguousarray(query[:, still].T)
+    both = np.vstack([query[:, first_axis].T, query[:, second_axis].T])  # [x1; y1]
 
     def gram(first: int, last: int) -> np.ndarray:
-        x0, y0 = take_1[first:last], take_2[first:last]
-        along = np.hstack([x0, y0]) @ both
-        across = np.hstack([y0, -x0]) @ both
-        return take_v[first:last] @ query_v + np.hypot(along, across)
+        rows = take[first:last] * diagonal
+        x0, y0 = rows[:, first_axis], rows[:, second_axis]
+        along = np.hstack([x0, y0]) @ both  # x0 x1 + y0 y1
+        across = np.hstack([y0, -x0]) @ both  # y0 x1 - x0 y1
+        return rows[:, still] @ query_v + np.hypot(along, across)
 
     return gram
 
@@ -193,7 +195,7 @@ def distance_profile(
     cost_ring = np.full((reach + 1, n1 + 1), np.inf)
     start_ring = np.full((reach + 1, n1 + 1), -1, np.int64)
     profile, starts = np.empty(n0 + 1), np.empty(n0 + 1, np.int64)
-    gram_rows = _gram_maker(take * diagonal, query, relax)
+    gram_rows = _gram_maker(take, diagonal, query, relax)
     for first in range(0, n0 + 1, chunk):
         last = min(first + chunk, n0 + 1)
         gram_first = max(first - reach, 0)

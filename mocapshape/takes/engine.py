@@ -182,15 +182,30 @@ class _Take:
 
 
 def search_take(
-    queries: Sequence[_Query], plans: Sequence[Plan], take: PreparedMotion, take_index: int
+    queries: Sequence[_Query],
+    plans: Sequence[Plan],
+    take: PreparedMotion,
+    take_index: int,
+    thresholds: Sequence[float] | None = None,
 ) -> list[tuple[list[Match], TakeProfile]]:
     """Every query against one prepared take (module docstring), each with its plan: per query, its best
-    ``plan.k`` matches in the take (ranks filled in later by :func:`search`) and the take's profile."""
+    ``plan.k`` matches in the take (ranks filled in later by :func:`search`) and the take's profile.
+
+    ``thresholds`` (per query, default none): the k-th best distance among the matches already kept in other
+    takes. The selection then stops at the first key above it: every later candidate's distance is at least its
+    key, so none of them could be among the k best over all takes (the matches returned are the take's best up to
+    there, and the k best over all takes are the same)."""
     context = _Take.of(take, take_index)
-    return [_search_query(query, plan, context, index) for index, (query, plan) in enumerate(zip(queries, plans))]
+    limits = list(thresholds) if thresholds is not None else [math.inf] * len(queries)
+    return [
+        _search_query(query, plan, context, index, limit)
+        for index, (query, plan, limit) in enumerate(zip(queries, plans, limits))
+    ]
 
 
-def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int) -> tuple[list[Match], TakeProfile]:
+def _search_query(
+    query: _Query, plan: Plan, take: _Take, query_index: int, limit: float = math.inf
+) -> tuple[list[Match], TakeProfile]:
     """One query against one take: screen, candidates, bounds, then the best-first selection (module docstring)."""
     configuration = take.prepared.configuration
     metric, heading, diagonal = configuration.metric, configuration.heading, configuration.diagonal
@@ -236,7 +251,7 @@ def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int) -> t
     for index in range(len(picks)):
         enqueue(index)
     kept: list[Solved] = []
-    while queue and len(kept) < plan.k:
+    while queue and len(kept) < plan.k and (not plan.prune or queue[0][0] <= limit):
         _, _, index, window = heapq.heappop(queue)
         if window is None:
             window = take.solve(query, stretches[index], shortest, longest)
@@ -285,7 +300,7 @@ def _searched(index: int, take) -> list[tuple[list[Match], TakeProfile]]:
                        index, take)  # fmt: skip
 
 
-def _search_one(queries, plans, configuration, reference, joint_map, index, take):
+def _search_one(queries, plans, configuration, reference, joint_map, index, take, thresholds=None):
     motion = as_motion(take)
     if motion.frame_count < 2:
         note = f"{motion.source}: skipped: {motion.frame_count} frame(s), shorter than the shortest window"
@@ -294,7 +309,7 @@ def _search_one(queries, plans, configuration, reference, joint_map, index, take
             ([], TakeProfile(k, index, empty, empty, skipped=note, take=motion.source)) for k in range(len(queries))
         ]
     _, motion, _ = corresponding(reference, motion, joint_map)
-    return search_take(queries, plans, prepare(motion, configuration=configuration), index)
+    return search_take(queries, plans, prepare(motion, configuration=configuration), index, thresholds)
 
 
 def search(
@@ -359,7 +374,11 @@ def search(
     work = [_Query(p.q, p.anchors, prepared_span(p), p.motion.source) for p in prepared]
     per_query: list[list[Match]] = [[] for _ in work]
     profiles: list[TakeProfile] = []
-    for _, results in _run(work, plans, configuration, reference, joint_map, takes, jobs):
+
+    def limits() -> list[float]:  # each query's k-th best distance so far (inf with fewer than k)
+        return [sorted(m.distance for m in found)[k - 1] if len(found) >= k else math.inf for found in per_query]
+
+    for _, results in _run(work, plans, configuration, reference, joint_map, takes, jobs, limits):
         for slot, (matches, profile) in enumerate(results):
             per_query[slot] += matches
             profiles.append(profile)
@@ -403,11 +422,12 @@ def _plan(seconds: float, k: int, shortest, longest, overlap: float, prune: bool
     return Plan(k, low, high, overlap * seconds, prune)
 
 
-def _run(queries, plans, configuration: Configuration, reference: Motion, joint_map, takes, jobs: int):
-    """(take index, results) for every take, in this process or on ``jobs`` workers."""
+def _run(queries, plans, configuration: Configuration, reference: Motion, joint_map, takes, jobs: int, limits):
+    """(take index, results) for every take: in this process one after another, each with the thresholds
+    ``limits()`` of the takes before it (:func:`search_take`), or on ``jobs`` workers (without them)."""
     if jobs <= 1 or len(takes) == 1:
         for index, take in enumerate(takes):
-            yield index, _search_one(queries, plans, configuration, reference, joint_map, index, take)
+            yield index, _search_one(queries, plans, configuration, reference, joint_map, index, take, limits())
         return
     from concurrent.futures import as_completed
 

@@ -38,11 +38,25 @@ from ..operations.comparison import compare_srvs
 def block_energies(q: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
     """Prefix energies per block of three coordinates, ``E[k, f] = int_0^{t_k} sum_{c in f} w_c q_c^2``, of the
     node SRV q (N + 1, d) on [0, 1] (exact for nodes linear in between), shape (N + 1, d / 3)."""
-    n = len(q) - 1
-    weighted = q * diagonal
-    pieces = (q[:-1] * weighted[:-1] + q[:-1] * weighted[1:] + q[1:] * weighted[1:]) / (3 * n)
-    blocks = pieces.reshape(n, -1, 3).sum(axis=2)
-    return np.vstack([np.zeros((1, blocks.shape[1])), np.cumsum(blocks, axis=0)])
+    return _block_energies(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(diagonal, dtype=float))
+
+
+@cached_njit
+def _block_energies(q, diagonal):
+    """:func:`block_energies`, compiled (no temporaries the size of q): on each interval of length h,
+    ``h / 3 (Q_k^2 + Q_k Q_k+1 + Q_k+1^2)`` per coordinate, summed within blocks and accumulated."""
+    nodes, dimension = q.shape
+    blocks = dimension // 3
+    energies = np.zeros((nodes, blocks))
+    scale = 1.0 / (3 * max(nodes - 1, 1))
+    for k in range(nodes - 1):
+        for f in range(blocks):
+            total = 0.0
+            for c in range(3 * f, 3 * f + 3):
+                a, b = q[k, c], q[k + 1, c]
+                total += diagonal[c] * (a * a + a * b + b * b)
+            energies[k + 1, f] = energies[k, f] + total * scale
+    return energies
 
 
 @cached_njit

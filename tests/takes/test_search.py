@@ -56,12 +56,15 @@ def test_matches_do_not_overlap_beyond_the_exclusion_zone(walk, query):
 
 
 def test_pruning_gives_the_same_matches(walk, query):
-    """The lower bound only skips candidates that cannot be kept (best-first on the bound): every match, its
-    window, distance and angle, is the same with and without pruning."""
-    pruned = search(query, [walk], k=3)
-    full = search(query, [walk], k=3, prune=False)
+    """The lower bound only skips candidates that cannot be kept (best-first on the bound, and across takes the
+    k-th best distance so far): every match, its window, distance and angle, is the same with and without pruning;
+    here the hop's candidates are all ruled out by the walk's matches."""
+    hop = read_bvh(FIXTURES / "cmu_131_03_hop.bvh")[1:]
+    pruned = search(query, [walk, hop], k=2, joint_map="auto")
+    full = search(query, [walk, hop], k=2, joint_map="auto", prune=False)
     assert [m.to_dict(warp=True) for m in pruned] == [m.to_dict(warp=True) for m in full]
-    assert full.pruned == 0.0 and 0.0 <= pruned.pruned < 1.0
+    assert full.pruned == 0.0 and 0.3 < pruned.pruned < 1.0
+    assert pruned.profiles[1].refined == 0 and full.profiles[1].refined == full.profiles[1].candidates
 
 
 def test_results_are_strict_json_with_one_line_reprs(walk, query):
