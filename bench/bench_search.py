@@ -42,8 +42,8 @@ from mocapshape.operations.windows import prepared_span
 from mocapshape.takes import engine
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from search_cases import SHARED, Case, distorted, read, takes, windows  # noqa: E402
-from timing import best_of  # noqa: E402
+from search_cases import SHARED, Case, distorted, read, takes, windows
+from timing import best_of
 
 TOLERANCE = 0.1  # seconds: a match starting this near the cut is a hit
 
@@ -127,7 +127,12 @@ def dtai_recovery(found: dict, cases: list[Case], k: int = 5) -> dict:
             hits1 += bool(errors) and errors[0] <= TOLERANCE
             hits5 += any(e <= TOLERANCE for e in errors)
     count = len(cases)
-    return {"windows": count, "recall@1": hits1 / count, "recall@5": hits5 / count, "seconds per query": seconds / count}
+    return {
+        "windows": count,
+        "recall@1": hits1 / count,
+        "recall@5": hits5 / count,
+        "seconds per query": seconds / count,
+    }
 
 
 def ten_minute_take(shared: Path):
@@ -159,7 +164,8 @@ def speed(shared: Path, dtai: bool) -> dict:
     tracemalloc.stop()
     matches, profile = results[0]
     report = {
-        "take": f"{take.duration / 60:.1f} min at {take.fps:g} fps ({take.frame_count} frames, {len(prepared.q)} nodes)",
+        "take": f"{take.duration / 60:.1f} min at {take.fps:g} fps ({take.frame_count} frames, "
+        f"{len(prepared.q)} nodes)",
         "query": f"{query.duration:.2f} s at {query.fps:g} fps, cut at {start:.2f} s",
         "prepare take (s)": preparation,
         "search (s, best of 3)": best,
@@ -186,7 +192,9 @@ def speed(shared: Path, dtai: bool) -> dict:
 
 def cycles_report(shared: Path) -> dict:
     """Gait cycles of the walks and runs of ../shared/bvh: per file, how many and their mean duration."""
-    names = sorted(p for p in shared.glob("*/*.bvh") if any(w in p.name for w in ("walk", "run", "Jog", "_01_", "_13_")))
+    names = sorted(
+        p for p in shared.glob("*/*.bvh") if any(w in p.name for w in ("walk", "run", "Jog", "_01_", "_13_"))
+    )
     rows = {}
     for path in names:
         motion = mocapshape.read(path, warnings=[])
