@@ -75,6 +75,8 @@ bench: install
 	$(PY) bench/bench_blend_feet.py
 	$(PY) bench/bench_blend_feet.py --geometry directions
 	$(PY) bench/bench_batch.py
+	$(PY) bench/bench_search.py --dtai
+	$(PY) bench/bench_search.py --speed --dtai
 	$(PY) bench/bench_render.py
 
 clean:
