@@ -13,17 +13,23 @@ Per query and take (docs/METHOD.md section 16):
    sides) is solved exactly (:func:`~mocapshape.takes.refine.best_window`: the full metric, free heading, the window
    length within the bounds).
 4. **Select.** The solved windows in order of distance (ties: the screen's order), each kept unless it overlaps a
-   kept one by more than the overlap allowed (the exclusion zone), until K are kept.
+   kept one by more than the overlap allowed (the exclusion zone), until K are kept. A window that does overlap is
+   solved again on the part of its stretch beside the kept windows (where that is still long enough) and queued
+   again.
 
 **Pruning** (``prune=True``, the default) gives the same matches with fewer solves: the candidates wait in one queue
 keyed by a lower bound of their distance (:func:`~mocapshape.takes.refine.stretch_bound`), solved ones by their
 distance. The least is taken: a solved candidate is the next of step 4 (every other candidate's distance is at
 least its key, which is at least this one's), an unsolved one is solved and queued again at its distance. Step 4
 therefore keeps the same windows in the same order, and a candidate whose bound exceeds the K-th kept distance is
-never solved; ``Matches.pruned`` is the share of candidates left unsolved.
+never solved. Takes searched one after another also stop at the first key above the K-th best distance kept in the
+takes before (:func:`search_take`'s ``thresholds``): no later candidate of the take could be among the K best over
+all takes. ``Matches.pruned`` is the share of candidates never solved.
 
-Takes are searched in this process or on ``jobs`` local worker processes (one take per task, every query against
-it), as the batch does; each take is read and prepared where it is searched.
+Takes are searched in this process (one after another, with the thresholds) or on ``jobs`` local worker processes
+(one take per task, every query against it; without thresholds), as the batch does; each take is read and prepared
+where it is searched. Queries and takes are compared in the first query's configuration (its bones, as
+``distance`` compares in its first motion's).
 
 Public names: search, search_take, window_length, Plan, SCREEN_RATE, SCREEN_STEP, EXTRA_CANDIDATES, MARGIN,
 OVERLAP, MIN_LENGTH, MAX_LENGTH.
