@@ -12,7 +12,8 @@ blends along the SRV geodesic and loop closing (Celledoni, Eslitzbichler and Sch
 True
 
 Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
-result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
+result types PairResult, Alignment, Closure, DistanceMatrix; long takes: cycles (Cycles) and search (Matches of
+Match); feet: detect_contacts (Contacts),
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
 blend; statistics of motion sets: mean (MeanResult, the elastic Karcher mean) and modes (ModeModel, tangent
 PCA). Errors subclass MocapshapeError (and the builtin they resemble). See README.md for the command line.
@@ -67,6 +68,11 @@ _NAMES = {
     "mean": ("statistics.mean", "mean"),
     "ModeModel": ("statistics.modes", "ModeModel"),
     "modes": ("statistics.modes", "modes"),
+    "Cycles": ("takes.cycles", "Cycles"),
+    "cycles": ("takes.cycles", "cycles"),
+    "search": ("takes.engine", "search"),
+    "Match": ("takes.matches", "Match"),
+    "Matches": ("takes.matches", "Matches"),
 }
 
 __all__ = [
@@ -77,10 +83,13 @@ __all__ = [
     "BvhSyntaxError",
     "Closure",
     "Contacts",
+    "Cycles",
     "DistanceMatrix",
     "FootQuality",
     "InputNotFoundError",
     "Landmark",
+    "Match",
+    "Matches",
     "MeanResult",
     "Metric",
     "MocapshapeError",
@@ -100,6 +109,7 @@ __all__ = [
     "blend",
     "blend_series",
     "close",
+    "cycles",
     "detect_contacts",
     "distance",
     "distance_matrix",
@@ -109,6 +119,7 @@ __all__ = [
     "read",
     "read_bvh",
     "read_landmarks",
+    "search",
     "write",
     "write_bvh",
 ]
@@ -158,6 +169,9 @@ if TYPE_CHECKING:
     from .operations.transitions import Transition, WeightCurve
     from .statistics.mean import MeanResult, mean
     from .statistics.modes import ModeModel, modes
+    from .takes.cycles import Cycles, cycles
+    from .takes.engine import search
+    from .takes.matches import Match, Matches
 
     read = read_bvh
     write = write_bvh
