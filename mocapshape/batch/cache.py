@@ -31,7 +31,8 @@ class SrvCache:
         ).encode()
 
     def path_for(self, data: bytes) -> Path:
-        """The cache file of a BVH file with content ``data``."""
+        """The cache file of a BVH input identified by ``data`` (its content, or the sha256 digest of its content, as
+        the batch passes: :func:`~mocapshape.io.bvh.read_many`)."""
         digest = hashlib.sha256(data)
         digest.update(self.salt)
         return self.folder / f"{digest.hexdigest()[:32]}.npz"

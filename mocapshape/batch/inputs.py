@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputNotFoundError, MotionDataError
+from ..io import archives
 
 
 class BatchInputError(MotionDataError):
@@ -46,7 +47,13 @@ class Entry:
 def collect_inputs(
     items: list[str] | tuple[str, ...], list_file: str | None = None, label_pattern: str | None = None
 ) -> list[Entry]:
-    """Expand files, folders (recursively, ``*.bvh``) and glob patterns, plus the lines of ``list_file``.
+    """Expand files, folders (recursively, ``*.bvh``), archives, archive members and glob patterns, plus the lines of
+    ``list_file``.
+
+    An archive (``.zip``, ``.tar``, ``.tar.gz``, ``.tar.xz``, ...; :mod:`mocapshape.io.archives`) expands like a
+    folder, to its ``*.bvh`` members sorted, each named ``archive::path/inside.bvh``; a member name is an input
+    as it is, and ``archive::pattern`` (``*``, ``?``, ``[...]``) or ``archive::folder`` expands to the members that
+    match or lie in that folder. A ``.bvh.gz`` file is one input. Nothing is extracted.
 
     List lines are ``path`` or ``path<TAB or ,>label``; relative paths are relative to the list file. Files keep
     the order given; folders and patterns expand sorted, and add a file they have already added only once (the same
@@ -59,7 +66,10 @@ def collect_inputs(
     expanded = set()
     for item in items:
         folder = Path(item)
-        if folder.is_dir():
+        member = archives.split_member(item) if not os.path.lexists(item) else None
+        if member is not None:
+            matches = _members(*member)
+        elif folder.is_dir():
             matches = sorted(str(p) for p in folder.rglob("*") if p.suffix.lower() == ".bvh" and p.is_file())
         elif folder.exists() or not glob.has_magic(item):
             matches = [item]
@@ -67,6 +77,8 @@ def collect_inputs(
             matches = _recursive_glob(item) if "**" in item.split(os.sep) else sorted(glob.glob(item))
             if not matches:
                 raise InputNotFoundError(f"{item}: no file matches this pattern")
+        if any(archives.is_library(match) and os.path.isfile(match) for match in matches):
+            matches = [name for match in matches for name in _expanded(match)]
         explicit = matches == [item]
         for match in matches:
             key = _identity(match)
@@ -87,8 +99,35 @@ def collect_inputs(
     return entries
 
 
+def _expanded(path: str) -> list[str]:
+    """An archive's BVH members as inputs (``archive::member``, sorted), or ``[path]`` for anything else."""
+    if archives.is_library(path) and os.path.isfile(path):
+        return [archives.member_name(path, name) for name in archives.list_members(path)]
+    return [path]
+
+
+def _members(archive: str, member: str) -> list[str]:
+    """The inputs an ``archive::member`` item names: itself (a member, checked when it is read), or the members
+    matching a pattern or lying in a folder of the archive (sorted; none is an error)."""
+    if not glob.has_magic(member) and member.lower().endswith(".bvh"):
+        return [archives.member_name(archive, member)]
+    names = archives.list_members(archive)
+    if glob.has_magic(member):
+        found = [name for name in names if fnmatch.fnmatchcase(name, member)]
+    else:
+        prefix = member.rstrip("/") + "/"
+        found = [name for name in names if name.startswith(prefix)]
+    if not found:
+        raise InputNotFoundError(f"{archives.member_name(archive, member)}: no BVH member of {archive} matches")
+    return [archives.member_name(archive, name) for name in found]
+
+
 def _identity(path: str) -> tuple:
-    """What makes two paths one file: (device, inode), or the resolved path where it cannot be read."""
+    """What makes two paths one file: (device, inode), or the resolved path where it cannot be read; for an
+    archive member, the archive's identity and the member's name."""
+    member = archives.split_member(path) if not os.path.lexists(path) else None
+    if member is not None:
+        return ("member", _identity(member[0]), member[1])
     try:
         info = os.stat(path)
     except (OSError, ValueError):

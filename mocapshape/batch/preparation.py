@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputNotFoundError, MocapshapeError, MotionDataError
-from ..io.bvh import read_bvh
+from ..errors import MocapshapeError, MotionDataError
+from ..io.bvh import read_many
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching, restricted
 from ..model.joint_maps import resolve_joint_map
@@ -92,15 +92,22 @@ def prepare_all(
     ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
     motions, problems, codes = [], [], []
+    from_files = [source.name for source in sources if source.motion is None]
+    read = iter(read_many(from_files, strict=strict, warnings=warnings if warnings is not None else []))
+    digests: dict[int, bytes | None] = {}
     for source in sources:
+        outcome, digest = (source.motion, None) if source.motion is not None else next(read)
         try:
-            motion = source.motion or read_bvh(
-                source.name, strict=strict, warnings=warnings if warnings is not None else []
-            )
-            motions.append((source, motion.frames(*frame_range) if frame_range else motion))
+            if isinstance(outcome, MocapshapeError):
+                raise outcome
+            assert outcome is not None
+            motion = outcome.frames(*frame_range) if frame_range else outcome
         except MocapshapeError as error:
             problems.append((source.name, str(error)))
             codes.append(error.exit_code)
+            continue
+        digests[id(source)] = digest
+        motions.append((source, motion))
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
     whole, which = _reference_skeleton([motion for _, motion in motions], joint_map, common_joints, keep_first)
@@ -135,7 +142,8 @@ def prepare_all(
             codes.append(error.exit_code)
             continue
         motions[k] = (source, motion)
-        cached = cache.load(_content(source.name), warnings) if cache is not None and source.motion is None else None
+        digest = digests.get(id(source))
+        cached = cache.load(digest, warnings) if cache is not None and digest is not None else None
         if cached is not None:
             span = analysis_span(cached[0], metric.analysis_rate, motion.duration)
             prepared[k] = _Prepared(
@@ -155,8 +163,9 @@ def prepare_all(
         prepared[k] = _Prepared(
             q, anchors, motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
         )
-        if cache is not None and source.motion is None:
-            cache.store(_content(source.name), q, anchors)
+        digest = digests.get(id(source))
+        if cache is not None and digest is not None:
+            cache.store(digest, q, anchors)
     if problems and not skip_bad:
         raise BatchInputError(problems, codes)
     order = [k for k in usable if k in prepared]
@@ -207,14 +216,6 @@ def _correspond(first: Motion, second: Motion, joint_map: JointMap, common_joint
     except MocapshapeError:
         return False
     return True
-
-
-def _content(path: str) -> bytes:
-    """A file's bytes again, for its cache key."""
-    try:
-        return Path(path).read_bytes()
-    except OSError as error:
-        raise InputNotFoundError(f"{path}: cannot read ({error.strerror or error})") from None
 
 
 def _transform(configuration: Configuration, motion: Motion) -> tuple[np.ndarray, np.ndarray] | MocapshapeError:

@@ -14,29 +14,35 @@ Policies
   depth; readers go by the braces), no trailing spaces, Frame Time at full precision.
 - Bounds (:mod:`mocapshape.limits`): files of at most 1 GiB (devices are refused), frame times from 1e-6 to 10 s,
   values and offsets at most 1e9 in magnitude. Old Mac files with CR-only line endings are read.
+- Compressed inputs (:mod:`.archives`): a ``.bvh.gz`` file, and a member of a zip or tar archive named
+  ``archive.zip::path/inside.bvh``, are read in memory under the same bounds (per uncompressed member) and named
+  so in messages; :func:`read_many` reads each archive once for many of its members.
 
 Parsing is in :mod:`.bvh_parse`; this module reads and writes files and formats the text.
 
-Public functions: read_bvh, write_bvh, format_bvh, as_motion.
+Public functions: read_bvh, read_many, read_input, write_bvh, format_bvh, as_motion.
 """
 
 import errno
+import hashlib
 import os
 import stat
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MotionDataError
+from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MocapshapeError, MotionDataError
 from ..limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 from ..model.motion import Motion
 from ..model.skeleton import EndSite
+from . import archives
 from .bvh_parse import parse_bvh
 from .output import atomic_write
 
 
 def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | None = None) -> Motion:
-    """Read a BVH file.
+    """Read a BVH file (or a ``.bvh.gz`` file, or an archive member ``archive.zip::path/inside.bvh``).
 
     Parameters
     ----------
@@ -46,9 +52,28 @@ def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | No
     warnings : list, optional
         Warning messages (``path:line: text``) are appended here; without it they go to Python's warnings.
     """
+    return parse_bvh(read_input(path), source=str(path), strict=strict, warnings=warnings)
+
+
+def read_input(path: str | Path) -> bytes:
+    """The bytes of a BVH input: a file (at most MAX_FILE_BYTES; devices refused), a ``.bvh.gz`` file
+    (uncompressed) or an archive member ``archive::member`` (a name that is not an existing file).
+
+    Raises InputNotFoundError (exit 66) for what is not there or cannot be read, BvhSyntaxError or MotionDataError
+    (exit 65) for what breaks a bound or cannot be decompressed.
+    """
+    member = archives.split_member(path) if not os.path.lexists(path) else None
+    if member is not None:
+        return archives.read_member(path)
+    if archives.archive_kind(path) == "gzip" and os.path.isfile(path):
+        return archives.read_gzip(path)
+    if archives.is_library(path) and os.path.isfile(path):
+        raise InputNotFoundError(
+            f"{path}: is an archive; name one of its members as {path}{archives.SEPARATOR}path/inside.bvh"
+        )
     path = Path(path)
     try:
-        data = _read_bounded(path)
+        return _read_bounded(path)
     except (InputNotFoundError, BvhSyntaxError):
         raise
     except FileNotFoundError:
@@ -59,7 +84,65 @@ def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | No
         if error.errno == errno.ELOOP:
             raise InputNotFoundError(f"{path}: cannot read, a loop of symbolic links") from None
         raise InputNotFoundError(f"{path}: cannot read ({error.strerror})") from None
-    return parse_bvh(data, source=str(path), strict=strict, warnings=warnings)
+
+
+def read_many(
+    paths: Sequence[str | Path], *, strict: bool = False, warnings: list[str] | None = None
+) -> list[tuple[Motion | MocapshapeError, bytes | None]]:
+    """Read many BVH inputs: per path, in order, ``(motion or the error that stops it, sha256 of its bytes)``.
+
+    Files are read one by one; the members of each archive in one pass over it (a compressed tar is a stream:
+    reading its members one at a time would decompress it once per member). An archive that cannot be read
+    fails each of its members with its error. Warnings are appended in the order of ``paths``.
+    """
+    results: list[tuple[Motion | MocapshapeError, bytes | None] | None] = [None] * len(paths)
+    notes: list[list[str]] = [[] for _ in paths]
+    grouped: dict[str, dict[str, list[int]]] = {}
+    for k, path in enumerate(paths):
+        member = archives.split_member(path) if not os.path.lexists(path) else None
+        if member is None:
+            try:
+                data = read_input(path)
+            except MocapshapeError as error:
+                results[k] = (error, None)
+                continue
+            results[k] = _parsed(data, str(path), strict, notes[k])
+        else:
+            grouped.setdefault(member[0], {}).setdefault(member[1], []).append(k)
+    for archive, members in grouped.items():
+        try:
+            for member, data in archives.read_members(archive, members):
+                for k in members.pop(member):
+                    results[k] = _parsed(data, str(paths[k]), strict, notes[k])
+        except MocapshapeError as error:
+            for indices in members.values():
+                for k in indices:
+                    results[k] = (error, None)
+            continue
+        for member, indices in members.items():
+            missing = InputNotFoundError(
+                f"{archives.member_name(archive, member)}: no BVH member {member!r} in {archive}"
+            )
+            for k in indices:
+                results[k] = (missing, None)
+    if warnings is not None:
+        for found in notes:
+            warnings.extend(found)
+    elif any(notes):
+        import warnings as python_warnings
+
+        for found in notes:
+            for note in found:
+                python_warnings.warn(note, stacklevel=2)
+    return [result for result in results if result is not None]
+
+
+def _parsed(data: bytes, source: str, strict: bool, notes: list[str]) -> tuple[Motion | MocapshapeError, bytes]:
+    digest = hashlib.sha256(data).digest()
+    try:
+        return parse_bvh(data, source=source, strict=strict, warnings=notes), digest
+    except MocapshapeError as error:
+        return error, digest
 
 
 def _read_bounded(path: Path) -> bytes:

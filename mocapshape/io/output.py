@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ArgumentError, MotionDataError, OutputError
+from .archives import split_member
 
 REPORT_VERSION = 2  # of every JSON report mocapshape writes (2: one elastic distance per pair, analysis settings)
 
@@ -71,11 +72,17 @@ def same_file(a: str | Path, b: str | Path) -> bool:
     return (first.st_dev, first.st_ino) == (second.st_dev, second.st_ino)
 
 
+def _container(path: str | Path) -> str | Path:
+    """The file an input is read from: the archive of a member name ``archive::member``, else the path."""
+    member = split_member(path) if not os.path.lexists(path) else None
+    return member[0] if member is not None else path
+
+
 def check_outputs(outputs: Iterable[str | Path | None], inputs: Iterable[str | Path], *, force: bool = False) -> None:
     """Before any work, refuse (OutputError, exit 73): an output whose folder does not exist or cannot be written
     in, an output that is a folder, an output that is another output (same path, symbolic or hard link), and an
     output that is an input (unless ``force``). Two outputs to stdout (``-``) are a usage error."""
-    inputs = [p for p in inputs if p is not None and str(p) != "-"]
+    inputs = [_container(p) for p in inputs if p is not None and str(p) != "-"]
     checked: list[str | Path] = []
     to_stdout = 0
     probed: set[str] = set()
