@@ -99,8 +99,8 @@ def read_many(
     notes: list[list[str]] = [[] for _ in paths]
     grouped: dict[str, dict[str, list[int]]] = {}
     for k, path in enumerate(paths):
-        member = archives.split_member(path) if not os.path.lexists(path) else None
-        if member is None:
+        parts = archives.split_member(path) if not os.path.lexists(path) else None
+        if parts is None:
             try:
                 data = read_input(path)
             except MocapshapeError as error:
@@ -108,7 +108,7 @@ def read_many(
                 continue
             results[k] = _parsed(data, str(path), strict, notes[k])
         else:
-            grouped.setdefault(member[0], {}).setdefault(member[1], []).append(k)
+            grouped.setdefault(parts[0], {}).setdefault(parts[1], []).append(k)
     for archive, members in grouped.items():
         try:
             for member, data in archives.read_members(archive, members):
