@@ -11,8 +11,9 @@ blends along the SRV geodesic and loop closing (Celledoni, Eslitzbichler and Sch
 >>> result.distance <= result.unaligned
 True
 
-Library: read, write, distance, align, blend, close, distance_matrix, with Metric, Motion, Skeleton and the
-result types PairResult, Alignment, Closure, DistanceMatrix; feet: detect_contacts (Contacts),
+Library: read, write, distance, align, blend, close, distance_matrix, nearest (exact k nearest neighbours by
+lower bounds), with Metric, Motion, Skeleton and the result types PairResult, Alignment, Closure, DistanceMatrix,
+Neighbours; feet: detect_contacts (Contacts),
 measure_feet (FootQuality), landmarks (Landmark, read_landmarks) and transitions (Transition, WeightCurve) for
 blend. Errors subclass MocapshapeError (and the builtin they
 resemble). See README.md for the command line.
@@ -29,6 +30,8 @@ from .version import __version__
 _NAMES = {
     "DistanceMatrix": ("batch.matrix", "DistanceMatrix"),
     "distance_matrix": ("batch.matrix", "distance_matrix"),
+    "Neighbours": ("batch.nearest", "Neighbours"),
+    "nearest": ("batch.nearest", "nearest"),
     "Warp": ("elastic", "Warp"),
     "ArgumentError": ("errors", "ArgumentError"),
     "BvhSyntaxError": ("errors", "BvhSyntaxError"),
@@ -81,6 +84,7 @@ __all__ = [
     "MocapshapeError",
     "Motion",
     "MotionDataError",
+    "Neighbours",
     "NotConvergedError",
     "OutputError",
     "PairResult",
@@ -98,6 +102,7 @@ __all__ = [
     "distance",
     "distance_matrix",
     "measure_feet",
+    "nearest",
     "read",
     "read_bvh",
     "read_landmarks",
@@ -124,6 +129,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:
     from .batch.matrix import DistanceMatrix, distance_matrix
+    from .batch.nearest import Neighbours, nearest
     from .elastic import Warp
     from .errors import (
         ArgumentError,

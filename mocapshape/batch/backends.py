@@ -7,7 +7,7 @@ one thread (threadpoolctl), so that worker processes do not oversubscribe the co
 process that started them (Linux: ``PR_SET_PDEATHSIG``; everywhere: a watchdog thread that polls the parent pid
 every second), leave SIGINT to it, and are stopped at once when it stops early (an error, SIGTERM, Ctrl-C).
 
-Public names: Workload, Row, run_pairs, single_threaded, worker_pool, CONNECT_SECONDS.
+Public names: Workload, Row, run_pairs, pair_workers, single_threaded, worker_pool, CONNECT_SECONDS.
 """
 
 import contextlib
@@ -19,7 +19,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
@@ -189,6 +189,27 @@ def run_pairs(
         with worker_pool(jobs, _worker_init, work) as pool:
             for future in as_completed([pool.submit(_worker_chunk, c) for c in _chunks(pairs, jobs)]):
                 on_result(future.result())
+
+
+@contextlib.contextmanager
+def pair_workers(work: Workload, jobs: int = 1) -> Iterator[Callable[[list[tuple[int, int]]], "Future[list[Row]]"]]:
+    """A ``submit(pairs) -> Future`` of rows of ``work``, for callers that choose the next pairs from the last
+    results (nearest-neighbour search): ``jobs`` local worker processes (which die with this process and are
+    stopped at once on an error), or this process when ``jobs`` is 1 (the future is then done when returned)."""
+    if jobs <= 1:
+
+        def here(pairs: list[tuple[int, int]]) -> "Future[list[Row]]":
+            future: Future[list[Row]] = Future()
+            try:
+                future.set_result(work.rows(pairs))
+            except MocapshapeError as error:
+                future.set_exception(error)
+            return future
+
+        yield here
+        return
+    with worker_pool(jobs, _worker_init, work) as pool:
+        yield lambda pairs: pool.submit(_worker_chunk, pairs)
 
 
 def _run_dask(

@@ -1,6 +1,6 @@
 """Leave-one-out nearest-neighbour classification and neighbour lists from a distance matrix.
 
-Public names: nearest_neighbour_summary, nearest_lists.
+Public names: nearest_neighbour_summary, classification_summary, nearest_lists.
 """
 
 from typing import Any
@@ -27,10 +27,20 @@ def nearest_neighbour_summary(matrix: np.ndarray, labels: list[str | None]) -> d
     usable = np.array([label is not None for label in labels])
     index = np.flatnonzero(usable)
     names = [str(labels[k]) for k in index]
-    classes = sorted(set(names))
     block = matrix[np.ix_(index, index)].copy()
     np.fill_diagonal(block, np.inf)
     predicted = [names[k] for k in np.argmin(block, axis=1)]
+    return classification_summary(names, predicted)
+
+
+def classification_summary(names: list[str], predicted: list[str]) -> dict[str, Any]:
+    """Accuracy, per-class accuracy and confusion matrix (rows true, columns predicted) of ``predicted`` labels
+    against the true ``names`` (one per classified motion).
+
+    >>> classification_summary(["a", "a", "b"], ["a", "b", "b"])["accuracy"]
+    0.6666666666666666
+    """
+    classes = sorted(set(names))
     confusion = np.zeros((len(classes), len(classes)), int)
     for truth, guess in zip(names, predicted):
         confusion[classes.index(truth), classes.index(guess)] += 1
