@@ -36,6 +36,18 @@ def shared(relative: str) -> Path:
     return path
 
 
+@pytest.fixture(scope="session")
+def bandai2_matrix():
+    """The 100 Bandai-Namco-2 clips of ../shared/bvh/bandai2_classes, labelled by class, and their full distance
+    matrix under the default metric: (entries, DistanceMatrix), computed once per session for the tests that
+    check 1-NN accuracy, the lower bounds and nearest-neighbour search against it."""
+    from mocapshape.batch import collect_inputs, distance_matrix
+
+    folder = shared("bandai2_classes/LICENSE").parent
+    entries = collect_inputs([str(folder)], label_pattern="dataset-2_([^_]+)_")
+    return entries, distance_matrix(entries, jobs=2)
+
+
 def corpus_files():
     """Parametrize over every real file, or one skipped case where the corpus is absent."""
     if SHARED_FILES:

@@ -239,12 +239,11 @@ def test_a_walk_turned_ninety_degrees_is_at_distance_zero_with_a_free_heading():
 
 
 @pytest.mark.slow
-def test_one_nearest_neighbour_accuracy_on_bandai2_and_bandai1():
+def test_one_nearest_neighbour_accuracy_on_bandai2_and_bandai1(bandai2_matrix):
     """The default metric classifies the Bandai-Namco sets by leave-one-out 1-NN (issue targets 0.96 and 0.95)."""
-    for folder, pattern, target in (
-        ("bandai2_classes", "dataset-2_([^_]+)_", 0.96),
-        ("bandai1", "dataset-1_([^_]+)_", 0.95),
-    ):
-        entries = mocapshape.batch.collect_inputs([str(shared(folder + "/LICENSE").parent)], label_pattern=pattern)
-        matrix = mocapshape.distance_matrix(entries, jobs=2)
-        assert matrix.classification()["elastic"]["accuracy"] >= target
+    assert bandai2_matrix[1].classification()["elastic"]["accuracy"] >= 0.96
+    entries = mocapshape.batch.collect_inputs(
+        [str(shared("bandai1/LICENSE").parent)], label_pattern="dataset-1_([^_]+)_"
+    )
+    matrix = mocapshape.distance_matrix(entries, jobs=2)
+    assert matrix.classification()["elastic"]["accuracy"] >= 0.95

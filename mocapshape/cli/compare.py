@@ -63,7 +63,13 @@ def _distance_with_landmarks(
 @click.option(
     "--label-pattern", help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'."
 )
-@click.option("--nearest", type=click.IntRange(min=0), default=0, help="List each file's K nearest neighbours.")
+@click.option(
+    "--nearest",
+    type=click.IntRange(min=0),
+    default=0,
+    help="Only each file's (or the reference's) K nearest neighbours, exactly, computing just the pairs that "
+    "proven lower bounds cannot rule out; reports the share of pairs computed (no matrix; not with --csv, --jsonl).",
+)
 @click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
@@ -125,6 +131,10 @@ def distance(
         raise click.UsageError("--resume needs --jsonl FILE")
     if scheduler and dask:
         raise click.UsageError("choose one of --scheduler and --dask")
+    if nearest and (scheduler or dask or resume):
+        raise click.UsageError(
+            "--nearest runs on local workers (-j) and does not resume: drop --scheduler/--dask/--resume"
+        )
     if landmarks:
         if match == "window":
             raise click.UsageError("--landmarks pins the whole warp; it cannot be used with --match window")
@@ -140,6 +150,23 @@ def distance(
         [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
         force=force,
     )
+    if nearest:
+        from .library import distance_nearest
+
+        settings = dict(
+            options,
+            metric=metric_from(options, align=not no_align),
+            jobs=jobs,
+            cache_dir=cache_dir,
+            skip_bad=skip_bad,
+            joint_map=joint_map,
+            common_joints=common_joints,
+            match=match,
+        )
+        distance_nearest(
+            entries, reference, nearest, as_json, as_csv, output, jsonl, plot_path, _progress(quiet), settings
+        )
+        return
     notes: list[str] = []
     with _progress(quiet) as advance:
         matrix = distance_matrix(
@@ -160,7 +187,7 @@ def distance(
             common_joints=common_joints,
             match=match,
         )
-    report = matrix.to_dict(nearest=nearest)
+    report = matrix.to_dict()
     for name, matching in zip(matrix.names, matrix.matchings):
         note_matching(name, matching)
     for note in notes:

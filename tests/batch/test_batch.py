@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from mocapshape.batch import Entry, collect_inputs, distance_matrix, nearest_neighbour_summary
+from mocapshape.batch import Entry, collect_inputs, distance_matrix, nearest_lists, nearest_neighbour_summary
 from mocapshape.io.bvh import read_bvh, write_bvh
 
 from conftest import FIXTURES, TINY_BVH, run_cli, shared
@@ -80,17 +80,22 @@ def test_labels_separate_walks_from_waves(tmp_path):
         "wave-both-hands_youthful_019",
     ]
     files = [shared(f"bandai2_classes/dataset-2_{name}.bvh") for name in names]
-    out = tmp_path / "report.json"
-    result = run_cli("distance", *files, "--label-pattern", "dataset-2_([^_]+)_", "--nearest", "2", "-o", out, "-q")
+    out, near = tmp_path / "report.json", tmp_path / "nearest.json"
+    result = run_cli("distance", *files, "--label-pattern", "dataset-2_([^_]+)_", "-o", out, "-q")
     assert result.exit_code == 0, result.stderr
     report = json.loads(out.read_text())
     elastic = report["classification"]["elastic"]
     assert elastic["classes"] == ["walk", "wave-both-hands"]
     assert elastic["accuracy"] == 1.0 and elastic["confusion"] == [[3, 0], [0, 3]]
-    assert [len(item["neighbours"]) for item in report["nearest"]] == [2] * 6
-    first = report["nearest"][0]
-    assert first["neighbours"][0]["distance"] <= first["neighbours"][1]["distance"]
-    assert first["neighbours"][0]["distance"] == min(d for j, d in enumerate(report["distance"][0]) if j)
+    result = run_cli("distance", *files, "--label-pattern", "dataset-2_([^_]+)_", "--nearest", "2", "-o", near, "-q")
+    assert result.exit_code == 0, result.stderr
+    neighbours = json.loads(near.read_text())  # found by bounds, without the matrix: the matrix's nearest
+    brute = nearest_lists(report["files"], np.array(report["distance"]), 2)
+    assert [[(n["file"], n["distance"]) for n in item["neighbours"]] for item in neighbours["nearest"]] == [
+        [(n["file"], n["distance"]) for n in item["neighbours"]] for item in brute
+    ]
+    assert neighbours["classification"]["elastic"] == elastic
+    assert neighbours["pairs"]["total"] == 15 and 1 <= neighbours["pairs"]["computed"] <= 15
 
 
 def test_bad_files_fail_before_any_work_or_are_skipped_by_name(library, tmp_path):
