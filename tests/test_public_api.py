@@ -87,6 +87,7 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
         "Transition": (Transition(1.0, 0.5), Transition(1.0, 0.5).to_dict()),
         "Motion": (walk, {}),
         "DistanceMatrix": (matrix := mocapshape.distance_matrix([walk, hop, walk[:150]]), matrix.to_dict()),
+        "Neighbours": (near := mocapshape.nearest([walk, hop, walk[:150]], labels=["a", "b", "a"]), near.to_dict()),
     }
     for name, (result, document) in results.items():
         assert isinstance(document, dict) and json.dumps(document, allow_nan=False), name
