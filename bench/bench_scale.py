@@ -71,7 +71,7 @@ def main() -> int:
 
     start, spent = time.perf_counter(), cpu()
     entries = collect_inputs([arguments.archive], label_pattern=PATTERN)
-    prepared, kept, _, configuration = prepare_all(_sources(entries, None), metric, jobs=jobs)
+    prepared, kept, _, configuration, _ = prepare_all(_sources(entries, None), metric, jobs=jobs)
     names, labels = [s.name for s in kept], [s.label for s in kept]
     say(
         f"read and prepared {len(prepared)} clips from {Path(arguments.archive).name}: "

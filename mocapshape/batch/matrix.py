@@ -254,7 +254,7 @@ def distance_matrix(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
     )
-    prepared, kept, skipped, configuration = prepare_all(
+    prepared, kept, skipped, configuration, _ = prepare_all(
         everything,
         metric,
         frame_range=frame_range,

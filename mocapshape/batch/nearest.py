@@ -7,7 +7,7 @@ full matrix (the same pairs, computed the same way; ties to the lower index), an
 from the nearest labelled neighbour of each labelled motion (a second search among the labelled motions, reusing the
 pairs already computed, where some motions have no label).
 
-Public names: Neighbours, nearest, neighbours_from.
+Public names: Neighbours, nearest, neighbours_from, assemble.
 """
 
 import math
@@ -95,6 +95,8 @@ class Neighbours:
             rows = []
             for j, d, turn in zip(indices, distances, angles):
                 row: dict[str, Any] = {"file": self.names[j], "distance": d}
+                if self.labels[j] is not None:
+                    row["label"] = self.labels[j]
                 if free:
                     row["heading_angle_degrees"] = math.degrees(turn)
                 rows.append(row)
@@ -179,7 +181,7 @@ def nearest(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
     )
-    prepared, kept, skipped, configuration = prepare_all(
+    prepared, kept, skipped, configuration, _ = prepare_all(
         everything,
         metric,
         frame_range=frame_range,
@@ -254,22 +256,28 @@ def neighbours_from(
         truth = [str(labels[m - offset]) for m in labelled if nearest_labelled.best[m]]
         guess = [str(labels[nearest_labelled.best[m][0][1] - offset]) for m in labelled if nearest_labelled.best[m]]
         classification = classification_summary(truth, guess) if truth else None
-    return _assemble(found, configuration, names, labels, frames, k, reference, skipped, classification, domain)
+    queries = [reference] if reference is not None else names
+    return assemble(
+        found, configuration, names, labels, frames, k, queries, skipped, classification, domain, offset, reference
+    )
 
 
-def _assemble(
+def assemble(
     found: SearchResult,
     configuration: Configuration,
     names: list[str],
     labels: list[str | None],
     frames: list[int],
     k: int,
-    reference: str | None,
+    query_names: list[str],
     skipped: tuple[dict[str, str], ...],
     classification: dict[str, Any] | None,
     domain: Domain,
+    offset: int,
+    reference: str | None = None,
 ) -> Neighbours:
-    offset = 1 if reference is not None else 0
+    """The :class:`Neighbours` of a search: the motions ``names`` are the search's indices from ``offset``, the
+    queries those of ``domain`` (named ``query_names``)."""
     indices, distances, angles = [], [], []
     for query in domain.queries:
         kept = found.best[query]
@@ -284,7 +292,7 @@ def _assemble(
         labels,
         frames,
         k,
-        [reference] if reference is not None else names,
+        query_names,
         indices,
         distances,
         angles,

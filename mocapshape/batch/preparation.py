@@ -83,8 +83,9 @@ def prepare_all(
     joint_map: JointMap = None,
     common_joints: bool = False,
     keep_first: bool = False,
-) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration]:
-    """Read and transform every input once: (prepared, the sources kept, skipped, the configuration).
+) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration, Motion]:
+    """Read and transform every input once: (prepared, the sources kept, skipped, the configuration, the motion it
+    was built from).
 
     The configuration comes from the skeleton most readable inputs share (ties: the earliest; with
     ``keep_first``, the first input's, e.g. a reference); an input whose skeleton differs, or that cannot be read,
@@ -170,7 +171,7 @@ def prepare_all(
         raise BatchInputError(problems, codes)
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
-    return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
+    return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration, reference
 
 
 def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointMap) -> Motion:

@@ -2,11 +2,12 @@
 writes what it got back.
 
 The only package that imports click or rich. One module per command family: :mod:`.files` (info, convert, concat),
-:mod:`.compare` (distance, align), :mod:`.synthesis` (blend, close), :mod:`.feet` (contacts), :mod:`.pictures`
-(render); shared option types in :mod:`.types`, option decorators in :mod:`.options`, consoles and the error path in
-:mod:`.common`. Library modules are imported inside the commands, so ``mocapshape --help`` loads no numerical
-library beyond what click needs. Data (tables, JSON, CSV) goes to stdout; messages go to stderr. Exit codes: 0 ok,
-1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
+:mod:`.compare` (distance, align), :mod:`.library` (distance --nearest, index, query), :mod:`.synthesis` (blend,
+close), :mod:`.feet` (contacts), :mod:`.pictures` (render); shared option types in :mod:`.types`, option decorators
+in :mod:`.options`, consoles and the error path in :mod:`.common`. Library modules are imported inside the commands,
+so ``mocapshape --help`` loads no numerical library beyond what click needs. Data (tables, JSON, CSV) goes to stdout;
+messages go to stderr. Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot
+write output.
 """
 
 import logging
@@ -17,7 +18,7 @@ import sys
 import click
 
 from ..version import __version__
-from . import compare, feet, files, pictures, synthesis
+from . import compare, feet, files, library, pictures, synthesis
 from .common import EXIT_CODES_HELP, Group, stderr, stdout_broken
 
 
@@ -33,6 +34,8 @@ for _command in (
     files.concat,
     compare.distance,
     compare.align,
+    library.index_command,
+    library.query_command,
     synthesis.blend,
     synthesis.close_command,
     feet.contacts_command,

@@ -35,7 +35,7 @@ def clips():
 
 
 def _prepared(motions, metric):
-    prepared, _, _, configuration = prepare_all(_sources(motions, None), metric)
+    prepared, _, _, configuration, _ = prepare_all(_sources(motions, None), metric)
     return [p.q for p in prepared], [p.anchors for p in prepared], configuration
 
 
@@ -97,7 +97,7 @@ def test_every_bandai2_pair_respects_the_bound_and_nearest_is_brute_force(bandai
     (k > 1 is checked on the fixture clips above)."""
     entries, matrix = bandai2_matrix
     metric = Metric()
-    prepared, _, _, configuration = prepare_all(_sources(entries, None), metric, jobs=2)
+    prepared, _, _, configuration, _ = prepare_all(_sources(entries, None), metric, jobs=2)
     qs = [p.q for p in prepared]
     vectors, energies = bound_vectors(qs, configuration.diagonal, configuration.heading, True)
     bounds = np.array([lower_bounds(vectors, energies, i) for i in range(len(qs))])
