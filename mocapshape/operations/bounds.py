@@ -52,7 +52,8 @@ energies) from the squared bound, far beyond that and far below any distance tha
 Bounds tried and not kept (measured on the 100 Bandai-2 clips): energies over time segments (the cut points of one
 curve against cells of the other's cumulative energy, with a small DP over the cells) are weaker than the whole-curve
 bound unless the cells are very fine (4 segments x 16 cells: 70 % mean, 143 us a pair); projections of each turning
-plane on several axes, minimized over the turn, gain about 1.5 % at 40 times the cost.
+plane on several axes, minimized over the turn, gain under 2 points of the mean ratio even before the slack that
+their grid of angles needs.
 
 Public names: SLACK, bound_vector, bound_vectors, lower_bound, lower_bounds.
 """
