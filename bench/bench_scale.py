@@ -15,8 +15,8 @@ place, never copied), labels from the names (``dataset-2_<class>_``). What is ti
 3. a subset of N clips (every (1000 / N)-th, so all classes): brute force (every pair, as ``distance_matrix``
    computes them) and the search by bounds, with their times, and whether the neighbours and distances are
    identical; the brute-force time of the whole set is extrapolated from the subset's time per pair;
-4. with an index module present: ``mocapshape index`` of the set (from the prepared SRVs) and one query clip
-   against it;
+4. an index of all the clips but the first (``mocapshape index``'s file, built from the prepared SRVs), written and
+   loaded, and the first clip queried against it (top 5: reading, preparing and the search);
 5. peak memory (resident set) of this process and of the largest worker.
 
 The machine's 2 cores are shared with other work, so times are noisy; the load average is printed with them, and
@@ -71,7 +71,7 @@ def main() -> int:
 
     start, spent = time.perf_counter(), cpu()
     entries = collect_inputs([arguments.archive], label_pattern=PATTERN)
-    prepared, kept, _, configuration, _ = prepare_all(_sources(entries, None), metric, jobs=jobs)
+    prepared, kept, _, configuration, reference = prepare_all(_sources(entries, None), metric, jobs=jobs)
     names, labels = [s.name for s in kept], [s.label for s in kept]
     say(
         f"read and prepared {len(prepared)} clips from {Path(arguments.archive).name}: "
@@ -141,12 +141,7 @@ def main() -> int:
         f"{total * brute_cpu / len(pairs) / jobs / 60:.1f} min on {jobs} cores"
     )
 
-    try:
-        from mocapshape.batch import index as index_module
-    except ImportError:
-        index_module = None
-    if index_module is not None:
-        query_bench(index_module, arguments.archive, entries, names, jobs)
+    query_bench(prepared, kept, configuration, reference, names)
 
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -154,23 +149,30 @@ def main() -> int:
     return 0 if same else 1
 
 
-def query_bench(index_module, archive, entries, names, jobs) -> None:
-    """Build an index of the set and time one query clip (the first) against it."""
+def query_bench(prepared, kept, configuration, reference, names) -> None:
+    """An index of all the clips but the first (from the prepared SRVs), written, loaded, and the first clip (as a
+    BVH file) queried against it, top 5: the query's time covers reading, preparing and the search."""
     import tempfile
 
+    from mocapshape.batch.index import index_from, load_index, query_index, write_index
+    from mocapshape.io.bvh import read_input
+
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "library.msi"
+        path, clip = Path(folder) / "library.msi", Path(folder) / "query.bvh"
+        clip.write_bytes(read_input(names[0]))
         start = time.perf_counter()
-        index_module.build_index(entries, str(path), jobs=jobs)
-        say(f"index of {len(names)} clips: {time.perf_counter() - start:.1f} s, {path.stat().st_size / 1e6:.1f} MB")
+        write_index(index_from(prepared[1:], kept[1:], configuration, reference), path)
+        written = time.perf_counter() - start
         start = time.perf_counter()
-        library = index_module.load_index(str(path))
+        library = load_index(str(path))
         loaded = time.perf_counter() - start
         start = time.perf_counter()
-        result = index_module.query_index(library, [names[0]], 5, jobs=1)
+        result = query_index(library, [str(clip)], 5, jobs=1)
         say(
-            f"query of one clip against the index, top 5: {time.perf_counter() - start:.2f} s "
-            f"(loading the index {loaded:.2f} s); {result.computed} of {result.total} pairs computed"
+            f"index of {len(library.names)} clips: written in {written:.1f} s, {path.stat().st_size / 1e6:.0f} MB, "
+            f"loaded in {loaded:.2f} s; one held-out clip queried, top 5, in {time.perf_counter() - start:.2f} s "
+            f"({result.computed} of {result.total} pairs computed; nearest "
+            f"{Path(library.names[result.indices[0][0]]).name} at {result.distances[0][0]:.3f}; {load()})"
         )
 
 

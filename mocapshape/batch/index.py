@@ -24,7 +24,7 @@ without pickle), :data:`FORMAT_VERSION` 1:
 A query's distances are those a batch over the library and the query clip would give (the same SRVs, the same
 configuration, each pair computed in the same order).
 
-Public names: LibraryIndex, build_index, load_index, query_index, FORMAT, FORMAT_VERSION.
+Public names: LibraryIndex, build_index, index_from, write_index, load_index, query_index, FORMAT, FORMAT_VERSION.
 """
 
 import io
@@ -151,11 +151,37 @@ def build_index(
         joint_map=joint_map,
         common_joints=common_joints,
     )
-    free = metric.heading == "free"
+    index = index_from(
+        prepared,
+        kept,
+        configuration,
+        reference,
+        joint_map=joint_map,
+        common_joints=common_joints,
+        frame_range=frame_range,
+    )
+    if output is not None:
+        write_index(index, output)
+    return index
+
+
+def index_from(
+    prepared: Sequence[Any],
+    sources: Sequence[Any],
+    configuration: Configuration,
+    reference: Motion,
+    *,
+    joint_map: JointMap = None,
+    common_joints: bool = False,
+    frame_range: tuple[int | None, int | None] | None = None,
+) -> LibraryIndex:
+    """The index of motions already prepared by :func:`~mocapshape.batch.preparation.prepare_all` (its prepared
+    motions, the sources kept, the configuration and the reference motion), with their bound summaries."""
+    free = configuration.metric.heading == "free"
     vectors, energies = bound_vectors([p.q for p in prepared], configuration.diagonal, configuration.heading, free)
-    index = LibraryIndex(
-        [s.name for s in kept],
-        [s.label for s in kept],
+    return LibraryIndex(
+        [s.name for s in sources],
+        [s.label for s in sources],
         [p.frames for p in prepared],
         [p.q for p in prepared],
         [p.anchors for p in prepared],
@@ -169,9 +195,11 @@ def build_index(
         common_joints,
         frame_range,
     )
-    if output is not None:
-        atomic_write(output, _encoded(index))
-    return index
+
+
+def write_index(index: LibraryIndex, path: str | Path) -> None:
+    """Write ``index`` to ``path`` (atomically: a temporary file, then a rename), in the format of the module."""
+    atomic_write(path, _encoded(index))
 
 
 def _encoded(index: LibraryIndex) -> bytes:
