@@ -58,6 +58,7 @@ def test_the_facade_exports_the_library():
 def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
     import json
 
+    from mocapshape.batch.index import build_index
     from mocapshape.feet.contacts import detect_contacts
     from mocapshape.feet.footskate import measure_feet
     from mocapshape.operations.blending import blend_with_plan, plan_blend
@@ -88,6 +89,7 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
         "Motion": (walk, {}),
         "DistanceMatrix": (matrix := mocapshape.distance_matrix([walk, hop, walk[:150]]), matrix.to_dict()),
         "Neighbours": (near := mocapshape.nearest([walk, hop, walk[:150]], labels=["a", "b", "a"]), near.to_dict()),
+        "LibraryIndex": (index := build_index([walk, hop]), index.to_dict()),
     }
     for name, (result, document) in results.items():
         assert isinstance(document, dict) and json.dumps(document, allow_nan=False), name
