@@ -6,6 +6,7 @@ wrong type, shape or non-finite values is recomputed and replaced (with a warnin
 Public names: SrvCache.
 """
 
+import contextlib
 import hashlib
 import json
 import os
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
+from ..io.output import check_cache_folder
 
 
 class SrvCache:
@@ -25,6 +27,7 @@ class SrvCache:
         self, folder: str | Path, metric_json: str, version: str, frame_range: tuple | None, diagonal: np.ndarray
     ):
         self.folder = Path(folder)
+        check_cache_folder(folder)
         self.dimension = len(diagonal)
         self.salt = json.dumps(
             [metric_json, version, list(frame_range) if frame_range else None, diagonal.tolist()]
@@ -68,7 +71,8 @@ class SrvCache:
         except OSError as error:
             raise OutputError(f"{self.folder}: cannot write the cache ({error.strerror or error})") from None
         finally:
-            temporary.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):  # nothing was made where the folder cannot be
+                temporary.unlink(missing_ok=True)
 
 
 def _entry_problem(key: str, expected: str, q: np.ndarray, anchors: np.ndarray, dimension: int) -> str | None:

@@ -11,7 +11,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputNotFoundError, MotionDataError, OutputError
+from ..errors import ArgumentError, InputNotFoundError, MotionDataError, OutputError
+from ..io.output import check_stream_target
 from .backends import Row
 
 Values = tuple[float, float, float, bool]  # distance, unaligned, heading angle, identity fallback
@@ -22,6 +23,8 @@ class PairLog:
 
     def __init__(self, path: str | Path, header: dict[str, Any], resume: bool):
         self.path, self.header = Path(path), header
+        if check_stream_target(path, "pair log") and resume:  # a device or FIFO: written, never read back
+            raise ArgumentError(f"{path}: --resume reads the pair log back; it must be a regular file")
         self.windows: dict[tuple[int, int], tuple[int, float, float, bool]] = {}  # window-matched pairs read back
         self.done: dict[tuple[int, int], Values] = self._read() if resume else {}
         try:

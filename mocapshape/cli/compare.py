@@ -7,7 +7,7 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from ..io.output import atomic_write, check_outputs, json_text
+from ..io.output import atomic_write, check_cache_folder, check_outputs, json_text
 from .common import EXIT_CODES_HELP, StdoutConsole, finish, note_matching, pose_summary, read_motion, short, stderr
 from .options import (
     JOBS_HELP,
@@ -21,7 +21,7 @@ from .options import (
     metric_from,
     plot_option,
 )
-from .types import CORES, FILE_PATH, MAX_JOBS
+from .types import CORES, FILE_PATH, MAX_JOBS, output_path
 
 
 def _distance_with_landmarks(
@@ -68,7 +68,7 @@ def _distance_with_landmarks(
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
 @click.option("-o", "--output", help="Write the report here instead of stdout (.json or .csv by suffix).")
-@click.option("--jsonl", type=FILE_PATH, help="Stream every finished pair to this JSON Lines file.")
+@click.option("--jsonl", type=output_path(), help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
 @click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
@@ -140,6 +140,8 @@ def distance(
         [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
         force=force,
     )
+    if cache_dir is not None:
+        check_cache_folder(cache_dir)
     notes: list[str] = []
     with _progress(quiet) as advance:
         matrix = distance_matrix(

@@ -12,7 +12,7 @@ from ..limits import FPS_RANGE, MAX_FRAME_TIME, MAX_FRAMES
 from ..model.joint_presets import PRESETS
 from .common import EXIT_CODES_HELP, StdoutConsole, pose_summary, read_motion, stderr
 from .options import force_option, strict_option
-from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number
+from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number, output_path
 
 
 @click.command(epilog=EXIT_CODES_HELP)
@@ -172,7 +172,7 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 @click.option(
     "--report",
     "report_path",
-    type=click.Path(dir_okay=False),
+    type=output_path(),
     help="Write the seams' report (JSON: frames, footplants, pose change against both clips).",
 )
 def concat(sources, output, root, joint_map, strict, force, transition, report_path):

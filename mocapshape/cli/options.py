@@ -5,16 +5,23 @@ landmarks, blend's feet and transition options, and the analysis options that be
 import click
 
 from ..model.joint_presets import PRESETS
-from .types import FRAMES, MAX_ANALYSIS_RATE, MAX_JOBS, JointMapOption, LibraryChoice, Number, TransitionWindow
+from .types import (
+    FRAMES,
+    MAX_ANALYSIS_RATE,
+    MAX_JOBS,
+    JointMapOption,
+    LibraryChoice,
+    Number,
+    TransitionWindow,
+    output_path,
+)
 
 JOBS_HELP = f"Local worker processes (or Dask workers with --dask local), at most {MAX_JOBS}."
 strict_option = click.option(
     "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
 )
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
-plot_option = click.option(
-    "--plot", "plot_path", type=click.Path(dir_okay=False), help="Also draw what was computed to this PNG."
-)
+plot_option = click.option("--plot", "plot_path", type=output_path(), help="Also draw what was computed to this PNG.")
 
 map_option = click.option(
     "--map",
@@ -70,7 +77,7 @@ def blend_footplant_options(function):
             type=click.Path(dir_okay=False),
             help="Blend fraction over the blend's time: JSON [[seconds, weight], ...] or CSV lines seconds,weight.",
         ),
-        click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write the blend report (JSON)."),
+        click.option("--report", "report_path", type=output_path(), help="Write the blend report (JSON)."),
         click.option("--json", "as_json", is_flag=True, help="Print the blend report as JSON on stdout."),
     ]
     for option in reversed(options):

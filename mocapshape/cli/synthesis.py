@@ -18,7 +18,7 @@ from .options import (
     rebuilt_geometry_option,
     strict_option,
 )
-from .types import FRAMES, MAX_ITERATIONS, LibraryChoice, Number
+from .types import FRAMES, MAX_ITERATIONS, LibraryChoice, Number, output_path
 
 
 def _transition_fractions(fractions, feet) -> tuple:
@@ -136,7 +136,7 @@ def _loop_feet_summary(feet) -> str:
 @click.option(
     "--plot",
     "plot_path",
-    type=click.Path(dir_okay=False),
+    type=output_path(),
     help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
     "it must contain {w}).",
 )

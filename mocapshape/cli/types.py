@@ -82,6 +82,16 @@ class EulerOrder(click.ParamType):
 FRAMES = FrameRange()
 EULER_ORDER = EulerOrder()
 FILE_PATH = click.Path(dir_okay=False)
+
+
+def output_path() -> click.Path:
+    """An output file name, unchecked here: what it names (a folder, a block device, a missing folder) is refused
+    by :func:`~mocapshape.io.output.check_outputs` with exit 73, as for ``-o``."""
+    path = click.Path()
+    path.name = "file"
+    return path
+
+
 CORES = os.cpu_count() or 1
 MAX_JOBS = 256  # local worker processes (each holds every SRV of the batch)
 MAX_ANALYSIS_RATE = 1000.0  # Hz: above the rate of any capture; frames made by resampling are bounded too

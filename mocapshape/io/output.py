@@ -1,10 +1,18 @@
-"""Writing output files safely: atomically (temporary file, then rename), never over an input unless asked.
+"""Writing output files safely: atomically (temporary file, then rename), never over an input unless asked, and
+never replacing anything but a regular file.
 
-Public names: atomic_write, check_outputs, same_file, json_text, REPORT_VERSION.
+An output path that names a character device (``/dev/null``, a terminal) or a FIFO, directly or through symbolic
+links (``/dev/stdout``), is written in place, as a shell redirection would; a symbolic link to a file is followed
+(the file is replaced, the link kept); a block device, a folder, a socket or a loop of links is refused (exit 73).
+
+Public names: atomic_write, check_outputs, check_stream_target, check_cache_folder, same_file, json_text,
+REPORT_VERSION.
 """
 
+import errno
 import json
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Iterable
@@ -19,7 +27,9 @@ REPORT_VERSION = 2  # of every JSON report mocapshape writes (2: one elastic dis
 def atomic_write(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` via a temporary file in the same folder and a rename; ``"-"`` means stdout.
 
-    A failure leaves any existing file at ``path`` untouched and no partial file behind.
+    A failure leaves any existing file at ``path`` untouched and no partial file behind. A character device or a
+    FIFO is written in place; a symbolic link to a file is followed; anything else that is not a regular file is
+    refused (:func:`destination`).
     """
     if str(path) == "-":
         try:
@@ -31,11 +41,18 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
         except OSError as error:
             raise OutputError(f"stdout: cannot write ({error.strerror or error})") from None
         return
-    target = Path(path)
+    streamed, target = destination(path)
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    if streamed:
+        try:
+            with open(target, "wb") as stream:
+                stream.write(payload)
+        except OSError as error:
+            raise OutputError(f"{path}: cannot write ({error.strerror or error})") from None
+        return
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
-    payload = data.encode("utf-8") if isinstance(data, str) else data
     try:
         handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as error:
@@ -51,6 +68,56 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def destination(path: str | Path) -> tuple[bool, Path]:
+    """Where a write to ``path`` goes: ``(True, path)`` for an existing character device or FIFO (written in
+    place), ``(False, file)`` for a regular file or a new name, through symbolic links (their target is written,
+    the links kept). Raises OutputError (exit 73) for a folder, a block device, a socket or a loop of links."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise OutputError(f"{path}: cannot write, a loop of symbolic links") from None
+        if error.errno == errno.ENOTDIR:
+            raise OutputError(f"{path}: cannot write, a part of the path is a file, not a folder") from None
+        raise OutputError(f"{path}: cannot write ({error.strerror or error})") from None
+    if mode is not None:
+        if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+            return True, Path(path)
+        for test, what in ((stat.S_ISDIR, "a folder"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+            if test(mode):
+                raise OutputError(f"{path}: is {what}, not a file name (outputs are files, character devices or FIFOs)")
+        if not stat.S_ISREG(mode):
+            raise OutputError(f"{path}: is not a regular file; only files, character devices and FIFOs are written")
+    return False, Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
+
+
+def check_stream_target(path: str | Path, what: str) -> bool:
+    """Check an output that is written as a stream (the pair log): whether it is a character device or FIFO
+    (else a regular file or a new name in an existing folder); OutputError otherwise (``what`` names it)."""
+    streamed, target = destination(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not streamed and not folder.is_dir():
+        raise OutputError(f"{path}: cannot write the {what}, folder {folder} does not exist")
+    return streamed
+
+
+def check_cache_folder(path: str | Path) -> None:
+    """Before any work: the cache folder ``path`` exists (or is created here) and takes files; OutputError (exit
+    73) naming what is in the way otherwise (a file, a file above it, no permission)."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(f"{path}: cannot keep the cache there, it is a file, not a folder") from None
+    except NotADirectoryError:
+        raise OutputError(f"{path}: cannot keep the cache there, a part of the path is a file") from None
+    except OSError as error:
+        raise OutputError(f"{path}: cannot create the cache folder ({error.strerror or error})") from None
+    _probe_folder(path, folder, "cannot write the cache in folder")
 
 
 def _umask() -> int:
@@ -73,8 +140,10 @@ def same_file(a: str | Path, b: str | Path) -> bool:
 
 def check_outputs(outputs: Iterable[str | Path | None], inputs: Iterable[str | Path], *, force: bool = False) -> None:
     """Before any work, refuse (OutputError, exit 73): an output whose folder does not exist or cannot be written
-    in, an output that is a folder, an output that is another output (same path, symbolic or hard link), and an
-    output that is an input (unless ``force``). Two outputs to stdout (``-``) are a usage error."""
+    in, an output that is a folder, a block device, a socket or a loop of links (:func:`destination`), an output
+    that is another output (same path, symbolic or hard link; character devices such as ``/dev/null`` may be
+    named twice), and an output that is an input (unless ``force``). Two outputs to stdout (``-``) are a usage
+    error."""
     inputs = [p for p in inputs if p is not None and str(p) != "-"]
     checked: list[str | Path] = []
     to_stdout = 0
@@ -87,12 +156,12 @@ def check_outputs(outputs: Iterable[str | Path | None], inputs: Iterable[str | P
             if to_stdout > 1:
                 raise ArgumentError("two outputs would go to stdout ('-'); name a file for one of them")
             continue
-        folder = Path(output).parent
-        if not folder.is_dir():
+        streamed, target = destination(output)
+        folder = target.parent
+        if not streamed and not folder.is_dir():
             raise OutputError(f"{output}: cannot write, folder {folder} does not exist")
-        if Path(output).is_dir():
-            raise OutputError(f"{output}: is a folder, not a file name")
-        for other in checked:
+        device = streamed and stat.S_ISCHR(os.stat(output).st_mode)
+        for other in [] if device else checked:
             if same_file(output, other):
                 same = "" if str(other) == str(output) else f" ({other})"
                 raise OutputError(f"{output}: is also another output of this run{same}; give each output its own name")
@@ -102,18 +171,18 @@ def check_outputs(outputs: Iterable[str | Path | None], inputs: Iterable[str | P
                 raise OutputError(
                     f"{output}: would overwrite an input file{same}; choose another output or pass --force"
                 )
-        if os.path.realpath(folder) not in probed:
+        if not streamed and os.path.realpath(folder) not in probed:
             _probe_folder(output, folder)
             probed.add(os.path.realpath(folder))
         checked.append(output)
 
 
-def _probe_folder(output: str | Path, folder: Path) -> None:
+def _probe_folder(output: str | Path, folder: Path, problem: str = "cannot write in folder") -> None:
     """Create and remove a temporary file in ``folder``: the only check that tells what the rename will meet."""
     try:
         handle, probe = tempfile.mkstemp(prefix=".mocapshape-probe.", dir=folder)
     except OSError as error:
-        raise OutputError(f"{output}: cannot write in folder {folder} ({error.strerror or error})") from None
+        raise OutputError(f"{output}: {problem} {folder} ({error.strerror or error})") from None
     os.close(handle)
     Path(probe).unlink(missing_ok=True)
 

@@ -9,6 +9,7 @@ import json
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -256,8 +257,10 @@ def test_row06_a_symlink_loop_as_input_is_exit_66(tmp_path):
     (tmp_path / "b.bvh").symlink_to(tmp_path / "a.bvh")
     clip = short_clip(tmp_path)
     for args in (["info", tmp_path / "a.bvh"], ["distance", tmp_path / "a.bvh", clip], ["convert", clip, "-o", "-"]):
-        if args[0] == "convert":  # an output over the loop: the loop is not an input of this run
-            assert run_cli("convert", clip, "-o", tmp_path / "a.bvh").exit_code == 0
+        if args[0] == "convert":  # an output over the loop: a link is not a regular file, never replaced (issue 24)
+            result = run_cli("convert", clip, "-o", tmp_path / "a.bvh")
+            one_error_line(result, 73, f"{tmp_path / 'a.bvh'}: cannot write, a loop of symbolic links")
+            assert (tmp_path / "a.bvh").is_symlink()
             continue
         one_error_line(run_cli(*args), 66, f"{tmp_path / 'a.bvh'}: cannot read, a loop of symbolic links")
 
@@ -670,3 +673,86 @@ def test_help_texts_state_the_bounds():
     for command in ("info", "convert", "render"):
         text = " ".join(run_cli(command, "--help").stdout.split())
         assert "BVH files of at most 1 GiB, Frame Time 1e-06 to 10 s, values at most 1e+09 in magnitude" in text
+
+
+# Issue 24 ---------------------------------------------------------------------------------------------------------
+# One test (or more) per row of issue 24's table, named test_i24_<row>.
+
+
+def device_node(folder: Path, name: str, kind: int, major: int, minor: int) -> Path:
+    """A device node made in a temporary folder (never in /dev); the test is skipped where mknod is not allowed."""
+    path = folder / name
+    try:
+        os.mknod(path, 0o666 | kind, os.makedev(major, minor))
+    except (PermissionError, OSError) as error:
+        pytest.skip(f"cannot make a device node here ({error.strerror}); needs root outside a restricted container")
+    return path
+
+
+def test_i24_output_onto_a_character_device_is_written_in_place(tmp_path):
+    null = device_node(tmp_path, "null", stat.S_IFCHR, 1, 3)  # the null device, as /dev/null
+    clip, other = short_clip(tmp_path, frames=30), short_clip(tmp_path, "hop.bvh", frames=30, source=HOP)
+    for args in (
+        ["convert", clip, "-o", null],
+        ["convert", clip, "-o", null, "--map", "cmu-max"],
+        ["blend", clip, other, "--no-footplants", "-o", null, "--report", null],
+        ["contacts", clip, "-o", null],
+        ["close", clip, "--whole", "-o", null, "--report", null, "--no-footplants", "--max-iterations", "5"],
+    ):
+        result = run_cli(*args)
+        assert result.exit_code in (0, 1), result.stderr  # close may stop at its iteration limit (exit 1)
+        assert stat.S_ISCHR(null.lstat().st_mode), args  # still the device, never replaced by a file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.bvh", "hop.bvh", "null"]
+
+
+def test_i24_block_devices_folders_sockets_and_link_loops_are_exit_73(tmp_path):
+    import socket
+
+    block = device_node(tmp_path, "block", stat.S_IFBLK, 7, 0)
+    clip = short_clip(tmp_path, frames=20)
+    sock = tmp_path / "sock"
+    server = socket.socket(socket.AF_UNIX)
+    server.bind(str(sock))
+    try:
+        for target, what in ((block, "is a block device"), (tmp_path, "is a folder"), (sock, "is a socket")):
+            for args in (
+                ["convert", clip, "-o", target],
+                ["contacts", clip, "-o", target],
+                ["distance", clip, clip, "--jsonl", target, "-q"],
+                ["align", clip, clip, "-o", tmp_path / "x.bvh", "--warp", target],
+            ):
+                one_error_line(run_cli(*args), 73, f"{target}: {what}")
+        assert stat.S_ISBLK(block.lstat().st_mode) and stat.S_ISSOCK(sock.lstat().st_mode)
+    finally:
+        server.close()
+    assert not (tmp_path / "x.bvh").exists()
+
+
+def test_i24_a_fifo_output_is_written_in_place(tmp_path):
+    import threading
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    clip = short_clip(tmp_path, frames=20)
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    result = run_cli("convert", clip, "-o", fifo)
+    reader.join(60)
+    assert result.exit_code == 0, result.stderr
+    assert received and received[0].startswith(b"HIERARCHY") and stat.S_ISFIFO(fifo.lstat().st_mode)
+    one_error_line(run_cli("distance", clip, clip, "--jsonl", fifo, "--resume", "-q"), 2, "must be a regular file")
+
+
+def test_i24_a_link_to_a_file_is_followed_and_kept(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    (tmp_path / "link.bvh").symlink_to("real.bvh")
+    assert run_cli("convert", clip, "-o", tmp_path / "link.bvh").exit_code == 0
+    assert (tmp_path / "link.bvh").is_symlink() and (tmp_path / "real.bvh").read_text().startswith("HIERARCHY")
+
+
+def test_i24_a_cache_path_under_a_file_is_exit_73_before_any_work(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    (tmp_path / "f").write_text("x")
+    one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f" / "sub", "-q"), 73, "a part of the path")
+    one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f", "-q"), 2, "is a file")
