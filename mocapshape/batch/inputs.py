@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import InputNotFoundError, MotionDataError
+from ..errors import ArgumentError, InputNotFoundError, MotionDataError
 
 
 class BatchInputError(MotionDataError):
@@ -82,7 +82,10 @@ def collect_inputs(
                 found.append((path, label))
     entries = [Entry(path, label) for path, label in found]
     if label_pattern:
-        pattern = re.compile(label_pattern)
+        try:
+            pattern = re.compile(label_pattern)
+        except (re.error, RecursionError, OverflowError) as error:
+            raise ArgumentError(f"label pattern {label_pattern!r} is not a regular expression ({error})") from None
         entries = [Entry(e.path, e.label if e.label is not None else _label_from(pattern, e.path)) for e in entries]
     return entries
 

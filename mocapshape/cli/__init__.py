@@ -9,6 +9,7 @@ library beyond what click needs. Data (tables, JSON, CSV) goes to stdout; messag
 1 other error, 2 usage, 65 bad input data, 66 missing input, 73 cannot write output.
 """
 
+import errno
 import logging
 import os
 import signal
@@ -18,7 +19,7 @@ import click
 
 from ..version import __version__
 from . import compare, feet, files, pictures, synthesis
-from .common import EXIT_CODES_HELP, Group, stderr, stdout_broken
+from .common import EXIT_CODES_HELP, Group, quiet_stdout, stderr, stdout_broken
 
 
 @click.group(cls=Group, epilog=EXIT_CODES_HELP)
@@ -47,8 +48,9 @@ def _terminate(signum, frame):
 
 
 def main():
-    """The console entry point: SIGTERM cleans up like SIGINT, and a stdout that cannot take the output (a full
-    device, a closed pipe) is one error line and exit 73, with nothing more printed at exit."""
+    """The console entry point: SIGTERM cleans up like SIGINT; a stdout that cannot take the output (a full
+    device) is one error line and exit 73, and a closed pipe (``| head``) ends quietly with the command's code,
+    with nothing more printed at exit."""
     signal.signal(signal.SIGTERM, _terminate)
     logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its notes about an unwritable config folder
     try:
@@ -60,9 +62,10 @@ def main():
             stderr.print("Error: terminated (SIGTERM); no partial output was left")
     except KeyboardInterrupt:
         code = 128 + signal.SIGINT
-    if stdout_broken():
-        if code == 0:
-            stderr.print("Error: stdout: cannot write the output")
+    failed = stdout_broken()
+    if failed:
+        if code == 0 and failed != errno.EPIPE:
+            stderr.print(f"Error: stdout: cannot write the output ({os.strerror(failed) if failed > 0 else 'closed'})")
             code = 73
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to fail at exit
+        quiet_stdout()  # nothing more to fail at exit
     sys.exit(code)

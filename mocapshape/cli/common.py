@@ -4,14 +4,17 @@ Exit codes: 0 ok, 1 other error, 2 usage, 65 bad input data, 66 missing input, 7
 JSON, CSV) goes to stdout; messages go to stderr.
 """
 
+import contextlib
 import errno
+import io
+import os
 import sys
 from pathlib import Path
 
 import click
 from rich.console import Console
 
-from ..errors import MocapshapeError, OutputError
+from ..errors import ArgumentError, MocapshapeError
 from ..io.output import atomic_write, json_text
 from ..limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 
@@ -25,10 +28,10 @@ stderr = Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 class StdoutConsole(Console):
-    """rich on stdout; a closed pipe is the one-line error and exit 73 of every stdout that cannot take data."""
+    """rich on stdout; a closed pipe ends the command quietly (exit 0), as every write to a closed stdout does."""
 
     def on_broken_pipe(self) -> None:
-        raise OutputError("stdout: cannot write (Broken pipe)")
+        raise BrokenPipeError(errno.EPIPE, "Broken pipe")
 
 
 class Failure(click.ClickException):
@@ -56,19 +59,32 @@ class Group(click.Group):
             # write error without a file name is what stdout raises when it cannot take the data
             if error.filename is not None or error.errno not in _WRITE_ERRORS:
                 raise
+            if error.errno == errno.EPIPE:  # the reader went away (head): not an error, as for coreutils
+                quiet_stdout()
+                raise SystemExit(0) from None
             raise Failure(f"stdout: cannot write ({error.strerror or error})", 73) from None
 
 
 _WRITE_ERRORS = {errno.EPIPE, errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EBADF}
 
 
-def stdout_broken() -> bool:
-    """Whether stdout still holds data it cannot take (a full device, a closed pipe): a flush fails."""
+def stdout_broken() -> int:
+    """Whether stdout still holds data it cannot take, as the errno of the failing flush (EPIPE for a closed
+    pipe, ENOSPC for a full device; -1 for a closed stream), or 0 when the flush works."""
     try:
         sys.stdout.flush()
-    except (OSError, ValueError):
-        return True
-    return False
+    except OSError as error:
+        return error.errno or -1
+    except ValueError:
+        return -1
+    return 0
+
+
+def quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that nothing more fails on it (at exit, Python flushes it again)."""
+    # not a real file descriptor (an in-process test runner): nothing to fail at exit
+    with contextlib.suppress(OSError, ValueError, io.UnsupportedOperation):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def note_matching(name: str, matching, first: str | None = None) -> None:
@@ -81,8 +97,32 @@ def note_matching(name: str, matching, first: str | None = None) -> None:
             stderr.print(f"warning: {path}: --common-joints leaves out {', '.join(dropped)}")
 
 
+MOTION, REPORT, PLOT, TABLE = (".bvh",), (".json",), (".png",), (".json", ".csv")
+
+
+def check_kinds(*outputs: tuple[str | None, tuple[str, ...], str]) -> None:
+    """Refuse (exit 2) an output (path, the suffixes it can take, what it is) whose suffix is none of them. A name
+    without a suffix (or one of digits only, as in ``walk_0.5``) and ``-`` take the first kind."""
+    for path, kinds, what in outputs:
+        if path is None or str(path) == "-":
+            continue
+        suffix = Path(str(path)).suffix.lower()
+        if suffix in kinds or not any(c.isalpha() for c in suffix):
+            continue
+        raise ArgumentError(
+            f"{path}: cannot write {what} as a {suffix!r} file; it can be {' or '.join(kinds)} "
+            f"({kinds[0]} for a name without a suffix)"
+        )
+
+
+def refuse_stdin_twice(paths) -> None:
+    """'-' (standard input) can be read once: a usage error (exit 2) when ``paths`` name it more than once."""
+    if sum(str(path) == "-" for path in paths if path is not None) > 1:
+        raise click.UsageError("standard input ('-') can be read only once; name a file for the other inputs")
+
+
 def read_motion(path, strict: bool = False, frames=None):
-    """Read a BVH file, print its warnings on stderr, optionally keep a frame range."""
+    """Read a BVH file ('-': standard input), print its warnings on stderr, optionally keep a frame range."""
     from ..io.bvh import read_bvh
 
     notes: list[str] = []

@@ -8,7 +8,22 @@ from rich.console import Console
 from rich.table import Table
 
 from ..io.output import atomic_write, check_cache_folder, check_outputs, json_text
-from .common import EXIT_CODES_HELP, StdoutConsole, finish, note_matching, pose_summary, read_motion, short, stderr
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    PLOT,
+    REPORT,
+    TABLE,
+    StdoutConsole,
+    check_kinds,
+    finish,
+    note_matching,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    short,
+    stderr,
+)
 from .options import (
     JOBS_HELP,
     analysis_options,
@@ -21,7 +36,7 @@ from .options import (
     metric_from,
     plot_option,
 )
-from .types import CORES, FILE_PATH, MAX_JOBS, output_path
+from .types import CORES, FILE_PATH, MAX_JOBS, Pattern, output_path
 
 
 def _distance_with_landmarks(
@@ -36,6 +51,7 @@ def _distance_with_landmarks(
         raise click.UsageError("--landmarks pins the time warp; it cannot be used with --no-align")
     if as_csv:
         raise click.UsageError("--landmarks reports a pair: use --json or the table")
+    check_kinds((output, REPORT, "the report"))
     check_outputs([output], list(inputs), force=force)
     a, b = (read_motion(path, options["strict"], options["frames"]) for path in inputs)
     result = pair_distance(a, b, metric_from(options), landmarks=landmark_spec(landmarks, None))
@@ -61,7 +77,9 @@ def _distance_with_landmarks(
 @click.option("--list", "list_file", type=FILE_PATH, help="A file of lines 'path' or 'path<tab or ,>label'.")
 @click.option("--reference", type=FILE_PATH, help="Compare this motion with each input instead of all pairs.")
 @click.option(
-    "--label-pattern", help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'."
+    "--label-pattern",
+    type=Pattern(),
+    help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'.",
 )
 @click.option("--nearest", type=click.IntRange(min=0), default=0, help="List each file's K nearest neighbours.")
 @click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
@@ -125,6 +143,9 @@ def distance(
         raise click.UsageError("--resume needs --jsonl FILE")
     if scheduler and dask:
         raise click.UsageError("choose one of --scheduler and --dask")
+    refuse_stdin_twice([*inputs, reference])
+    if cache_dir is not None and "-" in (*inputs, reference):
+        raise click.UsageError("--cache keys each file by its bytes, read again; standard input ('-') cannot be")
     if landmarks:
         if match == "window":
             raise click.UsageError("--landmarks pins the whole warp; it cannot be used with --match window")
@@ -135,6 +156,7 @@ def distance(
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
+    check_kinds((output, TABLE, "the report"), (plot_path, PLOT, "the plot"))
     check_outputs(
         [output, jsonl, plot_path],
         [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
@@ -323,6 +345,8 @@ def align(
 
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
+    refuse_stdin_twice([reference, moving])
+    check_kinds((output, MOTION, "the motion"), (warp_path, REPORT, "the warp"), (plot_path, PLOT, "the plot"))
     check_outputs([output, warp_path, plot_path], [reference, moving, options["joint_weights"]], force=force)
     alignment = align_motions(
         read_motion(reference, options["strict"], options["frames"]),

@@ -3,7 +3,7 @@
 import click
 
 from ..io.output import atomic_write, check_outputs, json_text
-from .common import EXIT_CODES_HELP, read_motion
+from .common import EXIT_CODES_HELP, PLOT, TABLE, check_kinds, read_motion
 from .options import force_option, plot_option, strict_option
 from .types import FRAMES
 
@@ -27,6 +27,7 @@ def contacts_command(source, as_json, as_csv, output, frame_range, strict, force
 
     if as_json and as_csv:
         raise click.UsageError("choose one of --json and --csv")
+    check_kinds((output, TABLE, "the contacts"), (plot_path, PLOT, "the plot"))
     check_outputs([output, plot_path], [source], force=force)
     found = detect_contacts(read_motion(source, strict, frame_range))
     first = found.first_frame

@@ -10,7 +10,17 @@ from ..io.export import EXPORT_SUFFIXES
 from ..io.output import atomic_write, check_outputs, json_text
 from ..limits import FPS_RANGE, MAX_FRAME_TIME, MAX_FRAMES
 from ..model.joint_presets import PRESETS
-from .common import EXIT_CODES_HELP, StdoutConsole, pose_summary, read_motion, stderr
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    REPORT,
+    StdoutConsole,
+    check_kinds,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    stderr,
+)
 from .options import force_option, strict_option
 from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number, output_path
 
@@ -24,6 +34,7 @@ def info(files, as_json, strict):
     from ..io.bvh import read_bvh
     from ..io.export import describe
 
+    refuse_stdin_twice(files)
     reports, worst = [], 0
     for path in files:
         notes: list[str] = []
@@ -122,6 +133,7 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 
     if joint_map == "auto":
         raise click.UsageError("--map auto needs two motions; give a file or a preset to convert")
+    check_kinds((output, MOTION + EXPORT_SUFFIXES, "a motion or its positions"))
     check_outputs([output], [source], force=force)
     motion = read_motion(source, strict, frames)
     if joint_map:
@@ -187,6 +199,8 @@ def concat(sources, output, root, joint_map, strict, force, transition, report_p
 
     if len(sources) < 2:
         raise click.UsageError("concat needs at least two clips")
+    refuse_stdin_twice(sources)
+    check_kinds((output, MOTION, "the motion"), (report_path, REPORT, "the report"))
     check_outputs([output, report_path], list(sources), force=force)
     motions = [read_motion(path, strict) for path in sources]
     result = concatenate_with_seams(motions, root=root, transition=transition, joint_map=joint_map)

@@ -4,7 +4,7 @@ import click
 
 from ..io.output import check_outputs
 from ..limits import FPS_RANGE
-from .common import EXIT_CODES_HELP, read_motion, short, stderr
+from .common import EXIT_CODES_HELP, read_motion, refuse_stdin_twice, short, stderr
 from .options import force_option, strict_option
 from .types import FRAMES, Number, Size
 
@@ -51,6 +51,7 @@ def render(source, output, others, frame_range, fps, size, strict, force, camera
     from ..pictures.render import render_motions
 
     paths = [source, *others]
+    refuse_stdin_twice(paths)
     check_outputs([output], paths, force=force)
     motions = [read_motion(path, strict) for path in paths]
     result = render_motions(

@@ -7,7 +7,20 @@ import click
 
 from ..io.output import atomic_write, check_outputs, json_text
 from ..limits import FPS_RANGE, MAX_FRAMES
-from .common import EXIT_CODES_HELP, Failure, finish, note_matching, pose_summary, read_motion, stderr
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    PLOT,
+    REPORT,
+    Failure,
+    check_kinds,
+    finish,
+    note_matching,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    stderr,
+)
 from .options import (
     blend_footplant_options,
     common_joints_option,
@@ -178,6 +191,7 @@ def blend(
         if frame_count is not None:
             raise click.UsageError("give the output frame count once: --frame-count (--frames is its old name)")
         frame_count = deprecated_frames
+    refuse_stdin_twice([first, second])
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
@@ -190,6 +204,11 @@ def blend(
     _refuse_colliding_names(outputs, fractions)
     if feet["no_landmarks"] and feet["landmarks"]:
         raise click.UsageError("choose one of --landmarks and --no-landmarks")
+    check_kinds(
+        *((path, MOTION, "the blend") for path in outputs),
+        *((path, PLOT, "the plot") for path in plots),
+        (feet["report_path"], REPORT, "the report"),
+    )
     check_outputs(outputs + plots + [feet["report_path"]], [first, second], force=force)
     series = blend_series(
         read_motion(first, strict, frame_range),
@@ -309,6 +328,7 @@ def close_command(
 
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
+    check_kinds((output, MOTION, "the loop"), (report_path, REPORT, "the report"), (plot_path, PLOT, "the plot"))
     check_outputs([output, report_path, plot_path], [source], force=force)
     try:
         result = close_motion(

@@ -67,6 +67,21 @@ class Number(click.ParamType):
         return number
 
 
+class Pattern(click.ParamType):
+    """A regular expression (Python's ``re``), compiled here so that a bad one is a usage error; kept as text."""
+
+    name = "REGEX"
+
+    def convert(self, value, param, ctx):
+        import re
+
+        try:
+            re.compile(value)
+        except (re.error, RecursionError, OverflowError) as error:
+            self.fail(f"{value!r} is not a regular expression ({error})", param, ctx)
+        return value
+
+
 class EulerOrder(click.ParamType):
     """A permutation of XYZ (any case), e.g. ``ZXY``."""
 

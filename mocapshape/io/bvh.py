@@ -23,6 +23,7 @@ Public functions: read_bvh, write_bvh, format_bvh, as_motion.
 import errno
 import os
 import stat
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +46,15 @@ def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | No
         Refuse files whose ``Frames:`` count disagrees with the rows, instead of warning.
     warnings : list, optional
         Warning messages (``path:line: text``) are appended here; without it they go to Python's warnings.
+
+    ``"-"`` reads standard input (named ``stdin`` in messages), up to the same size as a file.
     """
+    if str(path) == "-":
+        try:
+            data = _read_stream(sys.stdin.buffer, "stdin")
+        except OSError as error:
+            raise InputNotFoundError(f"stdin: cannot read ({error.strerror or error})") from None
+        return parse_bvh(data, source="stdin", strict=strict, warnings=warnings)
     path = Path(path)
     try:
         data = _read_bounded(path)
@@ -74,17 +83,22 @@ def _read_bounded(path: Path) -> bytes:
             if size > MAX_FILE_BYTES:
                 raise BvhSyntaxError(f"{size:,} bytes, {limit}", str(path))
             return stream.read()
-        chunks: list[bytes] = []
-        total = 0
-        while total <= MAX_FILE_BYTES:
-            chunk = stream.read(1 << 20)
-            if not chunk:
-                return b"".join(chunks)
-            chunks.append(chunk)
-            total += len(chunk)
-            if b"\x00" in chunk:  # binary: the parser names the place; no need to read on
-                return b"".join(chunks)
-        raise BvhSyntaxError(f"{limit} (read from a pipe)", str(path))
+        return _read_stream(stream, str(path))
+
+
+def _read_stream(stream, name: str) -> bytes:
+    """A pipe's bytes in chunks, at most MAX_FILE_BYTES, stopping at a NUL."""
+    chunks: list[bytes] = []
+    total = 0
+    while total <= MAX_FILE_BYTES:
+        chunk = stream.read(1 << 20)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+        total += len(chunk)
+        if b"\x00" in chunk:  # binary: the parser names the place; no need to read on
+            return b"".join(chunks)
+    raise BvhSyntaxError(f"more than the limit of {MAX_FILE_BYTES >> 30} GiB for a BVH file (read from a pipe)", name)
 
 
 MAX_INDENT = 32  # tabs: deeper joints are written at this indentation (the braces carry the tree)

@@ -38,6 +38,8 @@ def atomic_write(path: str | Path, data: str | bytes) -> None:
             else:
                 sys.stdout.write(data)
             sys.stdout.flush()
+        except BrokenPipeError:
+            raise  # the reader went away: the command line ends quietly, as under ``head``
         except OSError as error:
             raise OutputError(f"stdout: cannot write ({error.strerror or error})") from None
         return

@@ -116,8 +116,11 @@ def render_motions(
 
     Raises
     ------
+    ArgumentError
+        Unknown suffix (none of .gif, .mp4, .png), ``.mp4`` without ffmpeg, a size under 32 pixels (per panel),
+        fps <= 0: usage errors (exit 2).
     OutputError
-        Unknown suffix, ``.mp4`` without ffmpeg, a missing folder, a size under 32 pixels (per panel), fps <= 0.
+        A missing folder.
     MotionDataError
         An empty frame range.
     """
@@ -126,9 +129,9 @@ def render_motions(
         raise ArgumentError("nothing to render")
     kind = Path(path).suffix.lower()
     if kind not in (".gif", ".mp4", ".png"):
-        raise OutputError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
+        raise ArgumentError(f"{path}: cannot render to {kind or 'a file without suffix'!r}; use .gif, .mp4 or .png")
     if kind == ".mp4" and not ffmpeg_available():
-        raise OutputError(
+        raise ArgumentError(
             f"{path}: writing MP4 needs ffmpeg (on the PATH, or pip install imageio-ffmpeg); write .gif instead"
         )
     folder = Path(path).parent
@@ -136,9 +139,12 @@ def render_motions(
         raise OutputError(f"{path}: cannot write, folder {folder} does not exist")
     size = (int(size[0]), int(size[1]))
     if size[0] < 32 * len(motions) or size[1] < 32:
-        raise OutputError(f"{path}: picture size {size[0]}x{size[1]} is too small")
+        raise ArgumentError(
+            f"{path}: picture size {size[0]}x{size[1]} is too small for {len(motions)} panels "
+            f"(at least {32 * len(motions)}x32)"
+        )
     if fps is not None and not fps > 0:
-        raise OutputError(f"{path}: fps must be positive, got {fps}")
+        raise ArgumentError(f"{path}: fps must be positive, got {fps}")
     labels = list(labels) if labels is not None else [_label(m, k) for k, m in enumerate(motions)]
     if len(labels) != len(motions):
         raise ArgumentError(f"{len(labels)} labels for {len(motions)} motions")

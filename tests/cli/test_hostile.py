@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from mocapshape.cli.common import StdoutConsole
-from mocapshape.errors import OutputError
 from mocapshape.io.bvh import read_bvh
 from mocapshape.limits import MAX_FRAMES
 
@@ -87,9 +86,8 @@ def unwritable_folder(tmp_path):
 
 
 def mocapshape_process(*args, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [PYTHON, "-m", "mocapshape", *map(str, args)], capture_output=True, text=True, timeout=300, **kwargs
-    )
+    streams = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, **kwargs}
+    return subprocess.run([PYTHON, "-m", "mocapshape", *map(str, args)], text=True, timeout=300, **streams)
 
 
 # 1 ---------------------------------------------------------------------------------------------------------------
@@ -236,8 +234,8 @@ def test_row05_stdout_on_a_full_device_is_exit_73(args):
     assert completed.stderr == "Error: stdout: cannot write (No space left on device)\n"
 
 
-def test_row05_a_closed_pipe_on_stdout_is_the_same_error():
-    with pytest.raises(OutputError, match="stdout: cannot write"):
+def test_row05_a_closed_pipe_on_stdout_ends_quietly():  # issue 24: as coreutils under head, not exit 73
+    with pytest.raises(BrokenPipeError):
         StdoutConsole().on_broken_pipe()
 
 
@@ -397,7 +395,7 @@ def test_row08_a_full_disk_for_the_cache_is_exit_73_without_temporary_files(tmp_
 
 def test_row09_no_output_is_an_input_or_another_output(tmp_path):
     a, b = short_clip(tmp_path, "a.bvh", frames=20), short_clip(tmp_path, "b.bvh", frames=24)
-    listing, weights = tmp_path / "list.txt", tmp_path / "weights.json"
+    listing, weights = tmp_path / "list.csv", tmp_path / "weights.json"
     listing.write_text(f"{a}\n{b}\n")
     weights.write_text('{"Hips": 1}')
     (tmp_path / "link.bvh").symlink_to(a)
@@ -407,10 +405,10 @@ def test_row09_no_output_is_an_input_or_another_output(tmp_path):
         (["distance", "--list", listing, "-o", listing], f"{listing}: would overwrite an input file"),
         (["distance", a, b, "--joint-weights", weights, "-o", weights], f"{weights}: would overwrite an input"),
         (["distance", a, b, "--jsonl", pairs, "-o", pairs], f"{pairs}: is also another output of this run"),
-        (["close", a, "-o", tmp_path / "x.json", "--report", tmp_path / "x.json"], "is also another output"),
+        (["close", a, "-o", tmp_path / "x", "--report", tmp_path / "x"], "is also another output"),
         (["convert", a, "-o", tmp_path / "link.bvh"], f"would overwrite an input file ({a})"),
         (["convert", b, "-o", tmp_path / "hard.bvh"], f"would overwrite an input file ({b})"),
-        (["align", a, b, "-o", tmp_path / "o.bvh", "--warp", tmp_path / "o.bvh"], "is also another output"),
+        (["align", a, b, "-o", tmp_path / "o", "--warp", tmp_path / "o"], "is also another output"),
         (
             ["blend", a, b, "-w", "0.1", "-w", "0.1000001", "-o", tmp_path / "bl_{w}.bvh"],
             f"{tmp_path / 'bl_0.1.bvh'}: is the output of both -w 0.1 and -w 0.1000001",
@@ -756,3 +754,87 @@ def test_i24_a_cache_path_under_a_file_is_exit_73_before_any_work(tmp_path):
     (tmp_path / "f").write_text("x")
     one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f" / "sub", "-q"), 73, "a part of the path")
     one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f", "-q"), 2, "is a file")
+
+
+def test_i24_a_bad_label_regex_is_exit_2(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    for pattern in ("[", "(?P<label", "a{2,1}"):
+        one_error_line(run_cli("distance", clip, clip, "--label-pattern", pattern), 2, "is not a regular expression")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["info", WALK],
+        ["convert", WALK, "-o", "-"],
+        ["distance", WALK, HOP, "--frames", "1:100"],
+    ],
+    ids=["info", "convert -o -", "distance tables"],
+)
+def test_i24_a_closed_stdout_pipe_ends_quietly_with_exit_0(args):
+    """The pipe's reading end is closed before the command writes (what `| head -1` does once it has its line)."""
+    reading, writing = os.pipe()
+    os.close(reading)
+    try:
+        completed = mocapshape_process(*args, stdout=writing)
+    finally:
+        os.close(writing)
+    assert (completed.returncode, completed.stderr) == (0, "")
+
+
+def test_i24_stdin_is_an_input_of_every_command_that_takes_one_file(tmp_path):
+    clip = short_clip(tmp_path, frames=30)
+    text = clip.read_bytes()
+
+    def with_stdin(*args, data=text):
+        from click.testing import CliRunner
+
+        from mocapshape.cli import cli
+
+        return CliRunner().invoke(cli, [str(a) for a in args], input=data)
+
+    info = with_stdin("info", "--json", "-")
+    assert info.exit_code == 0, info.stderr
+    assert strict_json(info.stdout)[0]["frames"] == 30
+    for args in (
+        ["convert", "-", "-o", tmp_path / "c.bvh"],
+        ["contacts", "-", "--json"],
+        ["render", "-", "-o", tmp_path / "r.png", "--size", "64x64"],
+        ["distance", "-", clip, "--json", "-q"],
+        ["align", clip, "-", "-o", tmp_path / "a.bvh"],
+        ["blend", "-", clip, "-o", tmp_path / "b.bvh", "--no-footplants"],
+    ):
+        result = with_stdin(*args)
+        assert result.exit_code == 0, (args, result.stderr)
+    assert read_bvh(tmp_path / "c.bvh").frame_count == 30
+    one_error_line(with_stdin("info", "-", data=b"garbage\n"), 65, "stdin:1: expected 'HIERARCHY'")
+    one_error_line(with_stdin("blend", "-", "-", "-o", tmp_path / "x.bvh"), 2, "can be read only once")
+    one_error_line(with_stdin("distance", "-", clip, "--cache", tmp_path / "cache"), 2, "standard input")
+
+
+@pytest.mark.parametrize(
+    "args, kinds",
+    [
+        (["convert", WALK, "-o", "x.fbx"], ".bvh or .csv or .npz or .json"),
+        (["convert", WALK, "-o", "x.txt", "--frames", "1:5"], ".bvh or .csv"),
+        (["close", WALK, "-o", "x.csv"], ".bvh"),
+        (["close", WALK, "-o", "x.bvh", "--report", "r.png"], ".json"),
+        (["align", WALK, HOP, "-o", "x.bvh", "--plot", "p.jpg"], ".png"),
+        (["blend", WALK, HOP, "-w", "0.2", "-w", "0.4", "-o", "b_{w}.fbx"], ".bvh"),
+        (["distance", WALK, HOP, "-o", "r.txt"], ".json or .csv"),
+        (["contacts", WALK, "-o", "c.xml"], ".json or .csv"),
+        (["concat", WALK, HOP, "-o", "c.bvh", "--report", "r.csv"], ".json"),
+        (["render", WALK, "-o", "x.jpg"], ".gif, .mp4 or .png"),
+        (["render", WALK, "-o", "noext"], ".gif, .mp4 or .png"),
+        (["render", WALK, HOP, "--compare", HOP, "-o", "x.png", "--size", "64x64"], "too small for 3 panels"),
+    ],
+    ids=lambda a: " ".join(map(str, a)) if isinstance(a, str) else a[0] + " " + str(a[-1]),
+)
+def test_i24_an_output_kind_the_command_cannot_write_is_exit_2(args, kinds, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    if args[0] == "render" and len(args) > 5:  # --compare takes its value: the SOURCE is WALK, then HOP twice
+        args = ["render", WALK, "--compare", HOP, "--compare", HOP, "-o", "x.png", "--size", "64x64"]
+    one_error_line(run_cli(*args), 2, kinds)
+    assert list(tmp_path.iterdir()) == []
+    assert run_cli("convert", WALK, "-o", "plain", "--frames", "1:5").exit_code == 0  # no suffix: BVH
+    assert (tmp_path / "plain").read_text().startswith("HIERARCHY")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mocapshape.errors import MotionDataError, OutputError, SkeletonMismatchError
+from mocapshape.errors import ArgumentError, MotionDataError, OutputError, SkeletonMismatchError
 from mocapshape.io.bvh import read_bvh
 from mocapshape.io.bvh_parse import parse_bvh
 from mocapshape.operations.alignment import align
@@ -232,13 +232,13 @@ def test_a_z_up_file_is_drawn_with_z_up(tmp_path):
 
 
 def test_render_errors(walk, tmp_path):
-    with pytest.raises(OutputError, match=r"use \.gif"):
+    with pytest.raises(ArgumentError, match=r"use \.gif"):
         render_motions(walk, tmp_path / "a.jpg")
     with pytest.raises(MotionDataError):
         render_motions(walk, tmp_path / "a.gif", frame_range=(5000, 6000))
-    with pytest.raises(OutputError, match="fps"):
+    with pytest.raises(ArgumentError, match="fps"):
         render_motions(walk, tmp_path / "a.gif", fps=-5)
-    with pytest.raises(OutputError, match="too small"):
+    with pytest.raises(ArgumentError, match="too small"):
         render_motions(walk, tmp_path / "a.gif", size=(10, 10))
     with pytest.raises(OutputError, match="does not exist"):
         render_motions(walk, tmp_path / "missing" / "a.gif", frame_range=(1, 3))
@@ -248,7 +248,7 @@ def test_render_errors(walk, tmp_path):
 def test_mp4_needs_ffmpeg(walk, tmp_path):
     path = tmp_path / "a.mp4"
     if not ffmpeg_available():
-        with pytest.raises(OutputError, match="ffmpeg"):
+        with pytest.raises(ArgumentError, match="ffmpeg"):
             render_motions(walk, path, frame_range=(1, 31))
         assert not path.exists()
     else:
