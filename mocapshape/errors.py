@@ -14,6 +14,21 @@ keep ``except ValueError``. Exit codes follow BSD ``sysexits.h``:
 """
 
 
+def located(source, line: int | None = None) -> str:
+    """The start of a message about ``source`` (a file) at ``line``: ``"path:line: "``, ``"path: "`` when there is
+    no line, or ``""`` when there is no source (a motion made in memory): never ``None`` in a location."""
+    parts = [str(part) for part in (source, line) if part is not None and str(part) != ""]
+    return ":".join(parts) + ": " if parts else ""
+
+
+def listed(names, limit: int = 5) -> str:
+    """``names`` for a message: the first ``limit`` joined by commas, then "and N more" (a list of thousands of
+    joints stays one short line)."""
+    names = [str(name) for name in names]
+    shown = ", ".join(names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
 class MocapshapeError(Exception):
     """Base class of every error mocapshape raises on purpose."""
 

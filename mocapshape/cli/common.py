@@ -14,7 +14,7 @@ from pathlib import Path
 import click
 from rich.console import Console
 
-from ..errors import ArgumentError, MocapshapeError
+from ..errors import ArgumentError, MocapshapeError, listed
 from ..io.output import atomic_write, json_text
 from ..limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 
@@ -94,7 +94,7 @@ def note_matching(name: str, matching, first: str | None = None) -> None:
         stderr.print(f"{name}: joints renamed by the {matching.preset!r} joint map")
     for path, dropped in ((first, matching.dropped_first), (name, matching.dropped_second)):
         if dropped and path:
-            stderr.print(f"warning: {path}: --common-joints leaves out {', '.join(dropped)}")
+            stderr.print(f"warning: {path}: --common-joints leaves out {listed(dropped, 8)}")
 
 
 MOTION, REPORT, PLOT, TABLE = (".bvh",), (".json",), (".png",), (".json", ".csv")

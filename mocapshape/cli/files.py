@@ -5,7 +5,7 @@ import sys
 import click
 from rich.table import Table
 
-from ..errors import MocapshapeError, MotionDataError
+from ..errors import MocapshapeError, MotionDataError, listed
 from ..io.export import EXPORT_SUFFIXES
 from ..io.output import atomic_write, check_outputs, json_text
 from ..limits import FPS_RANGE, MAX_FRAME_TIME, MAX_FRAMES
@@ -140,7 +140,8 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
         mapping = preset_map(joint_map, motion.skeleton.joint_names) if isinstance(joint_map, str) else joint_map
         missing = [name for name in mapping if name not in motion.skeleton.joint_names]
         if missing:
-            raise MotionDataError(f"{joint_map}: names joints {source} does not have: {', '.join(missing)}")
+            where = joint_map if isinstance(joint_map, str) else getattr(joint_map, "source", "") or "--map"
+            raise MotionDataError(f"{where}: names {len(missing)} joints {source} does not have: {listed(missing)}")
         motion = renamed(motion, mapping)
     if euler_order:
         motion = with_euler_order(motion, euler_order)

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MotionDataError, SkeletonMismatchError
+from ..errors import MotionDataError, SkeletonMismatchError, listed, located
 from .motion import Motion
 from .skeleton import POSITION_CHANNELS, EndSite, Skeleton
 
@@ -78,7 +78,7 @@ def match_joints(first: Skeleton, second: Skeleton, second_names: tuple[str, ...
     names = second.joint_names if second_names is None else second_names
     if len(set(names)) != len(names):
         twice = sorted({n for n in names if names.count(n) > 1})
-        raise SkeletonMismatchError(f"joint names appear twice after the joint map: {', '.join(twice)}")
+        raise SkeletonMismatchError(f"joint names appear twice after the joint map: {listed(twice)}")
     index = {name: k for k, name in enumerate(names)}
     ours, theirs = _parent_names(first, first.joint_names), _parent_names(second, names)
     only_first = [n for n in first.joint_names if n not in index]
@@ -96,8 +96,7 @@ def match_joints(first: Skeleton, second: Skeleton, second_names: tuple[str, ...
 
 
 def _listed(items: list[str], limit: int = 8) -> str:
-    shown = ", ".join(items[:limit])
-    return shown + (f" and {len(items) - limit} more" if len(items) > limit else "")
+    return listed(items, limit)
 
 
 def reordered(motion: Motion, first: Skeleton, order: np.ndarray) -> Motion:
@@ -196,7 +195,7 @@ def restricted(motion: Motion, names: tuple[str, ...] | list[str]) -> Motion:
     skeleton = motion.skeleton
     keep = [j for j, n in enumerate(skeleton.joint_names) if n in set(names)]
     if not keep:
-        raise MotionDataError(f"{motion.source}: no joint is left to compare")
+        raise MotionDataError(f"{located(motion.source)}no joint is left to compare")
     if len(keep) == skeleton.joint_count:
         return motion
     new_index = {j: k for k, j in enumerate(keep)}

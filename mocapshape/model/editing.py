@@ -15,7 +15,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..errors import ArgumentError, MotionDataError
+from ..errors import ArgumentError, MotionDataError, listed, located
 from ..geometry import so3
 from ..limits import FPS_RANGE, check_frame_count
 from .motion import Motion
@@ -226,7 +226,7 @@ def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = 
     chosen = set(skeleton.joint_names if joints is None else joints)
     unknown = chosen - set(skeleton.joint_names)
     if unknown:
-        raise ArgumentError(f"no joint named {', '.join(sorted(unknown))}")
+        raise ArgumentError(f"no joint named {listed(sorted(unknown))}")
     channels = list(skeleton.channels)
     for joint, names in enumerate(skeleton.channels):
         if skeleton.joint_names[joint] in chosen and len(set(skeleton.rotation_order(joint))) == 3:
@@ -252,5 +252,5 @@ def renamed(motion: Motion, mapping: Mapping[str, str]) -> Motion:
     names = tuple(mapping.get(n, n) for n in motion.skeleton.joint_names)
     if len(set(names)) != len(names):
         twice = sorted({n for n in names if names.count(n) > 1})
-        raise MotionDataError(f"{motion.source}: renaming gives two joints the name {', '.join(twice)}")
+        raise MotionDataError(f"{located(motion.source)}renaming gives two joints the name {listed(twice)}")
     return replace(motion, skeleton=replace(motion.skeleton, joint_names=names))

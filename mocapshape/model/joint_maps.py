@@ -23,7 +23,7 @@ Public names: PRESETS, preset_map, load_joint_map, parse_joint_map, resolve_join
 from collections.abc import Mapping
 from pathlib import Path
 
-from ..errors import ArgumentError, MotionDataError, SkeletonMismatchError
+from ..errors import ArgumentError, MotionDataError, SkeletonMismatchError, listed, located
 from .correspondence import match_joints
 from .joint_presets import ALIASES as _ALIASES
 from .joint_presets import PRESETS
@@ -57,6 +57,12 @@ def preset_map(preset: str, names: tuple[str, ...]) -> dict[str, str]:
     return into
 
 
+class LoadedMap(dict):
+    """A joint map read from a file: a dict that remembers its ``source`` (the path), for messages."""
+
+    source: str = ""
+
+
 def load_joint_map(path: str | Path) -> dict[str, str]:
     """A joint map from a JSON object ``{"theirs": "ours"}`` or a two-column CSV file (``theirs,ours``).
 
@@ -66,15 +72,17 @@ def load_joint_map(path: str | Path) -> dict[str, str]:
     rows = read_name_table(path, "joint map", '{"theirs": "ours"}')
     if rows and rows[0][0] is not None and [str(c).lower() for c in rows[0][1:]] == ["theirs", "ours"]:
         rows = rows[1:]  # a CSV header
-    mapping: dict[str, str] = {}
+    mapping = LoadedMap()
+    mapping.source = str(path)
     targets: dict[str, str] = {}
     for line, theirs, ours in rows:
+        where = located(path, line)
         if not isinstance(theirs, str) or not isinstance(ours, str) or not theirs or not ours:
-            raise MotionDataError(f"{path}:{line}: joint names must be non-empty text, got {theirs!r}: {ours!r}")
+            raise MotionDataError(f"{where}joint names must be non-empty text, got {theirs!r}: {ours!r}")
         if theirs in mapping:
-            raise MotionDataError(f"{path}:{line}: joint {theirs!r} is mapped twice")
+            raise MotionDataError(f"{where}joint {theirs!r} is mapped twice")
         if ours in targets:
-            raise MotionDataError(f"{path}:{line}: {theirs!r} and {targets[ours]!r} are both mapped to {ours!r}")
+            raise MotionDataError(f"{where}{theirs!r} and {targets[ours]!r} are both mapped to {ours!r}")
         mapping[theirs], targets[ours] = ours, theirs
     return mapping
 
@@ -139,7 +147,10 @@ def resolve_joint_map(
         mapping = dict(joint_map)
         missing = [name for name in mapping if name not in second.joint_names]
         if missing:
-            raise MotionDataError(f"the joint map names joints the second skeleton does not have: {', '.join(missing)}")
+            raise MotionDataError(
+                f"{located(getattr(joint_map, 'source', ''))}the joint map names {len(missing)} joints the second "
+                f"skeleton does not have: {listed(missing)}"
+            )
         return mapping, None
     parsed = parse_joint_map(joint_map)
     if not isinstance(parsed, str):

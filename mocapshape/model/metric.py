@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..elastic import BAND
-from ..errors import ArgumentError, InputNotFoundError, MotionDataError
+from ..errors import ArgumentError, InputNotFoundError, MotionDataError, listed, located
 
 GEOMETRIES = ("directions", "rotations")
 HEADINGS = ("fixed", "free")
@@ -143,7 +143,7 @@ class Metric:
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known
         if unknown:
-            raise ArgumentError(f"unknown metric fields: {', '.join(sorted(unknown))}")
+            raise ArgumentError(f"unknown metric fields: {listed(sorted(unknown))}")
         if values.get("joints") is not None:
             values["joints"] = tuple(values["joints"])
         values["exclude"] = tuple(values.get("exclude", ()))
@@ -183,12 +183,18 @@ def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int
         raise MotionDataError(f"{path}: cannot read the {what} ({reason})") from None
     if Path(path).suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_pairs)
         except json.JSONDecodeError as error:
             raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
-        if not isinstance(data, dict):
+        except RecursionError:
+            raise MotionDataError(f"{path}: not a {what} (nested too deeply)") from None
+        if not isinstance(data, _Pairs):
             raise MotionDataError(f"{path}: a {what} is a JSON object {example}")
-        return [(None, name, value) for name, value in data.items()]
+        names = [name for name, _ in data]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise MotionDataError(f"{path}: the {what} names {listed(map(repr, twice))} more than once")
+        return [(None, name, value) for name, value in data]
     rows: list[tuple[int | None, Any, Any]] = []
     for number, line in enumerate(text.splitlines(), 1):
         if not line.strip() or line.lstrip().startswith("#"):
@@ -200,6 +206,14 @@ def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int
     return rows
 
 
+class _Pairs(list):
+    """A JSON object's (key, value) pairs in file order, duplicates kept (json.loads keeps the last silently)."""
+
+
+def _pairs(pairs: list) -> "_Pairs":
+    return _Pairs(pairs)
+
+
 def read_joint_weights(path: str | Path) -> dict[str, float]:
     """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
     result = {}
@@ -209,7 +223,8 @@ def read_joint_weights(path: str | Path) -> dict[str, float]:
             if not (math.isfinite(weight) and weight >= 0):
                 raise ValueError
         except (TypeError, ValueError):
-            where = f"{path}:{line_number}" if line_number else str(path)
-            raise MotionDataError(f"{where}: weight of {name!r} must be a non-negative number, got {value!r}") from None
+            raise MotionDataError(
+                f"{located(path, line_number)}weight of {name!r} must be a non-negative number, got {repr(value)[:60]}"
+            ) from None
         result[name] = weight
     return result

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..easing import smoothstep
-from ..errors import ArgumentError, MotionDataError, NotConvergedError
+from ..errors import ArgumentError, MotionDataError, NotConvergedError, located
 from ..feet.correction import Footplants
 from ..feet.footskate import measure_feet
 from ..feet.retimed import source_footplants
@@ -303,7 +303,9 @@ def close(
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise ArgumentError(f"tolerance must be a positive number of radians, got {tolerance!r}")
     if motion.frame_count < 3:
-        raise MotionDataError(f"{motion.source}: closing a loop needs at least 3 frames, has {motion.frame_count}")
+        raise MotionDataError(
+            f"{located(motion.source)}closing a loop needs at least 3 frames, has {motion.frame_count}"
+        )
     if window == "auto":
         chosen = find_loop_window(motion)
     else:
@@ -316,7 +318,9 @@ def close(
     with np.errstate(all="ignore"):
         q0 = srv_transform(curve, space, diagonal)
     if not np.all(np.isfinite(q0)):
-        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
+        raise MotionDataError(
+            f"{located(motion.source)}position values too large to compute with (velocities overflow)"
+        )
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
     start = curve.frames(slice(0, 1))
@@ -375,6 +379,7 @@ def close(
     )
     if not result.converged:
         raise NotConvergedError(
-            f"{motion.source}: closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations", result
+            f"{located(motion.source)}closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations",
+            result,
         )
     return result

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ArgumentError, MotionDataError
+from ..errors import ArgumentError, MotionDataError, located
 from ..model.correspondence import in_layout, match_joints, reordered, same_layout
 from ..model.editing import resample
 from ..model.motion import Motion
@@ -109,7 +109,8 @@ def concatenate_with_seams(
             )
         if overlap and overlap > min(joined.frame_count, motion.frame_count) - 1:
             raise MotionDataError(
-                f"{motion.source}: a transition of {transition:g} s overlaps {overlap} frames (2 x {transition:g} s) "
+                f"{located(motion.source)}a transition of {transition:g} s overlaps {overlap} frames "
+                f"(2 x {transition:g} s) "
                 f"and needs clips longer than that (they have {joined.frame_count} and {motion.frame_count} frames)"
             )
         if root == "continue" and root_joint in first.skeleton.position_joints:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ArgumentError, MotionDataError
+from ..errors import ArgumentError, MotionDataError, located
 from ..geometry.manifold import Curve
 from ..geometry.smoothing import analysis_curve
 from ..geometry.srv import srv_nodes
@@ -74,7 +74,7 @@ class PreparedMotion:
 def prepare(motion: Motion, metric: Metric | None = None, configuration: Configuration | None = None) -> PreparedMotion:
     """The curves and node SRV of ``motion`` in ``configuration`` (default: the motion's own, under ``metric``)."""
     if motion.frame_count < 2:
-        raise MotionDataError(f"{motion.source}: needs at least two frames, has {motion.frame_count}")
+        raise MotionDataError(f"{located(motion.source)}needs at least two frames, has {motion.frame_count}")
     configuration = configuration or configuration_for(motion, metric)
     raw = configuration.curve(motion)
     metric = configuration.metric
@@ -82,5 +82,7 @@ def prepare(motion: Motion, metric: Metric | None = None, configuration: Configu
     with np.errstate(all="ignore"):
         q = srv_nodes(curve, configuration.space, configuration.diagonal)
     if not np.all(np.isfinite(q)):
-        raise MotionDataError(f"{motion.source}: position values too large to compute with (velocities overflow)")
+        raise MotionDataError(
+            f"{located(motion.source)}position values too large to compute with (velocities overflow)"
+        )
     return PreparedMotion(motion, configuration, raw, curve, q, configuration.anchors(curve))

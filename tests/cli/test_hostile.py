@@ -838,3 +838,28 @@ def test_i24_an_output_kind_the_command_cannot_write_is_exit_2(args, kinds, tmp_
     assert list(tmp_path.iterdir()) == []
     assert run_cli("convert", WALK, "-o", "plain", "--frames", "1:5").exit_code == 0  # no suffix: BVH
     assert (tmp_path / "plain").read_text().startswith("HIERARCHY")
+
+
+def test_i24_messages_have_no_none_location_and_cut_long_lists(tmp_path):
+    from dataclasses import replace
+
+    from mocapshape.errors import MocapshapeError
+    from mocapshape.operations.closing import close
+
+    clip = short_clip(tmp_path, frames=20)
+    bad, big, twice = tmp_path / "bad.json", tmp_path / "big.json", tmp_path / "twice.json"
+    bad.write_text('{"Hips": 3}')
+    big.write_text(json.dumps({f"Missing{k}": f"New{k}" for k in range(400)}))
+    twice.write_text('{"Hips": "A", "Hips": "B"}')
+    line = one_error_line(run_cli("convert", clip, "--map", bad, "-o", tmp_path / "o.bvh"), 65, f"{bad}: joint")
+    assert "None" not in line
+    line = one_error_line(run_cli("convert", clip, "--map", big, "-o", tmp_path / "o.bvh"), 65, "and 395 more")
+    assert len(line) < 300 and f"{big}: names 400 joints" in line
+    one_error_line(run_cli("convert", clip, "--map", twice, "-o", tmp_path / "o.bvh"), 65, "names 'Hips' more than once")
+    bad.write_text('{"Hips": -1}')
+    one_error_line(run_cli("distance", clip, clip, "--joint-weights", bad), 65, f"{bad}: weight of 'Hips'")
+    anonymous = replace(read_bvh(clip).frames(0, 2), source=None)
+    with pytest.raises(MocapshapeError) as caught:
+        close(anonymous)
+    assert str(caught.value).startswith("closing a loop needs at least 3 frames")
+    assert not (tmp_path / "o.bvh").exists()
