@@ -13,15 +13,17 @@ keep ``except ValueError``. Exit codes follow BSD ``sysexits.h``:
 ====  ==========================================================
 """
 
+from collections.abc import Iterable
 
-def located(source, line: int | None = None) -> str:
+
+def located(source: object, line: int | None = None) -> str:
     """The start of a message about ``source`` (a file) at ``line``: ``"path:line: "``, ``"path: "`` when there is
     no line, or ``""`` when there is no source (a motion made in memory): never ``None`` in a location."""
     parts = [str(part) for part in (source, line) if part is not None and str(part) != ""]
     return ":".join(parts) + ": " if parts else ""
 
 
-def listed(names, limit: int = 5) -> str:
+def listed(names: Iterable[object], limit: int = 5) -> str:
     """``names`` for a message: the first ``limit`` joined by commas, then "and N more" (a list of thousands of
     joints stays one short line)."""
     names = [str(name) for name in names]

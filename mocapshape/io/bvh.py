@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MotionDataError
+from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MotionDataError, listed
 from ..limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 from ..model.motion import Motion
-from ..model.skeleton import EndSite
+from ..model.skeleton import EndSite, name_problem
 from .bvh_parse import parse_bvh
 from .output import atomic_write
 
@@ -168,6 +168,13 @@ def write_bvh(motion: Motion, path: str | Path) -> None:
 
 
 def _unwritable(motion: Motion) -> str | None:
+    for name in motion.skeleton.joint_names:
+        problem = name_problem(name)
+        if problem:
+            return f"joint name {name!r}: {problem}"
+    names = motion.skeleton.joint_names
+    if len(set(names)) != len(names):
+        return f"joint names appear twice: {listed(sorted({n for n in names if names.count(n) > 1}))}"
     values = motion.channel_values
     bad = np.flatnonzero(~np.all(np.abs(values) <= MAX_VALUE, axis=1))
     if len(bad):

@@ -90,6 +90,7 @@ class _HierarchyParser:
         self.channels: list[tuple[str, ...]] = []
         self.end_sites: list[EndSite] = []
         self.joint_lines: list[int] = []
+        self.seen: dict[str, int] = {}  # joint name -> its line
 
     def error(self, problem: str, line: int | None = None) -> NoReturn:
         raise BvhSyntaxError(problem, self.source, line if line is not None else self.line())
@@ -221,6 +222,13 @@ class _HierarchyParser:
 
     def open_joint(self, parent: int, line: int) -> int:
         name = self.name(line)
+        if name in self.seen:
+            self.error(
+                f"joint name {name!r} is used twice (lines {self.seen[name]} and {line}); joints are matched, mapped "
+                "and written by name, so each must be unique: rename one",
+                line,
+            )
+        self.seen[name] = line
         self.expect("{")
         index = len(self.names)
         self.names.append(name)

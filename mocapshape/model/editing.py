@@ -19,7 +19,7 @@ from ..errors import ArgumentError, MotionDataError, listed, located
 from ..geometry import so3
 from ..limits import FPS_RANGE, check_frame_count
 from .motion import Motion
-from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton, name_problem
 from .symmetry import lateral_direction, mirror_partners
 
 INTERPOLATIONS = ("cubic", "linear")
@@ -248,7 +248,12 @@ def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = 
 
 def renamed(motion: Motion, mapping: Mapping[str, str]) -> Motion:
     """The motion with joints renamed by ``mapping`` (old to new; names not in it stay). Raises
-    :class:`MotionDataError` when a name would appear twice."""
+    :class:`MotionDataError` when a name would appear twice, :class:`ArgumentError` for a new name that would not
+    read back from BVH (empty, whitespace, braces, control characters)."""
+    for old, new in mapping.items():
+        problem = name_problem(new, words=False)
+        if problem:
+            raise ArgumentError(f"cannot rename joint {old!r} to {new!r}: {problem}")
     names = tuple(mapping.get(n, n) for n in motion.skeleton.joint_names)
     if len(set(names)) != len(names):
         twice = sorted({n for n in names if names.count(n) > 1})

@@ -17,7 +17,7 @@ covers most of that motion's names (each convention is a table from a shared lis
 the preset's name for it. Joints a convention does not know keep their names. ``auto`` tries every preset and
 picks one only when exactly one makes the two trees match (presets giving the same names count once).
 
-Public names: PRESETS, preset_map, load_joint_map, parse_joint_map, resolve_joint_map.
+Public names: PRESETS, preset_map, load_joint_map, parse_joint_map, resolve_joint_map, check_map_names.
 """
 
 from collections.abc import Mapping
@@ -28,7 +28,7 @@ from .correspondence import match_joints
 from .joint_presets import ALIASES as _ALIASES
 from .joint_presets import PRESETS
 from .metric import read_name_table
-from .skeleton import Skeleton
+from .skeleton import Skeleton, name_problem
 
 
 def _convention_of(names: tuple[str, ...]) -> dict[str, list[str]] | None:
@@ -79,12 +79,24 @@ def load_joint_map(path: str | Path) -> dict[str, str]:
         where = located(path, line)
         if not isinstance(theirs, str) or not isinstance(ours, str) or not theirs or not ours:
             raise MotionDataError(f"{where}joint names must be non-empty text, got {theirs!r}: {ours!r}")
+        problem = name_problem(ours, words=False)
+        if problem:
+            raise MotionDataError(f"{where}joint {theirs!r} cannot be renamed {ours!r}: {problem}")
         if theirs in mapping:
             raise MotionDataError(f"{where}joint {theirs!r} is mapped twice")
         if ours in targets:
             raise MotionDataError(f"{where}{theirs!r} and {targets[ours]!r} are both mapped to {ours!r}")
         mapping[theirs], targets[ours] = ours, theirs
     return mapping
+
+
+def check_map_names(mapping: Mapping[str, str]) -> None:
+    """Refuse (ArgumentError, exit 2) a map that gives a joint a name that would not read back from BVH
+    (:func:`~mocapshape.model.skeleton.name_problem`; whitespace included), naming it."""
+    for theirs, ours in mapping.items():
+        problem = name_problem(ours, words=False)
+        if problem:
+            raise ArgumentError(f"the joint map renames {theirs!r} to {ours!r}: {problem}")
 
 
 def parse_joint_map(value: str | Path | Mapping[str, str] | None) -> Mapping[str, str] | str | None:
@@ -145,6 +157,7 @@ def resolve_joint_map(
         return {}, None
     if isinstance(joint_map, Mapping):
         mapping = dict(joint_map)
+        check_map_names(mapping)
         missing = [name for name in mapping if name not in second.joint_names]
         if missing:
             raise MotionDataError(

@@ -7,9 +7,10 @@ Conventions
   ``"Zrotation"``, ...). Channel values of all joints, in joint order, form one frame row of the MOTION block.
 - Position channels replace the joint's OFFSET (Blender, bvhio, pybvh); an axis the joint does not list is 0.
 
-Public names: Skeleton, EndSite, POSITION_CHANNELS, ROTATION_CHANNELS.
+Public names: Skeleton, EndSite, POSITION_CHANNELS, ROTATION_CHANNELS, name_problem.
 """
 
+import unicodedata
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -19,6 +20,24 @@ from ..errors import ArgumentError
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
+
+
+def name_problem(name: object, *, words: bool = True) -> str | None:
+    """Why ``name`` cannot be a joint name written to BVH and read back as itself, or None: it is empty or not
+    text, holds a brace or a NUL, or whitespace other than single spaces between words (the reader joins a name's
+    words with one space). With ``words=False`` (a name that a joint map gives) also any whitespace and any
+    control or format character: a new name is one plain word."""
+    if not isinstance(name, str) or not name:
+        return "a joint name must be non-empty text"
+    if "{" in name or "}" in name:
+        return "braces end a BVH joint's name"
+    if not words and any(c.isspace() for c in name):
+        return "whitespace would split the name into words"
+    if "\x00" in name or (not words and any(unicodedata.category(c) in ("Cc", "Cf") for c in name)):
+        return "control characters cannot be written in a BVH joint's name"
+    if " ".join(name.split()) != name:
+        return "only single spaces between words read back in a BVH joint's name"
+    return None
 
 
 @dataclass(frozen=True)

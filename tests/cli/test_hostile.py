@@ -855,7 +855,9 @@ def test_i24_messages_have_no_none_location_and_cut_long_lists(tmp_path):
     assert "None" not in line
     line = one_error_line(run_cli("convert", clip, "--map", big, "-o", tmp_path / "o.bvh"), 65, "and 395 more")
     assert len(line) < 300 and f"{big}: names 400 joints" in line
-    one_error_line(run_cli("convert", clip, "--map", twice, "-o", tmp_path / "o.bvh"), 65, "names 'Hips' more than once")
+    one_error_line(
+        run_cli("convert", clip, "--map", twice, "-o", tmp_path / "o.bvh"), 65, "names 'Hips' more than once"
+    )
     bad.write_text('{"Hips": -1}')
     one_error_line(run_cli("distance", clip, clip, "--joint-weights", bad), 65, f"{bad}: weight of 'Hips'")
     anonymous = replace(read_bvh(clip).frames(0, 2), source=None)
@@ -863,3 +865,60 @@ def test_i24_messages_have_no_none_location_and_cut_long_lists(tmp_path):
         close(anonymous)
     assert str(caught.value).startswith("closing a loop needs at least 3 frames")
     assert not (tmp_path / "o.bvh").exists()
+
+
+@pytest.mark.parametrize(
+    "name, problem",
+    [
+        ("a\nb", "whitespace"),
+        ("a b", "whitespace"),
+        ("{", "braces"),
+        ("x}", "braces"),
+        ("a\x01", "control characters"),
+        ("a\u200b", "control characters"),
+        ("", "non-empty"),
+    ],
+    ids=["newline", "space", "open brace", "close brace", "control", "zero width", "empty"],
+)
+def test_i24_mapped_names_that_would_not_read_back_are_refused(tmp_path, name, problem):
+    clip = short_clip(tmp_path, frames=10)
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"Hips": name}))
+    one_error_line(run_cli("convert", clip, "--map", mapping, "-o", tmp_path / "o.bvh"), 65, f"{mapping}", problem)
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_names_are_checked_in_the_library_and_the_writer(tmp_path):
+    from dataclasses import replace
+
+    from mocapshape.errors import ArgumentError, MotionDataError
+    from mocapshape.io.bvh import write_bvh
+    from mocapshape.model.editing import renamed
+
+    motion = read_bvh(short_clip(tmp_path, frames=5))
+    with pytest.raises(ArgumentError, match="whitespace"):
+        renamed(motion, {"Hips": "a\tb"})
+    for names in (("Hips\n",) + motion.skeleton.joint_names[1:], ("Chest",) * motion.skeleton.joint_count):
+        odd = replace(motion, skeleton=replace(motion.skeleton, joint_names=names))
+        with pytest.raises(MotionDataError, match="joint name"):
+            write_bvh(odd, tmp_path / "o.bvh")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_duplicate_joint_names_are_exit_65_with_both_lines_in_every_command(tmp_path):
+    twice = tmp_path / "twice.bvh"
+    twice.write_text(short_clip(tmp_path, frames=20).read_text().replace("JOINT LeftKnee", "JOINT RightKnee"))
+    clip = tmp_path / "clip.bvh"
+    for args in (
+        ["info", twice],
+        ["convert", twice, "-o", tmp_path / "o.bvh"],
+        ["close", twice, "-o", tmp_path / "o.bvh"],
+        ["blend", twice, clip, "-o", tmp_path / "o.bvh"],
+        ["render", twice, "-o", tmp_path / "o.png"],
+        ["contacts", twice],
+        ["distance", clip, twice],
+        ["align", clip, twice, "-o", tmp_path / "o.bvh"],
+        ["concat", clip, twice, "-o", tmp_path / "o.bvh"],
+    ):
+        one_error_line(run_cli(*args), 65, f"{twice}:43: joint name 'RightKnee' is used twice (lines 14 and 43)")
+    assert not list(tmp_path.glob("o.*"))
