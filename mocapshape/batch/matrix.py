@@ -28,7 +28,7 @@ from ..operations.windows import BATCH_MATCHES, MINIMUM_WINDOW, WINDOW_RATIO, Wi
 from ..version import __version__
 from .backends import Row, Workload, run_pairs
 from .classification import nearest_lists, nearest_neighbour_summary
-from .pairlog import PairLog
+from .pairlog import PairLog, run_key
 from .preparation import Input, _sources, prepare_all
 
 
@@ -287,6 +287,7 @@ def distance_matrix(
         "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
         "match": match,
     }
+    header["key"] = run_key(header, [p.digest for p in prepared])
     log = PairLog(jsonl, header, resume) if jsonl else None
     results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
     todo = [pair for pair in pairs if pair not in results]

@@ -1,21 +1,48 @@
 """The JSON Lines log of a batch: a header naming the files and the metric, then one line per finished pair.
 
-A long run leaves usable partial results, and ``resume`` computes only the pairs missing from the log.
+A long run leaves usable partial results, and ``resume`` computes only the pairs missing from the log. Every pair
+row carries the run's key (:func:`run_key`: a hash of the metric's canonical JSON, the other settings and each
+input's contents), so rows of another run cannot be mixed in: resuming refuses (exit 65, naming the line) a row
+with another key and a second row for one pair, and otherwise gives the report of an uninterrupted run byte for
+byte. Heading angles are logged in degrees (``angle_degrees``), as in the reports.
 
-Public names: PairLog.
+Public names: PairLog, run_key.
 """
 
+import hashlib
 import json
 import math
 import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import ArgumentError, InputNotFoundError, MotionDataError, OutputError
 from ..io.output import check_stream_target
 from .backends import Row
 
-Values = tuple[float, float, float, bool]  # distance, unaligned, heading angle, identity fallback
+Values = tuple[float, float, float, bool]  # distance, unaligned, heading angle (radians), identity fallback
+
+
+def run_key(header: dict[str, Any], digests: list[str]) -> str:
+    """The key of a run: a SHA-256 (first 24 hex digits) of its settings (``header``: files, the metric's canonical
+    JSON, frame range, joint map, match) and of each input's content digest, in order."""
+    settings = json.dumps([header, digests], sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(settings.encode()).hexdigest()[:24]
+
+
+def radians_of(degrees: float) -> float:
+    """The angle in radians whose ``numpy.degrees`` is exactly ``degrees`` (a logged angle), so a resumed report
+    prints the same digits as the run that logged it (``radians`` alone can be one unit in the last place off)."""
+    guess = float(np.radians(degrees))
+    candidates = [guess]
+    for direction in (math.inf, -math.inf):
+        step = guess
+        for _ in range(4):
+            step = math.nextafter(step, direction)
+            candidates.append(step)
+    return next((c for c in candidates if float(np.degrees(c)) == degrees), guess)
 
 
 class PairLog:
@@ -47,10 +74,15 @@ class PairLog:
         except ValueError:
             raise MotionDataError(f"{self.path}:1: not a mocapshape pair log") from None
         if header != self.header:
-            raise MotionDataError(f"{self.path}: was written for other inputs or settings; cannot resume from it")
+            differ = [k for k in self.header if not isinstance(header, dict) or header.get(k) != self.header[k]]
+            what = "the inputs' contents" if differ == ["key"] else ", ".join(k for k in differ if k != "key")
+            raise MotionDataError(
+                f"{self.path}: was written for other inputs or settings ({what} differ); cannot resume from it"
+            )
         files = list(self.header.get("files", []))
         reference = bool(self.header.get("reference"))
-        done = {}
+        done: dict[tuple[int, int], Values] = {}
+        lines_of: dict[tuple[int, int], int] = {}
         last = max((k for k, line in enumerate(lines) if line.strip()), default=0)
         offset, partial_at = len(lines[0]) + 1, None
         for number, line in enumerate(lines[1:], 2):
@@ -66,13 +98,17 @@ class PairLog:
                 raise MotionDataError(
                     f"{self.path}:{number}: not a pair row ({error}); delete the line, or the log to start again"
                 ) from None
-            problem = _row_problem(row, files, reference)
+            problem = _row_problem(row, files, reference, self.header["key"])
+            if not problem and (row["i"], row["j"]) in lines_of:
+                first = lines_of[(row["i"], row["j"])]
+                problem = f"a second row for pair ({row['i']}, {row['j']}) (the first is line {first})"
             if problem:
                 raise MotionDataError(f"{self.path}:{number}: {problem}; delete the line, or the log to start again")
+            lines_of[(row["i"], row["j"])] = number
             done[(row["i"], row["j"])] = (
                 float(row["distance"]),
                 float(row["unaligned"]),
-                float(row["angle"]),
+                radians_of(float(row["angle_degrees"])),
                 row["fallback"],
             )
             window = row.get("window")
@@ -110,9 +146,10 @@ class PairLog:
                 "j": j,
                 "a": files[i],
                 "b": files[j],
+                "key": self.header["key"],
                 "distance": distance,
                 "unaligned": unaligned,
-                "angle": angle,
+                "angle_degrees": float(np.degrees(angle)),  # as the reports print it
                 "fallback": fallback,
             }
             window = rest[0] if rest else None
@@ -147,16 +184,20 @@ def _strict_json(line: bytes) -> Any:
         raise ValueError(error.msg) from None
 
 
-_NUMBER_KEYS = ("distance", "unaligned", "angle")
+_NUMBER_KEYS = ("distance", "unaligned", "angle_degrees")
 
 
-def _row_problem(row: Any, files: list[str], reference: bool) -> str | None:
-    """What is wrong with a logged pair row of a run over ``files``, or None."""
+def _row_problem(row: Any, files: list[str], reference: bool, key: str) -> str | None:
+    """What is wrong with a logged pair row of a run over ``files`` whose key is ``key``, or None."""
     if not isinstance(row, dict):
         return "not a pair row (a JSON object)"
-    missing = [key for key in ("i", "j", *_NUMBER_KEYS, "fallback") if key not in row]
+    missing = [name for name in ("i", "j", "key", *_NUMBER_KEYS, "fallback") if name not in row]
     if missing:
         return f"a pair row without {', '.join(missing)}"
+    if row["key"] != key:
+        return (
+            f"a row of another run (key {str(row['key'])[:24]!r}, this run's {key!r}: other settings or input contents)"
+        )
     i, j = row["i"], row["j"]
     if not all(isinstance(k, int) and not isinstance(k, bool) for k in (i, j)):
         return f"pair indices must be whole numbers, found {i!r} and {j!r}"

@@ -10,6 +10,7 @@ seconds.
 Public names: prepare_all, Input.
 """
 
+import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -46,6 +47,7 @@ class _Prepared:
     matching: Matching = field(default_factory=Matching)
     span: float = 0.0  # seconds the analysis curve covers
     frame_time: float = 1.0
+    digest: str = ""  # of the input's contents as read (content_digest)
 
 
 @dataclass(frozen=True)
@@ -91,13 +93,14 @@ def prepare_all(
     is a problem: all problems are collected first, then raised together (before any pair work) or, with
     ``skip_bad``, reported as skipped. Inputs are read here and transformed in ``jobs`` processes.
     """
-    motions, problems, codes = [], [], []
+    motions, problems, codes, digests = [], [], [], []
     for source in sources:
         try:
             motion = source.motion or read_bvh(
                 source.name, strict=strict, warnings=warnings if warnings is not None else []
             )
             motions.append((source, motion.frames(*frame_range) if frame_range else motion))
+            digests.append(content_digest(motion))
         except MocapshapeError as error:
             problems.append((source.name, str(error)))
             codes.append(error.exit_code)
@@ -139,7 +142,14 @@ def prepare_all(
         if cached is not None:
             span = analysis_span(cached[0], metric.analysis_rate, motion.duration)
             prepared[k] = _Prepared(
-                cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+                cached[0],
+                cached[1],
+                motion.frame_count,
+                motion.body_height(),
+                matchings[k],
+                span,
+                motion.frame_time,
+                digests[k],
             )
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
@@ -153,7 +163,7 @@ def prepare_all(
         q, anchors = outcome
         span = analysis_span(q, metric.analysis_rate, motion.duration)
         prepared[k] = _Prepared(
-            q, anchors, motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+            q, anchors, motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time, digests[k]
         )
         if cache is not None and source.motion is None:
             cache.store(_content(source.name), q, anchors)
@@ -162,6 +172,18 @@ def prepare_all(
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
     return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration
+
+
+def content_digest(motion: Motion) -> str:
+    """A SHA-256 of a motion's contents as read: joint names, parents, offsets, channels, End Sites, frame time and
+    every channel value (so a file edited in place, or another file under the same name, gets another digest)."""
+    skeleton = motion.skeleton
+    digest = hashlib.sha256()
+    layout = [skeleton.joint_names, skeleton.channels, [(e.parent, list(e.offset)) for e in skeleton.end_sites]]
+    digest.update(json.dumps([layout, repr(float(motion.frame_time)), list(motion.channel_values.shape)]).encode())
+    for array in (skeleton.parents.astype("<i8"), skeleton.offsets.astype("<f8"), motion.channel_values.astype("<f8")):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
 
 
 def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointMap) -> Motion:

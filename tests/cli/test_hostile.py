@@ -922,3 +922,53 @@ def test_i24_duplicate_joint_names_are_exit_65_with_both_lines_in_every_command(
     ):
         one_error_line(run_cli(*args), 65, f"{twice}:43: joint name 'RightKnee' is used twice (lines 14 and 43)")
     assert not list(tmp_path.glob("o.*"))
+
+
+@pytest.fixture
+def two_logs(tmp_path):
+    """A three-motion batch logged at the default settings and at another --analysis-rate."""
+    clips = [short_clip(tmp_path, "a.bvh", frames=24), short_clip(tmp_path, "b.bvh", 30, HOP), short_clip(tmp_path)]
+    args = ["distance", *clips, "-j", "1", "-q"]
+    logs = {}
+    for name, extra in (("whole", []), ("other", ["--analysis-rate", "30"])):
+        result = run_cli(*args, *extra, "--jsonl", tmp_path / f"{name}.jsonl", "-o", tmp_path / f"{name}.json")
+        assert result.exit_code == 0, result.stderr
+        logs[name] = (tmp_path / f"{name}.jsonl").read_bytes().split(b"\n")
+    return args, logs, tmp_path
+
+
+def test_i24_resume_refuses_rows_of_another_run_and_second_rows(two_logs):
+    args, logs, tmp_path = two_logs
+    whole, other = logs["whole"], logs["other"]
+    rows = [json.loads(line) for line in whole[1:] if line]
+    assert all(row["key"] == json.loads(whole[0])["key"] and "angle_degrees" in row for row in rows)
+    assert any(abs(row["angle_degrees"]) > 1 for row in rows)  # degrees, as the report: not radians
+    log = tmp_path / "mixed.jsonl"
+    again = json.dumps({**json.loads(whole[1]), "distance": 9.0}).encode()
+    for lines, problem in (
+        ([*whole[:3], other[3]], "a row of another run"),  # the same pair, computed at another analysis rate
+        ([*whole[:3], again], "a second row for pair (0, 1) (the first is line 2)"),
+    ):
+        log.write_bytes(b"\n".join(lines) + b"\n")
+        one_error_line(run_cli(*args, "--jsonl", log, "--resume", "-o", tmp_path / "r.json"), 65, f"{log}:4:", problem)
+        assert not (tmp_path / "r.json").exists()
+
+
+def test_i24_resume_gives_the_uninterrupted_report_byte_for_byte(two_logs):
+    args, logs, tmp_path = two_logs
+    log = tmp_path / "part.jsonl"
+    log.write_bytes(b"\n".join([logs["whole"][0], logs["whole"][2]]) + b"\n")  # one pair of three kept
+    result = run_cli(*args, "--jsonl", log, "--resume", "-o", tmp_path / "resumed.json")
+    assert result.exit_code == 0, result.stderr
+    assert (tmp_path / "resumed.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+    clip = tmp_path / "clip.bvh"  # an input edited in place: the log is of other contents
+    clip.write_text(clip.read_text().replace("Frame Time: .0083333", "Frame Time: .01"))
+    one_error_line(run_cli(*args, "--jsonl", log, "--resume"), 65, "the inputs' contents differ")
+
+
+def test_i24_logged_degrees_give_back_the_printed_degrees():
+    from mocapshape.batch.pairlog import radians_of
+
+    angles = np.random.default_rng(24).uniform(-np.pi, np.pi, 5000)
+    degrees = np.degrees(angles)
+    assert all(float(np.degrees(radians_of(float(d)))) == d for d in degrees)
