@@ -36,7 +36,7 @@ from .options import (
     metric_from,
     plot_option,
 )
-from .types import CORES, FILE_PATH, MAX_JOBS, Pattern, output_path
+from .types import CORES, FILE_PATH, MAX_JOBS, Integer, Pattern, output_path
 
 
 def _distance_with_landmarks(
@@ -81,7 +81,7 @@ def _distance_with_landmarks(
     type=Pattern(),
     help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'.",
 )
-@click.option("--nearest", type=click.IntRange(min=0), default=0, help="List each file's K nearest neighbours.")
+@click.option("--nearest", type=Integer(min=0), default=0, help="List each file's K nearest neighbours.")
 @click.option("--no-align", is_flag=True, help="Unaligned (parametrized) distances only: no time warping.")
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
@@ -89,7 +89,7 @@ def _distance_with_landmarks(
 @click.option("--jsonl", type=output_path(), help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
-@click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
+@click.option("-j", "--jobs", type=Integer(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
 @click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
 @click.option(

@@ -9,6 +9,7 @@ from .types import (
     FRAMES,
     MAX_ANALYSIS_RATE,
     MAX_JOBS,
+    Integer,
     JointMapOption,
     LibraryChoice,
     Number,
@@ -152,7 +153,7 @@ def analysis_options(function):
         ),
         click.option(
             "--max-step",
-            type=click.IntRange(1, 20),
+            type=Integer(1, 20),
             default=7,
             show_default=True,
             help="Warp steps (a, b) coprime with a, b <= this (7 gives 35 slopes).",

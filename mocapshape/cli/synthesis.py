@@ -31,7 +31,7 @@ from .options import (
     rebuilt_geometry_option,
     strict_option,
 )
-from .types import FRAMES, MAX_ITERATIONS, LibraryChoice, Number, output_path
+from .types import FRAMES, MAX_ITERATIONS, Integer, LibraryChoice, Number, output_path
 
 
 def _transition_fractions(fractions, feet) -> tuple:
@@ -131,11 +131,11 @@ def _loop_feet_summary(feet) -> str:
 @click.option(
     "--frame-count",
     "frame_count",
-    type=click.IntRange(2, MAX_FRAMES),
+    type=Integer(2, MAX_FRAMES),
     help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration); "
     "--range is the input range.",
 )
-@click.option("--frames", "deprecated_frames", type=click.IntRange(2, MAX_FRAMES), hidden=True)
+@click.option("--frames", "deprecated_frames", type=Integer(2, MAX_FRAMES), hidden=True)
 @click.option(
     "--fps",
     type=Number(*FPS_RANGE),
@@ -277,10 +277,11 @@ def blend(
 )
 @click.option(
     "--max-iterations",
-    type=click.IntRange(0, MAX_ITERATIONS),
+    type=Integer(0, MAX_ITERATIONS),
     default=2000,
     show_default=True,
-    help=f"At most {MAX_ITERATIONS:,}.",
+    help=f"At most {MAX_ITERATIONS:,}. The flow also stops when the largest gap has not halved over 20 "
+    "iterations or cannot shrink at all (it stalls: exit 1, the loop of least gap written).",
 )
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
@@ -330,6 +331,7 @@ def close_command(
         raise click.UsageError("--json and -o - would both use stdout")
     check_kinds((output, MOTION, "the loop"), (report_path, REPORT, "the report"), (plot_path, PLOT, "the plot"))
     check_outputs([output, report_path, plot_path], [source], force=force)
+    stopped = ""
     try:
         result = close_motion(
             read_motion(source, strict, frame_range),
@@ -343,7 +345,7 @@ def close_command(
             window="whole" if whole or frame_range else "auto",
         )
     except NotConvergedError as error:
-        result = error.result
+        result, stopped = error.result, str(error)
     if frame_range and result.window is not None:
         result = replace(result, window=replace(result.window, method="range", reason="the frames of --range"))
     report = {"source": source, "output": output, "root": root, **result.to_dict()}
@@ -361,11 +363,7 @@ def close_command(
         + _loop_feet_summary(report.get("feet")),
     )
     if not result.converged:
-        raise Failure(
-            f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
-            "iterations (the output was written; see the report)",
-            1,
-        )
+        raise Failure(f"{stopped} (the output was written; see the report)", 1)
 
 
 def _refuse_colliding_names(outputs: list[str], fractions) -> None:

@@ -1,14 +1,37 @@
 """Option types of the command line: frame ranges, bounded numbers, Euler orders, sizes, transition windows,
 joint maps, and choices whose values are a library constant (read on first use).
 
-Each type refuses a bad value with click's usage error (exit 2), naming what a good one looks like.
+Each type refuses a bad value with click's usage error (exit 2), naming what a good one looks like. Numbers are
+ASCII only: Python's ``int`` and ``float`` also take other scripts' digits (``١٢``) and underscores (``1_0``),
+which no option means.
 """
 
 import math
 import os
+import re
 from importlib import import_module
 
 import click
+
+_DECIMAL = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
+_WHOLE = re.compile(r"[+-]?\d+", re.ASCII)
+_NON_FINITE = {"inf", "+inf", "-inf", "infinity", "+infinity", "-infinity", "nan", "+nan", "-nan"}
+
+
+def ascii_float(text: str) -> float:
+    """``float(text)`` for ASCII decimal text (``1.5``, ``-2e-3``, ``inf``, ``nan``); ValueError otherwise."""
+    text = str(text).strip()
+    if not _DECIMAL.fullmatch(text) and text.lower() not in _NON_FINITE:
+        raise ValueError(text)
+    return float(text)
+
+
+def ascii_int(text: str) -> int:
+    """``int(text)`` for ASCII digits with an optional sign; ValueError otherwise."""
+    text = str(text).strip()
+    if not _WHOLE.fullmatch(text):
+        raise ValueError(text)
+    return int(text)
 
 
 class ColonPair(click.ParamType):
@@ -39,7 +62,7 @@ class FrameRange(ColonPair):
     example = "a frame range like 1:200, 1: or :-1"
 
     def side(self, text: str) -> int | None:
-        return int(text) if text else None
+        return ascii_int(text) if text else None
 
 
 class Number(click.ParamType):
@@ -53,9 +76,9 @@ class Number(click.ParamType):
 
     def convert(self, value, param, ctx):
         try:
-            number = float(value)
+            number = value if isinstance(value, (int, float)) else ascii_float(value)
         except (TypeError, ValueError):
-            self.fail(f"{value!r} is not a number", param, ctx)
+            self.fail(f"{value!r} is not a number (ASCII digits, e.g. 0.5 or 1e-3)", param, ctx)
         if not math.isfinite(number):
             self.fail(f"{value!r} is not a finite number", param, ctx)
         low_ok = self.minimum is None or (number > self.minimum if self.open_minimum else number >= self.minimum)
@@ -80,6 +103,18 @@ class Pattern(click.ParamType):
         except (re.error, RecursionError, OverflowError) as error:
             self.fail(f"{value!r} is not a regular expression ({error})", param, ctx)
         return value
+
+
+class Integer(click.IntRange):
+    """``click.IntRange`` of ASCII digits only."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str):
+            try:
+                value = ascii_int(value)
+            except ValueError:
+                self.fail(f"{value!r} is not a whole number (ASCII digits)", param, ctx)
+        return super().convert(value, param, ctx)
 
 
 class EulerOrder(click.ParamType):
@@ -133,7 +168,7 @@ class TransitionWindow(ColonPair):
 
     def side(self, text: str) -> tuple[float, bool]:
         frames = text.lower().endswith("f")
-        number = float(text[:-1] if frames else text)
+        number = ascii_float(text[:-1] if frames else text)
         if not math.isfinite(number):
             raise ValueError
         return number, frames
@@ -160,7 +195,7 @@ class Size(click.ParamType):
         if isinstance(value, tuple):
             return value
         try:
-            width, height = (int(part) for part in str(value).lower().split("x"))
+            width, height = (ascii_int(part) for part in str(value).lower().split("x"))
             if not (32 <= width <= 8192 and 32 <= height <= 8192):
                 raise ValueError
             return width, height

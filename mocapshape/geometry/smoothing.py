@@ -38,8 +38,10 @@ def low_pass(space: ProductSpace, curve: Curve, sigma_frames: float) -> Curve:
     Vectorized over frames and factors: one Log and one Exp per kernel tap (the kernel spans +-3 sigma).
     """
     frames = curve.frame_count
-    reach = min(math.ceil(3.0 * sigma_frames), frames - 1)
-    if sigma_frames <= 0 or reach < 1:
+    if not sigma_frames > 0:
+        return curve
+    reach = frames - 1 if not math.isfinite(3.0 * sigma_frames) else min(math.ceil(3.0 * sigma_frames), frames - 1)
+    if reach < 1:
         return curve
     offsets = np.arange(-reach, reach + 1)
     kernel = np.exp(-0.5 * (offsets / sigma_frames) ** 2)

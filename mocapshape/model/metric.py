@@ -19,6 +19,7 @@ from typing import Any
 
 from ..elastic import BAND
 from ..errors import ArgumentError, InputNotFoundError, MotionDataError, listed, located
+from ..limits import MIN_FRAME_TIME
 
 GEOMETRIES = ("directions", "rotations")
 HEADINGS = ("fixed", "free")
@@ -97,6 +98,14 @@ class Metric:
             raise ArgumentError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {self.geometry!r}")
         if self.heading not in HEADINGS:
             raise ArgumentError(f"heading must be one of {', '.join(HEADINGS)}, got {self.heading!r}")
+        # the filter's Gaussian (smoothing.sigma_seconds) spans +-3 sigma, in frames of at least MIN_FRAME_TIME s
+        if self.cutoff > 0 and not math.isfinite(
+            3 * math.sqrt(math.log(2.0)) / (2 * math.pi * self.cutoff) / MIN_FRAME_TIME
+        ):
+            raise ArgumentError(
+                f"cutoff {self.cutoff:g} Hz gives an infinitely long filter kernel; use 0 for no filter, or a cutoff "
+                "of at least 1e-300 Hz"
+            )
         if 0 < self.analysis_rate < 2 * self.cutoff:
             raise ArgumentError(
                 f"analysis_rate {self.analysis_rate:g} Hz cannot hold the cutoff {self.cutoff:g} Hz; "

@@ -24,7 +24,14 @@ What is closed (``root``): every joint rotation always, and for joints with posi
 ``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
 joints) are left open.
 
-Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES.
+Stopping: at the tolerance (converged), at ``max_iterations``, or when the flow stalls: when the largest closed gap
+has not shrunk by ``STALL_FACTOR`` (to half) over the last ``STALL_ITERATIONS`` (20) iterations, or when no step
+along the gradient lowers the error any more, as at the floating-point floor of a tolerance that cannot be reached
+(``1e-300``; a converging flow halves the gap about every iteration). The best loop met (least largest gap) is
+kept; a stop before the tolerance raises :class:`NotConvergedError` carrying it (the command line writes it, exit 1).
+
+Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES, STALL_FACTOR,
+STALL_ITERATIONS.
 """
 
 from dataclasses import dataclass
@@ -51,6 +58,8 @@ from .prepared import configuration_for
 
 ROOT_MODES = ("travel", "closed", "free")
 WINDOW_MODES = ("auto", "whole")
+STALL_ITERATIONS = 20  # the flow stalls when the largest gap has not shrunk by STALL_FACTOR over this many iterations
+STALL_FACTOR = 0.5
 
 
 def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray:
@@ -167,6 +176,8 @@ class Closure:
         The input frames closed (the loop window of the input; for the report's foot measurements).
     window : LoopWindow or None
         Which frames of the input were closed (:func:`~mocapshape.operations.looping.find_loop_window`).
+    stalled : bool
+        The flow stopped before the tolerance because the gap stopped shrinking (see the module docstring).
     """
 
     motion: Motion
@@ -179,6 +190,7 @@ class Closure:
     footplants: Footplants | None = None
     source: Motion | None = None
     window: LoopWindow | None = None
+    stalled: bool = False
 
     def loop_report(self) -> dict[str, Any] | None:
         """The window (file frames and seconds), the seam before and after, and the pose change of the loop from
@@ -212,6 +224,7 @@ class Closure:
             "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
             "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             "feet": self.feet(),
+            **({"stalled": True} if self.stalled else {}),
         }
 
     report = to_dict  # the former name
@@ -321,6 +334,11 @@ def close(
         raise MotionDataError(
             f"{located(motion.source)}position values too large to compute with (velocities overflow)"
         )
+    if not any(family.kind != "R3" and family.count for family in space.families):
+        raise MotionDataError(
+            f"{located(motion.source)}nothing to close with geometry {configuration.metric.geometry!r}: the skeleton "
+            "has no bone of non-zero length (close joint rotations instead)"
+        )
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
     start = curve.frames(slice(0, 1))
@@ -335,15 +353,22 @@ def close(
         vectors = np.where(translation & ~closed, 0.0, vectors)  # open translation axes are not gaps
         return np.linalg.norm(vectors.reshape(-1, 3), axis=1)
 
+    def largest(u) -> float:
+        """The largest closed gap, in units of the tolerance's (radians, body heights)."""
+        closed_gaps = gaps(u)[closed_factors] / scale[closed_factors]
+        return float(closed_gaps.max()) if closed_gaps.size else 0.0
+
     def done(u):
-        return bool(np.all(gaps(u)[closed_factors] <= tolerance * scale[closed_factors]))
+        return largest(u) <= tolerance
 
     u = q0.copy()
     if not done(u):  # an open loop starts halfway across its seam (a closed one is left as it is)
         start = _seam_midpoint(curve, space, np.asarray(closed_factors))
     phi, euclidean = closure_error_and_gradient(u, start, space, diagonal, closed)
-    history, iterations = [float(phi)], 0
-    while not done(u) and iterations < max_iterations:
+    history, iterations, stalled = [float(phi)], 0, False
+    worst = largest(u)
+    worst_history, best = [worst], (worst, u)
+    while worst > tolerance and iterations < max_iterations:
         direction = len(u) * metric_inverse * euclidean  # the L2 gradient
         slope = float(np.sum(euclidean * direction))
         if slope <= 0:
@@ -355,9 +380,20 @@ def close(
             if trial_phi <= phi - 1e-4 * step * slope or step < 1e-12:
                 break
             step *= 0.5
+        if not trial_phi < phi:  # no step along the gradient lowers the error: the flow cannot go on
+            stalled = True
+            break
         u, phi, euclidean = trial, trial_phi, trial_euclidean
         history.append(float(phi))
         iterations += 1
+        worst = largest(u)
+        worst_history.append(worst)
+        if worst < best[0]:
+            best = (worst, u)
+        if len(worst_history) > STALL_ITERATIONS and worst > STALL_FACTOR * worst_history[-1 - STALL_ITERATIONS]:
+            stalled = worst > tolerance
+            break
+    u = best[1]  # the last iterate when converged (the first within the tolerance), else the least gap met
     curve = srv_inverse(u, start, space, diagonal)
     twists = _closed_rotations(motion.rotations())
     if not keep_last:
@@ -375,8 +411,16 @@ def close(
     moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
     change = float(moved / max(float(size), 1e-300))
     result = Closure(
-        closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion, chosen
-    )
+        closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion, chosen,
+        stalled,
+    )  # fmt: skip
+    if stalled:
+        raise NotConvergedError(
+            f"{located(motion.source)}closing stalled above the tolerance {tolerance:g} rad after {iterations} "
+            f"iterations: the largest gap, {best[0]:.3g}, stopped shrinking (by {STALL_FACTOR:g} over "
+            f"{STALL_ITERATIONS} iterations, or at all along the gradient); the loop of least gap is kept",
+            result,
+        )
     if not result.converged:
         raise NotConvergedError(
             f"{located(motion.source)}closing did not reach the tolerance {tolerance:g} rad in {iterations} iterations",

@@ -17,7 +17,9 @@ Conventions
 - Several motions are drawn side by side, one panel each, with one view direction, one scale (pixels per file unit)
   and one vertical placement (a height is on the same pixel row in every panel); each panel is centred
   horizontally on its own motion (all its frames and its ground grid fit). A static reference root
-  (:func:`mocapshape.model.configuration.body_root`) is left out of the framing, as it is not drawn.
+  (:func:`mocapshape.model.configuration.body_root`) is left out of the framing, as it is not drawn. Each panel
+  uses its own skeleton: its left/right joints for the side it faces, its feet, its carrier; motions whose up axes
+  differ (a Y-up and a Z-up file) each get their own view direction, from their own up axis.
 
 Public names: Camera, project, fit_cameras, CAMERAS, AZIMUTH, ELEVATION, FOLLOW_BODY_HEIGHTS, FOLLOW_SMOOTHING.
 """
@@ -90,7 +92,8 @@ def _layout(size, panels):
 
 
 def _view(positions, up, names):
-    """Screen right and screen up world directions shared by all motions (see the module docstring)."""
+    """Screen right and screen up world directions shared by all motions (see the module docstring); ``names`` are
+    each motion's own point names (skeletons may differ: each panel's sides come from its own)."""
     vertical = np.eye(3)[up]
     horizontal = [a for a in range(3) if a != up]
     spread = np.concatenate([(p - p.mean(axis=(0, 1)))[..., horizontal].reshape(-1, 2) for p in positions])
@@ -100,15 +103,13 @@ def _view(positions, up, names):
     side = np.cross(vertical, travel)
     azimuth, elevation = np.radians(AZIMUTH), np.radians(ELEVATION)
     behind = np.sin(azimuth) * travel - np.cos(azimuth) * side  # horizontal direction from the body to the camera
-    lower = [name.lower() for name in names]
-    left = [k for k, name in enumerate(lower) if "left" in name]
-    right = [k for k, name in enumerate(lower) if "right" in name]
     facing = np.zeros(3)
-    if left and right:  # the body's left is up x facing, so facing = left x up
-        facing = np.sum(
-            [np.cross((p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1))), vertical) for p in positions],
-            axis=0,
-        )
+    for p, own in zip(positions, names):
+        lower = [name.lower() for name in own]
+        left = [k for k, name in enumerate(lower) if "left" in name]
+        right = [k for k, name in enumerate(lower) if "right" in name]
+        if left and right:  # the body's left is up x facing, so facing = left x up
+            facing = facing + np.cross(p[:, left].mean(axis=(0, 1)) - p[:, right].mean(axis=(0, 1)), vertical)
     if np.linalg.norm(facing) < 1e-9:
         facing = np.sum([p[-1, 0] - p[0, 0] for p in positions], axis=0)
     if float(behind @ facing) < 0:
@@ -126,8 +127,10 @@ def _horizontal_extent(points, up) -> float:
 
 
 def _grid_step(positions, up) -> float:
-    """One round grid spacing (1, 2 or 5 times a power of ten) for all panels: about 1/8 of the largest extent."""
-    raw = max(_horizontal_extent(p, up) for p in positions) / 8
+    """One round grid spacing (1, 2 or 5 times a power of ten) for all panels: about 1/8 of the largest extent
+    (``up``: one axis for all, or each panel's)."""
+    ups = [up] * len(positions) if isinstance(up, (int, np.integer)) else list(up)
+    raw = max(_horizontal_extent(p, u) for p, u in zip(positions, ups)) / 8
     return min((m * 10 ** math.floor(math.log10(raw)) for m in (1, 2, 5, 10)), key=lambda s: abs(s - raw))
 
 
@@ -165,11 +168,10 @@ def _tracks(motions: list[Motion], camera: str) -> list[np.ndarray] | None:
         raise ArgumentError(f"camera must be one of {', '.join(CAMERAS)}, got {camera!r}")
     if camera == "fixed":
         return None
-    up = motions[0].up_axis()
     paths = []
     for motion in motions:
         path = motion.world_positions()[:, body_root(motion)[-1]].copy()
-        path[:, up] = 0.0
+        path[:, motion.up_axis()] = 0.0
         sigma = FOLLOW_SMOOTHING / motion.frame_time
         if len(path) > 1:
             path = gaussian_filter1d(path, sigma, axis=0, mode="nearest")
@@ -183,30 +185,35 @@ def _tracks(motions: list[Motion], camera: str) -> list[np.ndarray] | None:
 def fit_cameras(motions: list[Motion], size: tuple[int, int] = (640, 480), camera: str = "auto") -> list[Camera]:
     """The cameras :func:`render_motions` uses for ``motions`` (already cut to the frame range), one per panel.
 
-    ``size`` is the (width, height) of one frame in pixels; the up axis is the first motion's ``up_axis()``;
+    ``size`` is the (width, height) of one frame in pixels; each motion's up axis is its ``up_axis()``;
     ``camera`` is "auto", "follow" or "fixed" (see the module docstring).
     """
     positions = [m.world_positions()[:, _shown_points(m)] for m in motions]
-    names = [motions[0].skeleton.point_names[p] for p in _shown_points(motions[0])]
-    return _fit(positions, motions[0].up_axis(), names, size, _tracks(motions, camera))
+    names = [[m.skeleton.point_names[p] for p in _shown_points(m)] for m in motions]
+    return _fit(positions, [m.up_axis() for m in motions], names, size, _tracks(motions, camera))
 
 
-def _fit(positions, up, names, size, tracks=None):
+def _fit(positions, ups, names, size, tracks=None):
+    """The cameras of the panels: ``ups`` is each motion's up axis, ``names`` each one's point names."""
     if not all(np.all(np.isfinite(p)) and np.abs(p).max(initial=0) < 1e150 for p in positions):
         raise MotionDataError("joint positions are too large or not finite to draw")
-    right, screen_up = _view(positions, up, names)
+    if len(set(ups)) == 1:  # one view direction for every panel
+        views = [_view(positions, ups[0], names)] * len(positions)
+    else:  # up axes differ: each motion is seen the same way round its own
+        views = [_view([p], up, [own]) for p, up, own in zip(positions, ups, names)]
     _, panels = _layout(size, len(positions))
     if tracks is not None:  # frame the body around its track, with a floor patch of one body span around it
         relative = [p - t[:, None] for p, t in zip(positions, tracks)]
-        step = _grid_step(relative, up)
-        clouds = [np.concatenate([r.reshape(-1, 3), _grid(r, up, step).reshape(-1, 3)]) for r in relative]
+        step = _grid_step(relative, ups)
+        clouds = [np.concatenate([r.reshape(-1, 3), _grid(r, u, step).reshape(-1, 3)]) for r, u in zip(relative, ups)]
     else:
-        step = _grid_step(positions, up)
-        clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, up, step).reshape(-1, 3)]) for p in positions]
-    heights = np.concatenate([cloud @ screen_up for cloud in clouds])  # one vertical placement for all panels
+        step = _grid_step(positions, ups)
+        clouds = [np.concatenate([p.reshape(-1, 3), _grid(p, u, step).reshape(-1, 3)]) for p, u in zip(positions, ups)]
+    # one vertical placement for all panels
+    heights = np.concatenate([cloud @ screen_up for cloud, (_, screen_up) in zip(clouds, views)])
     low, high = heights.min(), heights.max()
     fits = []
-    for cloud, (x0, y0, width, height) in zip(clouds, panels):
+    for cloud, (right, screen_up), (x0, y0, width, height) in zip(clouds, views, panels):
         x = cloud @ right
         pad = 0.06 * min(width, height)
         scale = min((width - 2 * pad) / max(np.ptp(x), 1e-9), (height - 2 * pad) / max(high - low, 1e-9))
@@ -215,5 +222,5 @@ def _fit(positions, up, names, size, tracks=None):
     scale = min(f[0] for f in fits)
     return [
         Camera(right, screen_up, center, scale, pixel, None if tracks is None else tracks[k])
-        for k, (_, center, pixel) in enumerate(fits)
+        for k, ((_, center, pixel), (right, screen_up)) in enumerate(zip(fits, views))
     ]

@@ -48,10 +48,10 @@ class _Scene:
     def __init__(self, motions, labels, starts, size, camera="auto", contacts=None):
         self.positions = [m.world_positions() for m in motions]
         shown = [_shown_points(m) for m in motions]
-        up = motions[0].up_axis()
+        ups = [m.up_axis() for m in motions]  # each panel's own (its camera, grid and foot marks)
         tracks = _tracks(motions, camera)
-        names = [motions[0].skeleton.point_names[p] for p in shown[0]]
-        cameras = _fit([p[:, kept] for p, kept in zip(self.positions, shown)], up, names, size, tracks)
+        names = [[m.skeleton.point_names[p] for p in kept] for m, kept in zip(motions, shown)]  # each panel's own
+        cameras = _fit([p[:, kept] for p, kept in zip(self.positions, shown)], ups, names, size, tracks)
         font, panels = _layout(size, len(motions))
         self.figure = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI, facecolor="white")
         self.canvas = FigureCanvasAgg(self.figure)
@@ -61,10 +61,10 @@ class _Scene:
         axes.set_axis_off()
         body_px = cameras[0].scale * motions[0].skeleton.characteristic_length()
         line_px, dot_px = float(np.clip(body_px / 100, 1.2, 3.5)), float(np.clip(body_px / 45, 2.5, 7))
-        step = _grid_step([p[:, kept] for p, kept in zip(self.positions, shown)], up)
+        step = _grid_step([p[:, kept] for p, kept in zip(self.positions, shown)], ups)
         self.panels = []
         for k, (motion, camera_k, (x0, y0, width, height)) in enumerate(zip(motions, cameras, panels)):
-            skeleton = motion.skeleton
+            skeleton, up = motion.skeleton, ups[k]
             ends = skeleton.end_sites
             child = np.concatenate([np.flatnonzero(skeleton.parents >= 0), skeleton.joint_count + np.arange(len(ends))])
             parent = np.concatenate([skeleton.parents[skeleton.parents >= 0], [e.parent for e in ends]]).astype(int)

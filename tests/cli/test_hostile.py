@@ -972,3 +972,65 @@ def test_i24_logged_degrees_give_back_the_printed_degrees():
     angles = np.random.default_rng(24).uniform(-np.pi, np.pi, 5000)
     degrees = np.degrees(angles)
     assert all(float(np.degrees(radians_of(float(d)))) == d for d in degrees)
+
+
+def test_i24_render_compare_takes_each_panels_own_skeleton(tmp_path):
+    other = FIXTURES / "pybvh_test1_mixed_orders.bvh"  # 24 joints against CMU's 31, another up axis and unit
+    for args in ([WALK, "--compare", other], [other, "--compare", WALK]):
+        result = run_cli("render", *args, "--frames", "1:20", "--size", "256x128", "-o", tmp_path / "x.png", "--force")
+        assert result.exit_code == 0, result.stderr
+    from mocapshape.pictures.camera import fit_cameras
+
+    walk, odd = read_bvh(WALK)[1:20], read_bvh(other)[1:20]
+    assert walk.up_axis() != odd.up_axis()
+    for camera, motion in zip(fit_cameras([walk, odd], (256, 128)), (walk, odd)):
+        assert abs(camera.up[motion.up_axis()]) > 0.8  # each panel's own up axis is up on screen
+
+
+@pytest.mark.parametrize("value", ["1e-320", "5e-324"])
+def test_i24_a_cutoff_that_derives_an_infinite_kernel_is_exit_2(tmp_path, value):
+    clip = short_clip(tmp_path, frames=20)
+    one_error_line(run_cli("distance", clip, clip, "--cutoff", value), 2, "infinitely long filter kernel")
+    one_error_line(run_cli("align", clip, clip, "--cutoff", value, "-o", tmp_path / "o.bvh"), 2, "cutoff")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_close_on_a_static_zero_offset_file_with_directions_is_exit_65(tmp_path):
+    zero = tmp_path / "zero.bvh"
+    zero.write_text(TINY_BVH.replace("OFFSET 0 10 0", "OFFSET 0 0 0").replace("OFFSET 0 5 0", "OFFSET 0 0 0"))
+    result = run_cli("close", zero, "-o", tmp_path / "z.bvh", "--geometry", "directions")
+    one_error_line(result, 65, f"{zero}: nothing to close with geometry 'directions'")
+    assert not (tmp_path / "z.bvh").exists()
+
+
+def test_i24_close_that_cannot_reach_its_tolerance_stops_when_it_stalls(tmp_path):
+    clip = short_clip(tmp_path, frames=40)
+    out, report = tmp_path / "loop.bvh", tmp_path / "loop.json"
+    started = time.perf_counter()
+    result = run_cli("close", clip, "--whole", "--tolerance", "1e-300", "-o", out, "--report", report)
+    assert time.perf_counter() - started < 60
+    one_error_line(result, 1, "closing stalled above the tolerance 1e-300 rad", "the output was written")
+    written = json.loads(report.read_text())
+    assert written["stalled"] and not written["converged"] and written["iterations"] < 200
+    assert written["max_rotation_error_after"] < 1e-9 and read_bvh(out).frame_count == 39
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["close", "CLIP", "--max-iterations", "\u0661\u0662"],
+        ["close", "CLIP", "--max-iterations", "1_0"],
+        ["close", "CLIP", "--tolerance", "1_0"],
+        ["close", "CLIP", "--tolerance", "\uff10.\uff11"],
+        ["distance", "CLIP", "CLIP", "-j", "\uff12"],
+        ["distance", "CLIP", "CLIP", "--frames", "\u0661:"],
+        ["render", "CLIP", "--size", "\uff1640x480"],
+        ["blend", "CLIP", "CLIP", "--transition", "1_0:1"],
+    ],
+    ids=["arabic int", "underscore int", "underscore float", "fullwidth float", "jobs", "range", "size", "window"],
+)
+def test_i24_numbers_are_ascii_only(tmp_path, args):
+    clip = short_clip(tmp_path, frames=20)
+    args = [clip if a == "CLIP" else a for a in args] + ["-o", tmp_path / "o.bvh"] * (args[0] != "distance")
+    one_error_line(run_cli(*args), 2, "Invalid value")
+    assert not (tmp_path / "o.bvh").exists()
