@@ -78,6 +78,15 @@ class OutputError(MocapshapeError, OSError):
     exit_code = 73
 
 
+class MemoryBudgetError(MocapshapeError, ValueError):
+    """Work whose large arrays would need more memory than the budget (:mod:`mocapshape.memory`): exit 2 when an
+    option asked for the size, 65 when the input did."""
+
+    def __init__(self, message: str, exit_code: int = 65):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
 class NotConvergedError(MocapshapeError):
     """An iteration (loop closing) stopped before its tolerance; ``result`` holds where it got to."""
 

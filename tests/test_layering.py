@@ -13,7 +13,10 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parent.parent / "mocapshape"
 
 LAYERS = [
-    ("base", {"errors", "version", "limits", "jit", "easing"}),  # top-level modules that import only each other
+    (
+        "base",
+        {"errors", "version", "limits", "memory", "jit", "easing"},
+    ),  # top-level modules that import only each other
     ("elastic", {"elastic"}),  # the DP over warps: arrays only
     ("geometry", {"geometry"}),  # SO(3), the product manifolds, SRVs, smoothing, heading: arrays only
     ("model", {"model"}),  # skeleton, motion, correspondence, metric and the configurations of a motion

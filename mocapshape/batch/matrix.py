@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ArgumentError, MotionDataError
 from ..io.output import REPORT_VERSION, json_text
+from ..memory import BATCH_BYTES, check_memory
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching
 from ..model.metric import Metric
@@ -253,6 +254,11 @@ def distance_matrix(
     everything = _sources(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
+    )
+    check_memory(
+        float(len(everything)) ** 2 * BATCH_BYTES,
+        f"a batch of {len(everything):,} motions (its matrices and report)",
+        by_option=False,
     )
     prepared, kept, skipped, configuration = prepare_all(
         everything,

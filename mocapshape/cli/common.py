@@ -54,6 +54,12 @@ class Group(click.Group):
                 return super().invoke(ctx)
         except MocapshapeError as error:
             raise Failure(str(error), error.exit_code) from None
+        except MemoryError:
+            raise Failure(
+                "out of memory: the work needed more than this process could get (--max-memory or "
+                "MOCAPSHAPE_MAX_MEMORY below what is free makes such work refused before it starts)",
+                1,
+            ) from None
         except OSError as error:
             # files are written through atomic_write and the pair log, which name them (OutputError); a bare
             # write error without a file name is what stdout raises when it cannot take the data

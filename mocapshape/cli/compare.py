@@ -33,6 +33,7 @@ from .options import (
     landmarks_option,
     map_option,
     match_option,
+    memory_option,
     metric_from,
     plot_option,
 )
@@ -103,6 +104,7 @@ def _distance_with_landmarks(
 @analysis_options
 @landmarks_option
 @match_option("whole", ("whole", "auto", "window"))
+@memory_option
 def distance(
     match,
     landmarks,
@@ -331,6 +333,7 @@ def _print_windows(report: dict, labels: list[str], console) -> None:
 @landmarks_option
 @click.option("--footplants", is_flag=True, help="Hold MOVING's planted feet still in the retimed motion.")
 @match_option("whole", ("whole", "window"))
+@memory_option
 def align(
     reference, moving, output, warp_path, as_json, force, plot_path, joint_map, common_joints, landmarks, footplants,
     match, **options,

@@ -21,7 +21,7 @@ from .common import (
     refuse_stdin_twice,
     stderr,
 )
-from .options import force_option, strict_option
+from .options import force_option, memory_option, strict_option
 from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number, output_path
 
 
@@ -122,6 +122,7 @@ def _info_table(report: dict) -> Table:
 )
 @strict_option
 @force_option
+@memory_option
 def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpolation, strict, force):
     """Rewrite SOURCE through mocapshape's reader and writer (optionally renamed, reordered, mirrored, resampled,
     in that order), or export world joint positions."""
@@ -188,6 +189,7 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
     type=output_path(),
     help="Write the seams' report (JSON: frames, footplants, pose change against both clips).",
 )
+@memory_option
 def concat(sources, output, root, joint_map, strict, force, transition, report_path):
     """Play SOURCES one after another, in the first one's skeleton and frame rate.
 

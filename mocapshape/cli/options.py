@@ -24,6 +24,31 @@ strict_option = click.option(
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
 plot_option = click.option("--plot", "plot_path", type=output_path(), help="Also draw what was computed to this PNG.")
 
+
+def _set_memory_budget(ctx, param, value):
+    """--max-memory: this run's budget (also checks MOCAPSHAPE_MAX_MEMORY when the option is not given)."""
+    from ..memory import memory_budget, parse_size, set_memory_budget
+
+    if value is None:
+        set_memory_budget(None)
+        memory_budget()  # a bad environment variable is a usage error before any work
+        return
+    try:
+        set_memory_budget(parse_size(value))
+    except ValueError as error:
+        raise click.BadParameter(str(error)) from None
+
+
+memory_option = click.option(
+    "--max-memory",
+    metavar="SIZE",
+    expose_value=False,
+    callback=_set_memory_budget,
+    help="Memory budget for the large arrays, e.g. 4G (default: $MOCAPSHAPE_MAX_MEMORY, else half the memory "
+    "this process may use). Work estimated above it is refused before it starts: exit 2 when an option asked "
+    "for that size, 65 when the input did.",
+)
+
 map_option = click.option(
     "--map",
     "joint_map",

@@ -5,7 +5,7 @@ import click
 from ..io.output import check_outputs
 from ..limits import FPS_RANGE
 from .common import EXIT_CODES_HELP, read_motion, refuse_stdin_twice, short, stderr
-from .options import force_option, strict_option
+from .options import force_option, memory_option, strict_option
 from .types import FRAMES, Number, Size
 
 
@@ -45,6 +45,7 @@ from .types import FRAMES, Number, Size
     "when the body travels more than 3 body heights.",
 )
 @click.option("--no-contacts", is_flag=True, help="Do not mark planted feet.")
+@memory_option
 def render(source, output, others, frame_range, fps, size, strict, force, camera, no_contacts):
     """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics; planted feet are drawn in
     orange with a mark on the floor."""

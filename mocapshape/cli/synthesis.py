@@ -27,6 +27,7 @@ from .options import (
     force_option,
     landmark_spec,
     map_option,
+    memory_option,
     plot_option,
     rebuilt_geometry_option,
     strict_option,
@@ -156,6 +157,7 @@ def _loop_feet_summary(feet) -> str:
 @blend_footplant_options
 @map_option
 @common_joints_option
+@memory_option
 def blend(
     first,
     second,
@@ -302,6 +304,7 @@ def blend(
 @force_option
 @plot_option
 @click.option("--no-footplants", is_flag=True, help="Leave the loop as the flow made it: do not hold planted feet.")
+@memory_option
 def close_command(
     source,
     output,

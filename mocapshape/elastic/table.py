@@ -11,6 +11,7 @@ from math import gcd
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from ..memory import DP_CELL_BYTES, check_memory
 from ._kernel import CHUNK_LANES, _backtrack, _dp_kernel, _gram_band, _gram_columns, _prefix_energy, _trace
 from .warp import FIXED, Ends
 
@@ -109,6 +110,12 @@ def _dp_table(curves: _Curves, max_step, lower, upper, ends: Ends = FIXED):
     n1 = len(curves.q1) - 1
     slope_steps, *stencils = _stencil_terms(max_step)
     lower, upper = lower.astype(np.int64), upper.astype(np.int64)
+    cells = float(len(lower)) * float(np.max(upper - lower) + 1 + slope_steps.max())
+    check_memory(
+        cells * DP_CELL_BYTES,
+        f"a time-warp table of {len(lower):,} x {n1 + 1:,} analysis frames",
+        by_option=False,  # the inputs' lengths at the analysis rate make it
+    )
     first, last = _gram_columns(lower, upper, int(slope_steps.max()), n1)
     if first.max() == 0 and last.min() == n1:  # the whole matrix: one BLAS product, on this thread only
         with _blas_threads().limit(limits=1, user_api="blas"):

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from ..limits import check_frame_count
+from ..memory import CURVE_BYTES, check_memory
 from .manifold import Curve, ProductSpace
 
 
@@ -79,6 +80,11 @@ def resample(space: ProductSpace, curve: Curve, frame_time: float, rate: float) 
     1 / rate seconds) is left out of the analysis curve."""
     duration = (curve.frame_count - 1) * frame_time
     check_frame_count(duration * rate + 1, f"resampling to {rate:g} Hz")
+    check_memory(
+        (duration * rate + 1) * max(space.factor_count, 1) * CURVE_BYTES,
+        f"the analysis curve of {space.factor_count} factors at {rate:g} Hz",
+        by_option=rate != 60.0,  # the default analysis rate: at another, the option asked for it
+    )
     intervals = math.floor(duration * rate * (1.0 + 1e-4) + 1e-6)
     if intervals < 1:
         return space.sample(curve, np.array([0.0, curve.frame_count - 1.0]))

@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import ArgumentError, MotionDataError, listed, located
 from ..geometry import so3
 from ..limits import FPS_RANGE, check_frame_count
+from ..memory import RESAMPLE_BYTES, check_memory
 from .motion import Motion
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton, name_problem
 from .symmetry import lateral_direction, mirror_partners
@@ -78,6 +79,11 @@ def resample(motion: Motion, fps: float, *, interpolation: str = "cubic") -> Mot
         step = float(simple)
     check_frame_count((motion.frame_count - 1) / step + 1, f"resampling to {fps:g} fps")
     count = int(np.floor((motion.frame_count - 1) / step + 1e-6)) + 1
+    check_memory(
+        float(count) * motion.skeleton.joint_count * RESAMPLE_BYTES,
+        f"{located(motion.source)}resampling {motion.skeleton.joint_count} joints to {count:,} frames at {fps:g} fps",
+        by_option=True,
+    )
     where = np.arange(count) * step
     sample = sample_cubic if interpolation == "cubic" else Motion.sample
     return sample(motion, where, frame_time=1.0 / fps)

@@ -60,6 +60,7 @@ from ..geometry.manifold import Curve, Directions
 from ..geometry.srv import srv_inverse_on_grid
 from ..io.bvh import as_motion
 from ..limits import MAX_FRAME_TIME, MIN_FRAME_TIME, check_frame_count
+from ..memory import BLEND_BYTES, check_memory
 from ..model.configuration import body_root
 from ..model.metric import Metric
 from ..model.motion import Motion
@@ -265,6 +266,12 @@ def _blend_at(
     if frames is None:
         check_frame_count(float(times[-1]) / step + 1, f"the blend at weight {np.max(nodes):g}")
     count = frames if frames is not None else max(round(float(times[-1]) / step) + 1, 2)
+    joints = first.skeleton.joint_count
+    check_memory(
+        float(count) * joints * BLEND_BYTES,
+        f"the blend of {joints} joints over {count:,} frames",
+        by_option=frames is not None or frame_time is not None,
+    )
     # where both motions' time stands still (one pauses at s = 0 or 1), keep the time line strictly increasing
     lam = np.concatenate([[0.0], np.cumsum(plan.lengths)])
     shown = np.maximum.accumulate(times) + 1e-12 * lam

@@ -31,6 +31,7 @@ from PIL import Image
 
 from ..errors import ArgumentError, OutputError
 from ..io.output import atomic_write
+from ..memory import check_memory
 from ..model.motion import Motion
 from .scene import BONE_COLORS, CONTACT_COLOR, GRID_COLOR, JOINT_COLOR, _planted, _Scene
 
@@ -154,6 +155,13 @@ def render_motions(
     planted = [[(c[window], p, f) for c, p, f in _planted(m)] for m in motions] if contacts else None
     motions = [m.frames(window.start, window.stop) for m in motions]
     rate, plan = frame_plan(motions, fps, gif=kind == ".gif")
+    held = {".gif": len(plan), ".png": min(SHEET_FRAMES, len(plan)) * 3}.get(kind, 1)  # pictures kept at once
+    points = sum(m.frame_count * len(m.skeleton.point_parents) for m in motions)
+    check_memory(
+        float(held) * size[0] * size[1] + points * 3 * 8 * 4,
+        f"{path}: {len(plan):,} pictures of {size[0]}x{size[1]}",
+        by_option=size != (640, 480) or fps is not None,
+    )
     scene = _Scene(motions, labels, starts, size, camera, planted)
     if kind == ".png":
         picks = np.unique(np.round(np.linspace(0, len(plan) - 1, min(SHEET_FRAMES, len(plan)))).astype(int))

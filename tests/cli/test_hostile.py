@@ -1034,3 +1034,60 @@ def test_i24_numbers_are_ascii_only(tmp_path, args):
     args = [clip if a == "CLIP" else a for a in args] + ["-o", tmp_path / "o.bvh"] * (args[0] != "distance")
     one_error_line(run_cli(*args), 2, "Invalid value")
     assert not (tmp_path / "o.bvh").exists()
+
+
+def star(joints: int) -> str:
+    """BVH text of a root with ``joints - 1`` children (each with an End Site) and two frames."""
+    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
+             "Xrotation Yrotation"]  # fmt: skip
+    for k in range(1, joints):
+        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+        lines += ["End Site", "{", "OFFSET 0 1 0", "}", "}"]
+    channels = 6 + 3 * (joints - 1)
+    lines += [
+        "}",
+        "MOTION",
+        "Frames: 2",
+        "Frame Time: 0.0333333",
+        " ".join(["0"] * channels),
+        " ".join(["1"] * channels),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def test_i24_memory_is_estimated_before_large_allocations(tmp_path, monkeypatch):
+    wide = tmp_path / "wide.bvh"
+    wide.write_text(star(5000))
+    out = tmp_path / "o.bvh"
+    monkeypatch.setenv("MOCAPSHAPE_MAX_MEMORY", "8G")
+    line = one_error_line(run_cli("convert", wide, "--fps", "1e6", "-o", out), 2, "33,334 frames", "79.5 GiB")
+    assert "budget of 8 GiB (an option asked for it" in line
+    clip, hop = short_clip(tmp_path, frames=40), short_clip(tmp_path, "hop.bvh", frames=40, source=HOP)
+    cases = [
+        (["blend", clip, hop, "--frame-count", "100000", "-o", out, "--max-memory", "50M"], 2, "the blend of 31"),
+        (["render", clip, "-o", tmp_path / "r.gif", "--size", "8000x8000", "--max-memory", "100M"], 2, "pictures"),
+        (["distance", clip, hop, "--max-memory", "100K"], 65, "the input makes it that large"),
+        (["convert", clip, "-o", out, "--max-memory", "1_0"], 2, "is not a size"),
+    ]
+    for args, code, part in cases:
+        one_error_line(run_cli(*args), code, part)
+    monkeypatch.setenv("MOCAPSHAPE_MAX_MEMORY", "lots")
+    one_error_line(run_cli("convert", clip, "-o", out), 2, "MOCAPSHAPE_MAX_MEMORY: 'lots' is not a size")
+    assert not out.exists() and not (tmp_path / "r.gif").exists()
+
+
+def test_i24_running_out_of_memory_anyway_is_one_line_not_a_traceback(tmp_path):
+    """Under an address-space limit, with the budget set above it, numpy's MemoryError is one line and exit 1."""
+    resource = pytest.importorskip("resource")
+    wide = tmp_path / "wide.bvh"
+    wide.write_text(star(5000))
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, resource.getrlimit(resource.RLIMIT_AS)[1]))
+
+    completed = mocapshape_process(
+        "convert", wide, "--fps", "1e6", "-o", tmp_path / "o.bvh", "--max-memory", "1T", preexec_fn=limited
+    )
+    assert completed.returncode == 1, completed.stderr
+    assert completed.stderr.startswith("Error: out of memory") and completed.stderr.count("\n") == 1
+    assert not (tmp_path / "o.bvh").exists()
