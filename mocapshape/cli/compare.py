@@ -1,6 +1,7 @@
 """Commands that compare motions: distance (a pair, a batch, against a reference) and align (the optimal time
 warp, written as the retimed motion)."""
 
+import time
 from typing import Any
 
 import click
@@ -167,6 +168,7 @@ def distance(
     if cache_dir is not None:
         check_cache_folder(cache_dir)
     notes: list[str] = []
+    started = time.perf_counter()
     with _progress(quiet) as advance:
         matrix = distance_matrix(
             entries,
@@ -193,10 +195,13 @@ def distance(
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
+    pairs = matrix.distance.size if matrix.reference else len(matrix.names) * (len(matrix.names) - 1) // 2
     if matrix.fallbacks:
         stderr.print(
-            f"warning: {len(matrix.fallbacks)} pairs kept the identity warp (no grid path was cheaper); "
-            "see 'fallbacks' in the JSON report"
+            f"warning: {len(matrix.fallbacks)} of {pairs} pairs were compared without warping: no time warp on the "
+            "grid was cheaper than the identity, so their elastic distance is the unaligned one (an upper bound); "
+            "they are listed under 'fallbacks' in the JSON report (--json, or -o FILE.json); --exact or a larger "
+            "--max-step searches more warps"
         )
     if plot_path:
         from ..pictures.plots import plot_distances
@@ -210,6 +215,23 @@ def distance(
         atomic_write(output or "-", text)
     else:
         _print_distance_tables(report)
+    if output and output != "-":
+        stderr.print(_batch_summary(output, report, pairs, time.perf_counter() - started))
+
+
+def _batch_summary(output: str, report: dict, pairs: int, seconds: float) -> str:
+    """The stderr line after a batch written to a file: pairs, time, and the 1-NN accuracies when labelled."""
+    motions = len(report["files"]) + ("reference" in report)
+    line = f"wrote {output}: {pairs} pairs of {motions} motions in {seconds:.1f} s"
+    classification = report.get("classification")
+    if classification:
+        elastic, unaligned = classification["elastic"], classification["unaligned"]
+        labelled = sum(map(sum, elastic["confusion"]))
+        line += (
+            f"; leave-one-out 1-NN {100 * elastic['accuracy']:.1f} % elastic, "
+            f"{100 * unaligned['accuracy']:.1f} % unaligned over {labelled} labelled motions"
+        )
+    return line
 
 
 class _progress:

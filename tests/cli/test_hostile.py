@@ -1091,3 +1091,17 @@ def test_i24_running_out_of_memory_anyway_is_one_line_not_a_traceback(tmp_path):
     assert completed.returncode == 1, completed.stderr
     assert completed.stderr.startswith("Error: out of memory") and completed.stderr.count("\n") == 1
     assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_a_batch_written_with_o_ends_with_a_summary_line(tmp_path):
+    clips = [short_clip(tmp_path, f"walk_{k}.bvh", frames=20 + 4 * k) for k in range(2)]
+    clips += [short_clip(tmp_path, f"hop_{k}.bvh", frames=20 + 4 * k, source=HOP) for k in range(2)]
+    args = ["distance", *clips, "--label-pattern", "^([a-z]+)_", "-j", "1", "-q"]
+    result = run_cli(*args, "-o", tmp_path / "r.json")
+    assert result.exit_code == 0, result.stderr
+    summary = result.stderr.splitlines()[-1]
+    assert summary.startswith(f"wrote {tmp_path / 'r.json'}: 6 pairs of 4 motions in ")
+    assert (
+        "leave-one-out 1-NN" in summary and "% elastic" in summary and "% unaligned over 4 labelled motions" in summary
+    )
+    assert "wrote" not in run_cli(*args, "--json").stderr  # data on stdout: no summary line among it
