@@ -1105,3 +1105,8 @@ def test_i24_a_batch_written_with_o_ends_with_a_summary_line(tmp_path):
         "leave-one-out 1-NN" in summary and "% elastic" in summary and "% unaligned over 4 labelled motions" in summary
     )
     assert "wrote" not in run_cli(*args, "--json").stderr  # data on stdout: no summary line among it
+
+
+def test_i24_make_test_prints_the_reason_of_every_skip():
+    recipe = (ROOT / "Makefile").read_text().split("\ntest: ", 1)[1].split("\n\n", 1)[0]
+    assert "pytest" in recipe and " -rs" in recipe
