@@ -67,6 +67,7 @@ test-blender: install $(BLENDER_VENV)/.installed
 
 bench: install
 	$(PY) -m pip install --quiet -e '.[test,dask,bench]'
+	$(PY) bench/bench_startup.py
 	$(PY) bench/bench_parse.py
 	$(PY) bench/bench_align.py
 	$(PY) bench/bench_heading.py

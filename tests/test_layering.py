@@ -117,9 +117,9 @@ def test_an_upward_import_is_found():
     assert rank("operations.blending") > rank("model.editing") > rank("geometry.so3") > rank("elastic")
 
 
-def test_the_group_help_loads_no_numerical_library_beyond_numpy():
+def test_the_group_help_loads_no_numerical_library():
     """``mocapshape --help`` imports the command modules only: library modules are imported inside the commands,
-    and choices that are library constants are read when first needed."""
+    choices that are library constants are read when first needed, and rich's consoles are made on first use."""
     import subprocess
     import sys
 
@@ -129,7 +129,7 @@ def test_the_group_help_loads_no_numerical_library_beyond_numpy():
         "from mocapshape.cli import cli\n"
         "result = CliRunner().invoke(cli, ['--help'])\n"
         "assert result.exit_code == 0 and 'blend' in result.output, result.output\n"
-        "print(' '.join(sorted(m for m in ('numba', 'scipy', 'matplotlib') if m in sys.modules)))\n"
+        "print(' '.join(sorted(m for m in ('numba', 'scipy', 'matplotlib', 'numpy', 'rich') if m in sys.modules)))\n"
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []

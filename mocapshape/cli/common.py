@@ -10,9 +10,9 @@ import io
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 import click
-from rich.console import Console
 
 from ..errors import ArgumentError, MocapshapeError, listed
 from ..io.output import atomic_write, json_text
@@ -24,14 +24,37 @@ EXIT_CODES_HELP = (
     f"values at most {MAX_VALUE:g} in magnitude."
 )
 
-stderr = Console(stderr=True, highlight=False, soft_wrap=True)
+
+class _Stderr:
+    """rich's Console on stderr, made on first use (:meth:`console`), so that ``mocapshape --help`` loads no rich;
+    its attributes are the console's."""
+
+    made: Any = None
+
+    def console(self):
+        if _Stderr.made is None:
+            from rich.console import Console
+
+            _Stderr.made = Console(stderr=True, highlight=False, soft_wrap=True)
+        return _Stderr.made
+
+    def __getattr__(self, name: str):
+        return getattr(self.console(), name)
 
 
-class StdoutConsole(Console):
-    """rich on stdout; a closed pipe ends the command quietly (exit 0), as every write to a closed stdout does."""
+stderr = _Stderr()
 
-    def on_broken_pipe(self) -> None:
-        raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+def stdout_console(**options):
+    """rich's Console on stdout; a closed pipe ends the command quietly (exit 0), as every write to a closed stdout
+    does (rich's own handler would exit 1)."""
+    from rich.console import Console
+
+    class StdoutConsole(Console):
+        def on_broken_pipe(self) -> None:
+            raise BrokenPipeError(errno.EPIPE, "Broken pipe")
+
+    return StdoutConsole(**options)
 
 
 class Failure(click.ClickException):

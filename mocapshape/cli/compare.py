@@ -5,8 +5,6 @@ import time
 from typing import Any
 
 import click
-from rich.console import Console
-from rich.table import Table
 
 from ..io.output import atomic_write, check_cache_folder, check_outputs, json_text
 from .common import (
@@ -15,7 +13,6 @@ from .common import (
     PLOT,
     REPORT,
     TABLE,
-    StdoutConsole,
     check_kinds,
     finish,
     note_matching,
@@ -24,6 +21,7 @@ from .common import (
     refuse_stdin_twice,
     short,
     stderr,
+    stdout_console,
 )
 from .options import (
     JOBS_HELP,
@@ -66,12 +64,14 @@ def _distance_with_landmarks(
         f"(unaligned {result.unaligned:.4f}); largest residual "
         f"{max((abs(r) for r in result.residuals), default=0.0):.3g} frames"
     )
+    from rich.table import Table
+
     table = Table(title="landmarks (file frames)", title_justify="left")
     for column in ("label", "first", "second", "residual"):
         table.add_column(column, justify="left" if column == "label" else "right")
     for mark in report["landmarks"]:
         table.add_row(mark["label"], f"{mark['first']:g}", f"{mark['second']:g}", f"{mark['residual_frames']:.3g}")
-    Console(highlight=False).print(table)
+    stdout_console(highlight=False).print(table)
 
 
 @click.command(epilog=EXIT_CODES_HELP)
@@ -252,7 +252,7 @@ class _progress:
             MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"),
             TimeRemainingColumn(),
-            console=stderr,
+            console=stderr.console(),
         )
         self.bar.start()
         self.task = self.bar.add_task("pairs", total=None, rate="")
@@ -274,7 +274,9 @@ class _progress:
 
 
 def _print_distance_tables(report: dict) -> None:
-    console = StdoutConsole(highlight=False)
+    from rich.table import Table
+
+    console = stdout_console(highlight=False)
     labels = [short(f) for f in report["files"]]
     if "reference" in report:
         table = Table(title=f"distances from {report['reference']}", title_justify="left")
@@ -325,6 +327,8 @@ def _print_windows(report: dict, labels: list[str], console) -> None:
     if not windows:
         return
     title = f"windows ({len(windows)} window-matched pairs; the shorter motion against a window of the longer)"
+    from rich.table import Table
+
     table = Table(title=title, title_justify="left")
     for column in ("pair", "window of", "file frames", "seconds"):
         table.add_column(column, justify="left" if column in ("pair", "window of") else "right")

@@ -3,7 +3,6 @@
 import sys
 
 import click
-from rich.table import Table
 
 from ..errors import MocapshapeError, MotionDataError, listed
 from ..io.export import EXPORT_SUFFIXES
@@ -14,12 +13,12 @@ from .common import (
     EXIT_CODES_HELP,
     MOTION,
     REPORT,
-    StdoutConsole,
     check_kinds,
     pose_summary,
     read_motion,
     refuse_stdin_twice,
     stderr,
+    stdout_console,
 )
 from .options import force_option, memory_option, strict_option
 from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number, output_path
@@ -47,7 +46,7 @@ def info(files, as_json, strict):
     if as_json:
         click.echo(json_text(reports), nl=False)
     else:
-        console = StdoutConsole(highlight=False)
+        console = stdout_console(highlight=False)
         for report in reports:
             if "error" not in report:
                 click.echo(
@@ -62,7 +61,9 @@ def info(files, as_json, strict):
         sys.exit(worst)
 
 
-def _info_table(report: dict) -> Table:
+def _info_table(report: dict):
+    from rich.table import Table
+
     table = Table()
     for column in ("joint", "parent", "position", "rotation", "offset"):
         table.add_column(column, overflow="fold")

@@ -17,11 +17,18 @@ geodesic.
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..errors import ArgumentError
 
 _AXIS_INDEX = {"X": 0, "Y": 1, "Z": 2}
+
+
+def _rotation():
+    """scipy's ``Rotation``, imported on first use: reading a file (``mocapshape info``) needs no scipy, whose
+    import costs more than the rest of the start-up."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation
 
 
 def hat(rotvec: np.ndarray) -> np.ndarray:
@@ -83,7 +90,7 @@ def log(matrix: np.ndarray) -> np.ndarray:
     flat = matrix.reshape(-1, 3, 3)
     if flat.shape[0] == 0:
         return np.zeros(matrix.shape[:-2] + (3,))
-    rotvec = Rotation.from_matrix(flat, assume_valid=True).as_rotvec()
+    rotvec = _rotation().from_matrix(flat, assume_valid=True).as_rotvec()
     return rotvec.reshape(matrix.shape[:-2] + (3,))
 
 
@@ -134,7 +141,7 @@ def to_euler(
         return np.zeros((0, 3))
     with warnings.catch_warnings():  # scipy warns at gimbal lock; such frames are re-split below
         warnings.simplefilter("ignore")
-        first = Rotation.from_matrix(matrix, assume_valid=True).as_euler(order.upper(), degrees=False)
+        first = _rotation().from_matrix(matrix, assume_valid=True).as_euler(order.upper(), degrees=False)
     second = first + np.array([np.pi, 0.0, np.pi])
     second[:, 1] = np.pi - first[:, 1]
     distance_same = _torus_distance(first[1:], first[:-1])

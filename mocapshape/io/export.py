@@ -9,11 +9,9 @@ import io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..errors import ArgumentError
 
-if TYPE_CHECKING:  # the command line reads EXPORT_SUFFIXES without loading the maths
+if TYPE_CHECKING:  # the command line reads EXPORT_SUFFIXES without loading the maths (numpy: in the functions)
     from ..model.motion import Motion
 from .output import atomic_write, json_text
 
@@ -22,6 +20,8 @@ EXPORT_SUFFIXES = (".csv", ".npz", ".json")
 
 def export_positions(motion: "Motion", path: str | Path) -> None:
     """Write world positions of every joint and End Site, per frame, in the format named by ``path``'s suffix."""
+    import numpy as np
+
     suffix = Path(str(path)).suffix.lower()
     positions = motion.world_positions()
     names = motion.skeleton.point_names
@@ -56,6 +56,8 @@ def _csv_field(text: str) -> str:
 
 def describe(motion: "Motion", warnings: list[str]) -> dict:
     """A JSON-ready summary: skeleton (joints, parents, channels, orders), frames, timing, warnings."""
+    import numpy as np
+
     skeleton = motion.skeleton
     joints = [
         {

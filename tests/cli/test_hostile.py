@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape.cli.common import StdoutConsole
+from mocapshape.cli.common import stdout_console
 from mocapshape.io.bvh import read_bvh
 from mocapshape.limits import MAX_FRAMES
 
@@ -236,7 +236,7 @@ def test_row05_stdout_on_a_full_device_is_exit_73(args):
 
 def test_row05_a_closed_pipe_on_stdout_ends_quietly():  # issue 24: as coreutils under head, not exit 73
     with pytest.raises(BrokenPipeError):
-        StdoutConsole().on_broken_pipe()
+        stdout_console().on_broken_pipe()
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
@@ -1110,3 +1110,21 @@ def test_i24_a_batch_written_with_o_ends_with_a_summary_line(tmp_path):
 def test_i24_make_test_prints_the_reason_of_every_skip():
     recipe = (ROOT / "Makefile").read_text().split("\ntest: ", 1)[1].split("\n\n", 1)[0]
     assert "pytest" in recipe and " -rs" in recipe
+
+
+def test_i24_start_up_loads_only_what_the_command_needs():
+    """--help loads neither numpy nor rich; info (reading a file) loads neither numba, scipy nor matplotlib. The
+    times are in bench/bench_startup.py."""
+    code = (
+        "import sys\n"
+        "from click.testing import CliRunner\n"
+        "from mocapshape.cli import cli\n"
+        "heavy = ('numba', 'scipy', 'matplotlib', 'numpy', 'rich')\n"
+        "assert CliRunner().invoke(cli, ['--help']).exit_code == 0\n"
+        "print(' '.join(m for m in heavy if m in sys.modules))\n"
+        f"assert CliRunner().invoke(cli, ['info', {str(WALK)!r}]).exit_code == 0\n"
+        "print(' '.join(m for m in heavy if m in sys.modules))\n"
+    )
+    completed = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.split("\n")[:2] == ["", "numpy rich"]
