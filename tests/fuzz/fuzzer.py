@@ -6,9 +6,13 @@ huge, tiny, negative or malformed; channel counts, braces, keywords, Frames and 
 Latin-1, UTF-8, UTF-16 and control bytes; CR-only, CRLF and mixed line endings) and runs one command on it in-process
 (click's CliRunner), under a per-case alarm that turns a hang into a failure.
 
+Every command of the command line is fuzzed: info, convert, contacts, distance (a pair; ``batch``: three files with
+labels), align, blend, close, concat and render.
+
 The claim checked: no traceback (the result's exception is None or SystemExit), no hang, exit codes only in
-{0, 2, 65, 66, 73}; and where a command succeeds, what it wrote is sound: strict JSON (no NaN or Infinity), CSV
-without non-finite numbers, BVH that mocapshape reads back (``convert``: to the same values).
+{0, 2, 65, 66, 73} (and 1 for ``close``, which writes its best loop when it stops short of the tolerance); and where
+a command succeeds, what it wrote is sound: strict JSON (no NaN or Infinity), CSV without non-finite numbers, BVH
+that mocapshape reads back (``convert``: to the same values).
 
 Public names: COMMANDS, ALLOWED, base_files, make_case, run_cases, Summary.
 """
@@ -33,8 +37,9 @@ from mocapshape.io.bvh import read_bvh
 ROOT = Path(__file__).resolve().parents[2]
 SHARED_BVH = ROOT.parent / "shared" / "bvh"
 FIXTURES = ROOT / "data" / "fixtures"
-COMMANDS = ("info", "convert", "distance", "close", "blend", "render")
+COMMANDS = ("info", "convert", "contacts", "distance", "batch", "align", "close", "blend", "concat", "render")
 ALLOWED = {0, 2, 65, 66, 73}
+WROTE_ANYWAY = {"close": 1}  # close's documented exit 1: the tolerance was not reached; the best loop is written
 CASE_SECONDS = 30  # a case running longer is a hang
 
 
@@ -213,9 +218,21 @@ def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random
     elif command == "convert":
         suffix = rng.choice([".bvh", ".bvh", ".csv", ".json", ".npz"])
         args = ["convert", a, "-o", out + suffix] + (["--frames", "2:"] if rng.random() < 0.2 else [])
+    elif command == "contacts":
+        args = ["contacts", a] + rng.choice([[], ["--json"], ["--csv"], ["-o", out + ".json"], ["-o", out + ".csv"]])
     elif command == "distance":
         args = ["distance", a, b, "-j", "1", "-q"] + (["--json"] if rng.random() < 0.7 else [])
         args += rng.choice([[], [], ["--geometry", "rotations"], ["--no-align"], ["--heading", "fixed"]])
+    elif command == "batch":
+        args = ["distance", *map(str, files), "-j", "1", "-q", "--label-pattern", "^([a-z])"]
+        args += ["--skip-bad"] if rng.random() < 0.5 else []
+        args += rng.choice([["--json"], ["--csv"], ["-o", out + ".json"], ["--jsonl", out + ".jsonl", "--json"]])
+        args += rng.choice([[], ["--match", "auto"], ["--geometry", "rotations"]])
+    elif command == "align":
+        args = ["align", a, b, "-o", out + ".bvh"] + rng.choice([[], ["--warp", out + ".json"], ["--json"]])
+    elif command == "concat":
+        args = ["concat", a, b, "-o", out + ".bvh", "--report", out + ".json"]
+        args += rng.choice([[], ["--transition", "0.1"], ["--root", "keep"]])
     elif command == "close":
         args = ["close", a, "-o", out + ".bvh", "--report", out + ".json", "--max-iterations", "300"]
     elif command == "blend":
@@ -226,8 +243,12 @@ def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random
     if rng.random() < 0.08:  # a hostile option value instead of a hostile file
         numeric = {
             "info": None,
-            "convert": None,
+            "convert": ["--fps"],
+            "contacts": None,
             "distance": ["--translation-weight", "--cutoff", "--analysis-rate"],
+            "batch": ["--cutoff", "--analysis-rate"],
+            "align": ["--translation-weight", "--cutoff"],
+            "concat": ["--transition"],
             "close": ["--tolerance"],
             "blend": ["--fps", "-w"],
             "render": ["--fps"],
@@ -260,7 +281,9 @@ class Summary:
 
     @property
     def unexpected_codes(self) -> dict[int, int]:
-        return {code: n for code, n in self.codes.items() if code not in ALLOWED}
+        return {
+            code: n for code, n in self.codes.items() if code not in ALLOWED and code != WROTE_ANYWAY.get(self.command)
+        }
 
     @property
     def ok(self) -> bool:
@@ -278,12 +301,17 @@ def _check_outputs(command: str, args: list[str], stdout: str, source: Path) -> 
     """What is wrong with a successful case's outputs, or None."""
     if "--json" in args:
         _strict_json(stdout)
-    outputs = [Path(args[k + 1]) for k, a in enumerate(args) if a in ("-o", "--report")]
+    if "--csv" in args and "-o" not in args and re.search(r"nan|inf", stdout, re.IGNORECASE):
+        return "non-finite number in the CSV on stdout"
+    outputs = [Path(args[k + 1]) for k, a in enumerate(args) if a in ("-o", "--report", "--warp", "--jsonl")]
     for path in outputs:
         if not path.exists():
             return f"{path.name} was not written"
         if path.suffix == ".json":
             _strict_json(path.read_text())
+        elif path.suffix == ".jsonl":
+            for line in path.read_text().splitlines():
+                _strict_json(line)
         elif path.suffix == ".csv":
             if re.search(r"nan|inf", path.read_text(), re.IGNORECASE):
                 return "non-finite number in the CSV"
@@ -319,8 +347,11 @@ def make_case(command: str, case: int, seed: int, bases: list[_Base], folder: Pa
     mutated.write_bytes(data)
     partner = folder / "partner.bvh"
     partner.write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
-    pair = command in ("distance", "blend")
+    pair = command in ("distance", "blend", "batch", "align", "concat")
     files = [mutated, partner] if not pair or rng.random() < 0.7 else [partner, mutated]
+    if command == "batch":  # a third motion, of the partner's skeleton
+        files.append(folder / "third.bvh")
+        files[-1].write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
     args = _arguments(command, files, folder, rng)
     return args, mutated, f"{command} case {case} (seed {seed}, {base.name}, {'; '.join(mutations)}): {' '.join(args)}"
 
@@ -347,7 +378,7 @@ def run_cases(command: str, cases: int, seed: int = 13, progress=None, first: in
                 elif "Traceback" in result.stderr:
                     summary.tracebacks += 1
                     problem = "traceback printed"
-                elif result.exit_code == 0:
+                elif result.exit_code == 0 or result.exit_code == WROTE_ANYWAY.get(command):
                     try:
                         unsound = _check_outputs(command, args, result.stdout, mutated)
                     except (ValueError, OSError) as error:
@@ -362,7 +393,8 @@ def run_cases(command: str, cases: int, seed: int = 13, progress=None, first: in
                 problem = f"hang (over {CASE_SECONDS} s)"
             else:
                 summary.codes[result.exit_code] += 1
-                if result.exit_code not in ALLOWED and problem is None:
+                allowed = result.exit_code in ALLOWED or result.exit_code == WROTE_ANYWAY.get(command)
+                if not allowed and problem is None:
                     problem = f"exit {result.exit_code}: {result.stderr.strip()[-300:]}"
             finally:
                 signal.alarm(0)

@@ -1,6 +1,7 @@
 """CI's share of the mutation fuzzer (tests/fuzz/fuzzer.py): 200 seeded cases of each command, in-process.
 
-The claim: no traceback, no hang, exit codes only in {0, 2, 65, 66, 73}, sound outputs where a command succeeds.
+The claim: no traceback, no hang, exit codes only in {0, 2, 65, 66, 73} (and close's 1, with its best loop written),
+sound outputs where a command succeeds.
 ``make fuzz N=5000`` runs more cases and prints the table.
 """
 
