@@ -76,6 +76,8 @@ class PairLog:
         if header != self.header:
             differ = [k for k in self.header if not isinstance(header, dict) or header.get(k) != self.header[k]]
             what = "the inputs' contents" if differ == ["key"] else ", ".join(k for k in differ if k != "key")
+            if isinstance(header, dict) and header.get("type") == self.header["type"] and "key" not in header:
+                what = "an older mocapshape's log, without run keys: its settings"
             raise MotionDataError(
                 f"{self.path}: was written for other inputs or settings ({what} differ); cannot resume from it"
             )

@@ -196,14 +196,14 @@ def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int
         except json.JSONDecodeError as error:
             raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
         except RecursionError:
-            raise MotionDataError(f"{path}: not a {what} (nested too deeply)") from None
+            raise MotionDataError(f"{path}: not a {what} file (nested too deeply)") from None
         if not isinstance(data, _Pairs):
             raise MotionDataError(f"{path}: a {what} is a JSON object {example}")
         names = [name for name, _ in data]
         twice = sorted({name for name in names if names.count(name) > 1})
         if twice:
             raise MotionDataError(f"{path}: the {what} names {listed(map(repr, twice))} more than once")
-        return [(None, name, value) for name, value in data]
+        return [(None, name, _plain(value)) for name, value in data]
     rows: list[tuple[int | None, Any, Any]] = []
     for number, line in enumerate(text.splitlines(), 1):
         if not line.strip() or line.lstrip().startswith("#"):
@@ -221,6 +221,13 @@ class _Pairs(list):
 
 def _pairs(pairs: list) -> "_Pairs":
     return _Pairs(pairs)
+
+
+def _plain(value: Any) -> Any:
+    """A value read with :func:`_pairs` as plain JSON again (objects as dicts), for messages."""
+    if isinstance(value, _Pairs):
+        return {key: _plain(item) for key, item in value}
+    return [_plain(item) for item in value] if isinstance(value, list) else value
 
 
 def read_joint_weights(path: str | Path) -> dict[str, float]:

@@ -1128,3 +1128,11 @@ def test_i24_start_up_loads_only_what_the_command_needs():
     completed = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.split("\n")[:2] == ["", "numpy rich"]
+
+
+def test_i24_mp4_without_ffmpeg_is_a_usage_error(tmp_path, monkeypatch):
+    import mocapshape.pictures.render as render
+
+    monkeypatch.setattr(render, "ffmpeg_available", lambda: False)
+    one_error_line(run_cli("render", WALK, "-o", tmp_path / "x.mp4"), 2, "writing MP4 needs ffmpeg")
+    assert not (tmp_path / "x.mp4").exists()
