@@ -13,6 +13,23 @@ keep ``except ValueError``. Exit codes follow BSD ``sysexits.h``:
 ====  ==========================================================
 """
 
+from collections.abc import Iterable
+
+
+def located(source: object, line: int | None = None) -> str:
+    """The start of a message about ``source`` (a file) at ``line``: ``"path:line: "``, ``"path: "`` when there is
+    no line, or ``""`` when there is no source (a motion made in memory): never ``None`` in a location."""
+    parts = [str(part) for part in (source, line) if part is not None and str(part) != ""]
+    return ":".join(parts) + ": " if parts else ""
+
+
+def listed(names: Iterable[object], limit: int = 5) -> str:
+    """``names`` for a message: the first ``limit`` joined by commas, then "and N more" (a list of thousands of
+    joints stays one short line)."""
+    names = [str(name) for name in names]
+    shown = ", ".join(names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
 
 class MocapshapeError(Exception):
     """Base class of every error mocapshape raises on purpose."""
@@ -59,6 +76,15 @@ class OutputError(MocapshapeError, OSError):
     """An output file that cannot be written (or would overwrite an input)."""
 
     exit_code = 73
+
+
+class MemoryBudgetError(MocapshapeError, ValueError):
+    """Work whose large arrays would need more memory than the budget (:mod:`mocapshape.memory`): exit 2 when an
+    option asked for the size, 65 when the input did."""
+
+    def __init__(self, message: str, exit_code: int = 65):
+        super().__init__(message)
+        self.exit_code = exit_code
 
 
 class NotConvergedError(MocapshapeError):

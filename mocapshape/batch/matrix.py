@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ArgumentError, MotionDataError
 from ..io.output import REPORT_VERSION, json_text
+from ..memory import BATCH_BYTES, check_memory
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching
 from ..model.metric import Metric
@@ -28,7 +29,7 @@ from ..operations.windows import BATCH_MATCHES, MINIMUM_WINDOW, WINDOW_RATIO, Wi
 from ..version import __version__
 from .backends import Row, Workload, run_pairs
 from .classification import nearest_lists, nearest_neighbour_summary
-from .pairlog import PairLog
+from .pairlog import PairLog, run_key
 from .preparation import Input, _sources, prepare_all
 
 
@@ -254,6 +255,11 @@ def distance_matrix(
         ([reference] if reference is not None else []) + list(motions),
         None if labels is None else ([None] if reference is not None else []) + list(labels),
     )
+    check_memory(
+        float(len(everything)) ** 2 * BATCH_BYTES,
+        f"a batch of {len(everything):,} motions (its matrices and report)",
+        by_option=False,
+    )
     prepared, kept, skipped, configuration, _ = prepare_all(
         everything,
         metric,
@@ -287,6 +293,7 @@ def distance_matrix(
         "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
         "match": match,
     }
+    header["key"] = run_key(header, [p.digest for p in prepared])
     log = PairLog(jsonl, header, resume) if jsonl else None
     results: dict[tuple[int, int], tuple] = dict(log.done) if log else {}
     todo = [pair for pair in pairs if pair not in results]

@@ -10,6 +10,7 @@ seconds.
 Public names: prepare_all, Input.
 """
 
+import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -46,6 +47,7 @@ class _Prepared:
     matching: Matching = field(default_factory=Matching)
     span: float = 0.0  # seconds the analysis curve covers
     frame_time: float = 1.0
+    digest: str = ""  # of the input's contents as read (content_digest)
 
 
 @dataclass(frozen=True)
@@ -95,7 +97,8 @@ def prepare_all(
     motions, problems, codes = [], [], []
     from_files = [source.name for source in sources if source.motion is None]
     read = iter(read_many(from_files, strict=strict, warnings=warnings if warnings is not None else []))
-    digests: dict[int, bytes | None] = {}
+    file_digests: dict[int, bytes | None] = {}  # sha256 of each file read (the cache key)
+    content_digests: list[str] = []  # of each motion kept, in order (the pair log's key)
     for source in sources:
         outcome, digest = (source.motion, None) if source.motion is not None else next(read)
         try:
@@ -107,8 +110,9 @@ def prepare_all(
             problems.append((source.name, str(error)))
             codes.append(error.exit_code)
             continue
-        digests[id(source)] = digest
+        file_digests[id(source)] = digest
         motions.append((source, motion))
+        content_digests.append(content_digest(motion))
     if not motions:
         raise BatchInputError(problems or [("", "no inputs")], codes)
     whole, which = _reference_skeleton([motion for _, motion in motions], joint_map, common_joints, keep_first)
@@ -143,12 +147,19 @@ def prepare_all(
             codes.append(error.exit_code)
             continue
         motions[k] = (source, motion)
-        digest = digests.get(id(source))
+        digest = file_digests.get(id(source))
         cached = cache.load(digest, warnings) if cache is not None and digest is not None else None
         if cached is not None:
             span = analysis_span(cached[0], metric.analysis_rate, motion.duration)
             prepared[k] = _Prepared(
-                cached[0], cached[1], motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+                cached[0],
+                cached[1],
+                motion.frame_count,
+                motion.body_height(),
+                matchings[k],
+                span,
+                motion.frame_time,
+                content_digests[k],
             )
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
@@ -162,9 +173,16 @@ def prepare_all(
         q, anchors = outcome
         span = analysis_span(q, metric.analysis_rate, motion.duration)
         prepared[k] = _Prepared(
-            q, anchors, motion.frame_count, motion.body_height(), matchings[k], span, motion.frame_time
+            q,
+            anchors,
+            motion.frame_count,
+            motion.body_height(),
+            matchings[k],
+            span,
+            motion.frame_time,
+            content_digests[k],
         )
-        digest = digests.get(id(source))
+        digest = file_digests.get(id(source))
         if cache is not None and digest is not None:
             cache.store(digest, q, anchors)
     if problems and not skip_bad:
@@ -172,6 +190,18 @@ def prepare_all(
     order = [k for k in usable if k in prepared]
     skipped = [{"file": path, "error": message} for path, message in problems]
     return [prepared[k] for k in order], [motions[k][0] for k in order], skipped, configuration, reference
+
+
+def content_digest(motion: Motion) -> str:
+    """A SHA-256 of a motion's contents as read: joint names, parents, offsets, channels, End Sites, frame time and
+    every channel value (so a file edited in place, or another file under the same name, gets another digest)."""
+    skeleton = motion.skeleton
+    digest = hashlib.sha256()
+    layout = [skeleton.joint_names, skeleton.channels, [(e.parent, list(e.offset)) for e in skeleton.end_sites]]
+    digest.update(json.dumps([layout, repr(float(motion.frame_time)), list(motion.channel_values.shape)]).encode())
+    for array in (skeleton.parents.astype("<i8"), skeleton.offsets.astype("<f8"), motion.channel_values.astype("<f8")):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    return digest.hexdigest()
 
 
 def _on_shared_joints(reference: Motion, others: list[Motion], joint_map: JointMap) -> Motion:

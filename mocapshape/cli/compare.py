@@ -1,14 +1,28 @@
 """Commands that compare motions: distance (a pair, a batch, against a reference) and align (the optimal time
 warp, written as the retimed motion)."""
 
+import time
 from typing import Any
 
 import click
-from rich.console import Console
-from rich.table import Table
 
-from ..io.output import atomic_write, check_outputs, json_text
-from .common import EXIT_CODES_HELP, StdoutConsole, finish, note_matching, pose_summary, read_motion, short, stderr
+from ..io.output import atomic_write, check_cache_folder, check_outputs, json_text
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    PLOT,
+    REPORT,
+    TABLE,
+    check_kinds,
+    finish,
+    note_matching,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    short,
+    stderr,
+    stdout_console,
+)
 from .options import (
     JOBS_HELP,
     analysis_options,
@@ -18,10 +32,11 @@ from .options import (
     landmarks_option,
     map_option,
     match_option,
+    memory_option,
     metric_from,
     plot_option,
 )
-from .types import CORES, FILE_PATH, MAX_JOBS
+from .types import CORES, FILE_PATH, MAX_JOBS, Integer, Pattern, output_path
 
 
 def _distance_with_landmarks(
@@ -36,6 +51,7 @@ def _distance_with_landmarks(
         raise click.UsageError("--landmarks pins the time warp; it cannot be used with --no-align")
     if as_csv:
         raise click.UsageError("--landmarks reports a pair: use --json or the table")
+    check_kinds((output, REPORT, "the report"))
     check_outputs([output], list(inputs), force=force)
     a, b = (read_motion(path, options["strict"], options["frames"]) for path in inputs)
     result = pair_distance(a, b, metric_from(options), landmarks=landmark_spec(landmarks, None))
@@ -48,12 +64,14 @@ def _distance_with_landmarks(
         f"(unaligned {result.unaligned:.4f}); largest residual "
         f"{max((abs(r) for r in result.residuals), default=0.0):.3g} frames"
     )
+    from rich.table import Table
+
     table = Table(title="landmarks (file frames)", title_justify="left")
     for column in ("label", "first", "second", "residual"):
         table.add_column(column, justify="left" if column == "label" else "right")
     for mark in report["landmarks"]:
         table.add_row(mark["label"], f"{mark['first']:g}", f"{mark['second']:g}", f"{mark['residual_frames']:.3g}")
-    Console(highlight=False).print(table)
+    stdout_console(highlight=False).print(table)
 
 
 @click.command(epilog=EXIT_CODES_HELP)
@@ -61,11 +79,13 @@ def _distance_with_landmarks(
 @click.option("--list", "list_file", type=FILE_PATH, help="A file of lines 'path' or 'path<tab or ,>label'.")
 @click.option("--reference", type=FILE_PATH, help="Compare this motion with each input instead of all pairs.")
 @click.option(
-    "--label-pattern", help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'."
+    "--label-pattern",
+    type=Pattern(),
+    help="Regular expression on file names; group 1 is the label, e.g. 'dataset-2_([^_]+)_'.",
 )
 @click.option(
     "--nearest",
-    type=click.IntRange(min=0),
+    type=Integer(min=0),
     default=0,
     help="Only each file's (or the reference's) K nearest neighbours, exactly, computing just the pairs that "
     "proven lower bounds cannot rule out; reports the share of pairs computed (no matrix; not with --csv, --jsonl).",
@@ -74,10 +94,10 @@ def _distance_with_landmarks(
 @click.option("--json", "as_json", is_flag=True, help="Print the full report as JSON.")
 @click.option("--csv", "as_csv", is_flag=True, help="Print the distance matrix as CSV.")
 @click.option("-o", "--output", help="Write the report here instead of stdout (.json or .csv by suffix).")
-@click.option("--jsonl", type=FILE_PATH, help="Stream every finished pair to this JSON Lines file.")
+@click.option("--jsonl", type=output_path(), help="Stream every finished pair to this JSON Lines file.")
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
-@click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
+@click.option("-j", "--jobs", type=Integer(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
 @click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
 @click.option(
@@ -91,6 +111,7 @@ def _distance_with_landmarks(
 @analysis_options
 @landmarks_option
 @match_option("whole", ("whole", "auto", "window"))
+@memory_option
 def distance(
     match,
     landmarks,
@@ -135,6 +156,9 @@ def distance(
         raise click.UsageError(
             "--nearest runs on local workers (-j) and does not resume: drop --scheduler/--dask/--resume"
         )
+    refuse_stdin_twice([*inputs, reference])
+    if cache_dir is not None and "-" in (*inputs, reference):
+        raise click.UsageError("--cache keys each file by its bytes, read again; standard input ('-') cannot be")
     if landmarks:
         if match == "window":
             raise click.UsageError("--landmarks pins the whole warp; it cannot be used with --match window")
@@ -145,11 +169,14 @@ def distance(
     entries = collect_inputs(inputs, list_file, label_pattern)
     if len(entries) + bool(reference) < 2:
         raise click.UsageError("distance needs at least two motions")
+    check_kinds((output, TABLE, "the report"), (plot_path, PLOT, "the plot"))
     check_outputs(
         [output, jsonl, plot_path],
         [e.path for e in entries] + [reference, list_file, options["joint_weights"]],
         force=force,
     )
+    if cache_dir is not None:
+        check_cache_folder(cache_dir)
     if nearest:
         from .library import distance_nearest
 
@@ -168,6 +195,7 @@ def distance(
         )
         return
     notes: list[str] = []
+    started = time.perf_counter()
     with _progress(quiet) as advance:
         matrix = distance_matrix(
             entries,
@@ -194,10 +222,13 @@ def distance(
         stderr.print(f"warning: {note}")
     for skipped in report["skipped"]:
         stderr.print(f"skipped: {skipped['error']}")
+    pairs = matrix.distance.size if matrix.reference else len(matrix.names) * (len(matrix.names) - 1) // 2
     if matrix.fallbacks:
         stderr.print(
-            f"warning: {len(matrix.fallbacks)} pairs kept the identity warp (no grid path was cheaper); "
-            "see 'fallbacks' in the JSON report"
+            f"warning: {len(matrix.fallbacks)} of {pairs} pairs were compared without warping: no time warp on the "
+            "grid was cheaper than the identity, so their elastic distance is the unaligned one (an upper bound); "
+            "they are listed under 'fallbacks' in the JSON report (--json, or -o FILE.json); --exact or a larger "
+            "--max-step searches more warps"
         )
     if plot_path:
         from ..pictures.plots import plot_distances
@@ -211,6 +242,23 @@ def distance(
         atomic_write(output or "-", text)
     else:
         _print_distance_tables(report)
+    if output and output != "-":
+        stderr.print(_batch_summary(output, report, pairs, time.perf_counter() - started))
+
+
+def _batch_summary(output: str, report: dict, pairs: int, seconds: float) -> str:
+    """The stderr line after a batch written to a file: pairs, time, and the 1-NN accuracies when labelled."""
+    motions = len(report["files"]) + ("reference" in report)
+    line = f"wrote {output}: {pairs} pairs of {motions} motions in {seconds:.1f} s"
+    classification = report.get("classification")
+    if classification:
+        elastic, unaligned = classification["elastic"], classification["unaligned"]
+        labelled = sum(map(sum, elastic["confusion"]))
+        line += (
+            f"; leave-one-out 1-NN {100 * elastic['accuracy']:.1f} % elastic, "
+            f"{100 * unaligned['accuracy']:.1f} % unaligned over {labelled} labelled motions"
+        )
+    return line
 
 
 class _progress:
@@ -231,7 +279,7 @@ class _progress:
             MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"),
             TimeRemainingColumn(),
-            console=stderr,
+            console=stderr.console(),
         )
         self.bar.start()
         self.task = self.bar.add_task("pairs", total=None, rate="")
@@ -253,7 +301,9 @@ class _progress:
 
 
 def _print_distance_tables(report: dict) -> None:
-    console = StdoutConsole(highlight=False)
+    from rich.table import Table
+
+    console = stdout_console(highlight=False)
     labels = [short(f) for f in report["files"]]
     if "reference" in report:
         table = Table(title=f"distances from {report['reference']}", title_justify="left")
@@ -304,6 +354,8 @@ def _print_windows(report: dict, labels: list[str], console) -> None:
     if not windows:
         return
     title = f"windows ({len(windows)} window-matched pairs; the shorter motion against a window of the longer)"
+    from rich.table import Table
+
     table = Table(title=title, title_justify="left")
     for column in ("pair", "window of", "file frames", "seconds"):
         table.add_column(column, justify="left" if column in ("pair", "window of") else "right")
@@ -334,6 +386,7 @@ def _print_windows(report: dict, labels: list[str], console) -> None:
 @landmarks_option
 @click.option("--footplants", is_flag=True, help="Hold MOVING's planted feet still in the retimed motion.")
 @match_option("whole", ("whole", "window"))
+@memory_option
 def align(
     reference, moving, output, warp_path, as_json, force, plot_path, joint_map, common_joints, landmarks, footplants,
     match, **options,
@@ -348,6 +401,8 @@ def align(
 
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
+    refuse_stdin_twice([reference, moving])
+    check_kinds((output, MOTION, "the motion"), (warp_path, REPORT, "the warp"), (plot_path, PLOT, "the plot"))
     check_outputs([output, warp_path, plot_path], [reference, moving, options["joint_weights"]], force=force)
     alignment = align_motions(
         read_motion(reference, options["strict"], options["frames"]),

@@ -3,16 +3,25 @@
 import sys
 
 import click
-from rich.table import Table
 
-from ..errors import MocapshapeError, MotionDataError
+from ..errors import MocapshapeError, MotionDataError, listed
 from ..io.export import EXPORT_SUFFIXES
 from ..io.output import atomic_write, check_outputs, json_text
 from ..limits import FPS_RANGE, MAX_FRAME_TIME, MAX_FRAMES
 from ..model.joint_presets import PRESETS
-from .common import EXIT_CODES_HELP, StdoutConsole, pose_summary, read_motion, stderr
-from .options import force_option, strict_option
-from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    REPORT,
+    check_kinds,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    stderr,
+    stdout_console,
+)
+from .options import force_option, memory_option, strict_option
+from .types import EULER_ORDER, FRAMES, JointMapOption, LibraryChoice, Number, output_path
 
 
 @click.command(epilog=EXIT_CODES_HELP)
@@ -24,6 +33,7 @@ def info(files, as_json, strict):
     from ..io.bvh import read_bvh
     from ..io.export import describe
 
+    refuse_stdin_twice(files)
     reports, worst = [], 0
     for path in files:
         notes: list[str] = []
@@ -36,7 +46,7 @@ def info(files, as_json, strict):
     if as_json:
         click.echo(json_text(reports), nl=False)
     else:
-        console = StdoutConsole(highlight=False)
+        console = stdout_console(highlight=False)
         for report in reports:
             if "error" not in report:
                 click.echo(
@@ -51,7 +61,9 @@ def info(files, as_json, strict):
         sys.exit(worst)
 
 
-def _info_table(report: dict) -> Table:
+def _info_table(report: dict):
+    from rich.table import Table
+
     table = Table()
     for column in ("joint", "parent", "position", "rotation", "offset"):
         table.add_column(column, overflow="fold")
@@ -111,6 +123,7 @@ def _info_table(report: dict) -> Table:
 )
 @strict_option
 @force_option
+@memory_option
 def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpolation, strict, force):
     """Rewrite SOURCE through mocapshape's reader and writer (optionally renamed, reordered, mirrored, resampled,
     in that order), or export world joint positions."""
@@ -122,13 +135,15 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 
     if joint_map == "auto":
         raise click.UsageError("--map auto needs two motions; give a file or a preset to convert")
+    check_kinds((output, MOTION + EXPORT_SUFFIXES, "a motion or its positions"))
     check_outputs([output], [source], force=force)
     motion = read_motion(source, strict, frames)
     if joint_map:
         mapping = preset_map(joint_map, motion.skeleton.joint_names) if isinstance(joint_map, str) else joint_map
         missing = [name for name in mapping if name not in motion.skeleton.joint_names]
         if missing:
-            raise MotionDataError(f"{joint_map}: names joints {source} does not have: {', '.join(missing)}")
+            where = joint_map if isinstance(joint_map, str) else getattr(joint_map, "source", "") or "--map"
+            raise MotionDataError(f"{where}: names {len(missing)} joints {source} does not have: {listed(missing)}")
         motion = renamed(motion, mapping)
     if euler_order:
         motion = with_euler_order(motion, euler_order)
@@ -172,9 +187,10 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 @click.option(
     "--report",
     "report_path",
-    type=click.Path(dir_okay=False),
+    type=output_path(),
     help="Write the seams' report (JSON: frames, footplants, pose change against both clips).",
 )
+@memory_option
 def concat(sources, output, root, joint_map, strict, force, transition, report_path):
     """Play SOURCES one after another, in the first one's skeleton and frame rate.
 
@@ -187,6 +203,8 @@ def concat(sources, output, root, joint_map, strict, force, transition, report_p
 
     if len(sources) < 2:
         raise click.UsageError("concat needs at least two clips")
+    refuse_stdin_twice(sources)
+    check_kinds((output, MOTION, "the motion"), (report_path, REPORT, "the report"))
     check_outputs([output, report_path], list(sources), force=force)
     motions = [read_motion(path, strict) for path in sources]
     result = concatenate_with_seams(motions, root=root, transition=transition, joint_map=joint_map)

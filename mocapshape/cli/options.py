@@ -5,15 +5,48 @@ landmarks, blend's feet and transition options, and the analysis options that be
 import click
 
 from ..model.joint_presets import PRESETS
-from .types import FRAMES, MAX_ANALYSIS_RATE, MAX_JOBS, JointMapOption, LibraryChoice, Number, TransitionWindow
+from .types import (
+    FRAMES,
+    MAX_ANALYSIS_RATE,
+    MAX_JOBS,
+    Integer,
+    JointMapOption,
+    LibraryChoice,
+    Number,
+    TransitionWindow,
+    output_path,
+)
 
 JOBS_HELP = f"Local worker processes (or Dask workers with --dask local), at most {MAX_JOBS}."
 strict_option = click.option(
     "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
 )
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
-plot_option = click.option(
-    "--plot", "plot_path", type=click.Path(dir_okay=False), help="Also draw what was computed to this PNG."
+plot_option = click.option("--plot", "plot_path", type=output_path(), help="Also draw what was computed to this PNG.")
+
+
+def _set_memory_budget(ctx, param, value):
+    """--max-memory: this run's budget (also checks MOCAPSHAPE_MAX_MEMORY when the option is not given)."""
+    from ..memory import memory_budget, parse_size, set_memory_budget
+
+    if value is None:
+        set_memory_budget(None)
+        memory_budget()  # a bad environment variable is a usage error before any work
+        return
+    try:
+        set_memory_budget(parse_size(value))
+    except ValueError as error:
+        raise click.BadParameter(str(error)) from None
+
+
+memory_option = click.option(
+    "--max-memory",
+    metavar="SIZE",
+    expose_value=False,
+    callback=_set_memory_budget,
+    help="Memory budget for the large arrays, e.g. 4G (default: $MOCAPSHAPE_MAX_MEMORY, else half the memory "
+    "this process may use). Work estimated above it is refused before it starts: exit 2 when an option asked "
+    "for that size, 65 when the input did.",
 )
 
 map_option = click.option(
@@ -70,7 +103,7 @@ def blend_footplant_options(function):
             type=click.Path(dir_okay=False),
             help="Blend fraction over the blend's time: JSON [[seconds, weight], ...] or CSV lines seconds,weight.",
         ),
-        click.option("--report", "report_path", type=click.Path(dir_okay=False), help="Write the blend report (JSON)."),
+        click.option("--report", "report_path", type=output_path(), help="Write the blend report (JSON)."),
         click.option("--json", "as_json", is_flag=True, help="Print the blend report as JSON on stdout."),
     ]
     for option in reversed(options):
@@ -145,7 +178,7 @@ def analysis_options(function):
         ),
         click.option(
             "--max-step",
-            type=click.IntRange(1, 20),
+            type=Integer(1, 20),
             default=7,
             show_default=True,
             help="Warp steps (a, b) coprime with a, b <= this (7 gives 35 slopes).",

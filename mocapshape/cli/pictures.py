@@ -4,8 +4,8 @@ import click
 
 from ..io.output import check_outputs
 from ..limits import FPS_RANGE
-from .common import EXIT_CODES_HELP, read_motion, short, stderr
-from .options import force_option, strict_option
+from .common import EXIT_CODES_HELP, read_motion, refuse_stdin_twice, short, stderr
+from .options import force_option, memory_option, strict_option
 from .types import FRAMES, Number, Size
 
 
@@ -45,12 +45,14 @@ from .types import FRAMES, Number, Size
     "when the body travels more than 3 body heights.",
 )
 @click.option("--no-contacts", is_flag=True, help="Do not mark planted feet.")
+@memory_option
 def render(source, output, others, frame_range, fps, size, strict, force, camera, no_contacts):
     """Draw SOURCE (and --compare motions) as a stick figure from forward kinematics; planted feet are drawn in
     orange with a mark on the floor."""
     from ..pictures.render import render_motions
 
     paths = [source, *others]
+    refuse_stdin_twice(paths)
     check_outputs([output], paths, force=force)
     motions = [read_motion(path, strict) for path in paths]
     result = render_motions(

@@ -7,18 +7,32 @@ import click
 
 from ..io.output import atomic_write, check_outputs, json_text
 from ..limits import FPS_RANGE, MAX_FRAMES
-from .common import EXIT_CODES_HELP, Failure, finish, note_matching, pose_summary, read_motion, stderr
+from .common import (
+    EXIT_CODES_HELP,
+    MOTION,
+    PLOT,
+    REPORT,
+    Failure,
+    check_kinds,
+    finish,
+    note_matching,
+    pose_summary,
+    read_motion,
+    refuse_stdin_twice,
+    stderr,
+)
 from .options import (
     blend_footplant_options,
     common_joints_option,
     force_option,
     landmark_spec,
     map_option,
+    memory_option,
     plot_option,
     rebuilt_geometry_option,
     strict_option,
 )
-from .types import FRAMES, MAX_ITERATIONS, LibraryChoice, Number
+from .types import FRAMES, MAX_ITERATIONS, Integer, LibraryChoice, Number, output_path
 
 
 def _transition_fractions(fractions, feet) -> tuple:
@@ -118,11 +132,11 @@ def _loop_feet_summary(feet) -> str:
 @click.option(
     "--frame-count",
     "frame_count",
-    type=click.IntRange(2, MAX_FRAMES),
+    type=Integer(2, MAX_FRAMES),
     help=f"Frame count of the blend, 2 to {MAX_FRAMES:,} (default from the interpolated duration); "
     "--range is the input range.",
 )
-@click.option("--frames", "deprecated_frames", type=click.IntRange(2, MAX_FRAMES), hidden=True)
+@click.option("--frames", "deprecated_frames", type=Integer(2, MAX_FRAMES), hidden=True)
 @click.option(
     "--fps",
     type=Number(*FPS_RANGE),
@@ -136,13 +150,14 @@ def _loop_feet_summary(feet) -> str:
 @click.option(
     "--plot",
     "plot_path",
-    type=click.Path(dir_okay=False),
+    type=output_path(),
     help="Also plot each blend's per-frame pose distance to FIRST and SECOND (PNG; with several weights "
     "it must contain {w}).",
 )
 @blend_footplant_options
 @map_option
 @common_joints_option
+@memory_option
 def blend(
     first,
     second,
@@ -178,6 +193,7 @@ def blend(
         if frame_count is not None:
             raise click.UsageError("give the output frame count once: --frame-count (--frames is its old name)")
         frame_count = deprecated_frames
+    refuse_stdin_twice([first, second])
     fractions = _transition_fractions(fractions, feet)
     if len(set(fractions)) != len(fractions):
         raise click.UsageError("a --weight is given twice")
@@ -190,6 +206,11 @@ def blend(
     _refuse_colliding_names(outputs, fractions)
     if feet["no_landmarks"] and feet["landmarks"]:
         raise click.UsageError("choose one of --landmarks and --no-landmarks")
+    check_kinds(
+        *((path, MOTION, "the blend") for path in outputs),
+        *((path, PLOT, "the plot") for path in plots),
+        (feet["report_path"], REPORT, "the report"),
+    )
     check_outputs(outputs + plots + [feet["report_path"]], [first, second], force=force)
     series = blend_series(
         read_motion(first, strict, frame_range),
@@ -258,10 +279,11 @@ def blend(
 )
 @click.option(
     "--max-iterations",
-    type=click.IntRange(0, MAX_ITERATIONS),
+    type=Integer(0, MAX_ITERATIONS),
     default=2000,
     show_default=True,
-    help=f"At most {MAX_ITERATIONS:,}.",
+    help=f"At most {MAX_ITERATIONS:,}. The flow also stops when the largest gap has not halved over 20 "
+    "iterations or cannot shrink at all (it stalls: exit 1, the loop of least gap written).",
 )
 @click.option("--report", "report_path", help="Write the closing report (iterations, gaps per joint) as JSON.")
 @click.option("--json", "as_json", is_flag=True, help="Print the closing report as JSON on stdout.")
@@ -282,6 +304,7 @@ def blend(
 @force_option
 @plot_option
 @click.option("--no-footplants", is_flag=True, help="Leave the loop as the flow made it: do not hold planted feet.")
+@memory_option
 def close_command(
     source,
     output,
@@ -309,7 +332,9 @@ def close_command(
 
     if as_json and output == "-":
         raise click.UsageError("--json and -o - would both use stdout")
+    check_kinds((output, MOTION, "the loop"), (report_path, REPORT, "the report"), (plot_path, PLOT, "the plot"))
     check_outputs([output, report_path, plot_path], [source], force=force)
+    stopped = ""
     try:
         result = close_motion(
             read_motion(source, strict, frame_range),
@@ -323,7 +348,7 @@ def close_command(
             window="whole" if whole or frame_range else "auto",
         )
     except NotConvergedError as error:
-        result = error.result
+        result, stopped = error.result, str(error)
     if frame_range and result.window is not None:
         result = replace(result, window=replace(result.window, method="range", reason="the frames of --range"))
     report = {"source": source, "output": output, "root": root, **result.to_dict()}
@@ -341,11 +366,7 @@ def close_command(
         + _loop_feet_summary(report.get("feet")),
     )
     if not result.converged:
-        raise Failure(
-            f"{source}: closing did not reach the tolerance {tolerance:g} rad in {max_iterations} "
-            "iterations (the output was written; see the report)",
-            1,
-        )
+        raise Failure(f"{stopped} (the output was written; see the report)", 1)
 
 
 def _refuse_colliding_names(outputs: list[str], fractions) -> None:

@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from ..limits import check_frame_count
+from ..memory import CURVE_BYTES, check_memory
 from .manifold import Curve, ProductSpace
 
 
@@ -38,8 +39,10 @@ def low_pass(space: ProductSpace, curve: Curve, sigma_frames: float) -> Curve:
     Vectorized over frames and factors: one Log and one Exp per kernel tap (the kernel spans +-3 sigma).
     """
     frames = curve.frame_count
-    reach = min(math.ceil(3.0 * sigma_frames), frames - 1)
-    if sigma_frames <= 0 or reach < 1:
+    if not sigma_frames > 0:
+        return curve
+    reach = frames - 1 if not math.isfinite(3.0 * sigma_frames) else min(math.ceil(3.0 * sigma_frames), frames - 1)
+    if reach < 1:
         return curve
     offsets = np.arange(-reach, reach + 1)
     kernel = np.exp(-0.5 * (offsets / sigma_frames) ** 2)
@@ -77,6 +80,11 @@ def resample(space: ProductSpace, curve: Curve, frame_time: float, rate: float) 
     1 / rate seconds) is left out of the analysis curve."""
     duration = (curve.frame_count - 1) * frame_time
     check_frame_count(duration * rate + 1, f"resampling to {rate:g} Hz")
+    check_memory(
+        (duration * rate + 1) * max(space.factor_count, 1) * CURVE_BYTES,
+        f"the analysis curve of {space.factor_count} factors at {rate:g} Hz",
+        by_option=rate != 60.0,  # the default analysis rate: at another, the option asked for it
+    )
     intervals = math.floor(duration * rate * (1.0 + 1e-4) + 1e-6)
     if intervals < 1:
         return space.sample(curve, np.array([0.0, curve.frame_count - 1.0]))

@@ -27,15 +27,16 @@ import errno
 import hashlib
 import os
 import stat
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MocapshapeError, MotionDataError
+from ..errors import ArgumentError, BvhSyntaxError, InputNotFoundError, MocapshapeError, MotionDataError, listed
 from ..limits import MAX_FILE_BYTES, MAX_FRAME_TIME, MAX_VALUE, MIN_FRAME_TIME
 from ..model.motion import Motion
-from ..model.skeleton import EndSite
+from ..model.skeleton import EndSite, name_problem
 from . import archives
 from .bvh_parse import parse_bvh
 from .output import atomic_write
@@ -51,8 +52,11 @@ def read_bvh(path: str | Path, *, strict: bool = False, warnings: list[str] | No
         Refuse files whose ``Frames:`` count disagrees with the rows, instead of warning.
     warnings : list, optional
         Warning messages (``path:line: text``) are appended here; without it they go to Python's warnings.
+
+    ``"-"`` reads standard input (named ``stdin`` in messages), up to the same size as a file.
     """
-    return parse_bvh(read_input(path), source=str(path), strict=strict, warnings=warnings)
+    source = "stdin" if str(path) == "-" else str(path)
+    return parse_bvh(read_input(path), source=source, strict=strict, warnings=warnings)
 
 
 def read_input(path: str | Path) -> bytes:
@@ -60,8 +64,13 @@ def read_input(path: str | Path) -> bytes:
     (uncompressed) or an archive member ``archive::member`` (a name that is not an existing file).
 
     Raises InputNotFoundError (exit 66) for what is not there or cannot be read, BvhSyntaxError or MotionDataError
-    (exit 65) for what breaks a bound or cannot be decompressed.
+    (exit 65) for what breaks a bound or cannot be decompressed. ``"-"`` is standard input.
     """
+    if str(path) == "-":
+        try:
+            return _read_stream(sys.stdin.buffer, "stdin")
+        except OSError as error:
+            raise InputNotFoundError(f"stdin: cannot read ({error.strerror or error})") from None
     member = archives.split_member(path) if not os.path.lexists(path) else None
     if member is not None:
         return archives.read_member(path)
@@ -157,17 +166,22 @@ def _read_bounded(path: Path) -> bytes:
             if size > MAX_FILE_BYTES:
                 raise BvhSyntaxError(f"{size:,} bytes, {limit}", str(path))
             return stream.read()
-        chunks: list[bytes] = []
-        total = 0
-        while total <= MAX_FILE_BYTES:
-            chunk = stream.read(1 << 20)
-            if not chunk:
-                return b"".join(chunks)
-            chunks.append(chunk)
-            total += len(chunk)
-            if b"\x00" in chunk:  # binary: the parser names the place; no need to read on
-                return b"".join(chunks)
-        raise BvhSyntaxError(f"{limit} (read from a pipe)", str(path))
+        return _read_stream(stream, str(path))
+
+
+def _read_stream(stream, name: str) -> bytes:
+    """A pipe's bytes in chunks, at most MAX_FILE_BYTES, stopping at a NUL."""
+    chunks: list[bytes] = []
+    total = 0
+    while total <= MAX_FILE_BYTES:
+        chunk = stream.read(1 << 20)
+        if not chunk:
+            return b"".join(chunks)
+        chunks.append(chunk)
+        total += len(chunk)
+        if b"\x00" in chunk:  # binary: the parser names the place; no need to read on
+            return b"".join(chunks)
+    raise BvhSyntaxError(f"more than the limit of {MAX_FILE_BYTES >> 30} GiB for a BVH file (read from a pipe)", name)
 
 
 MAX_INDENT = 32  # tabs: deeper joints are written at this indentation (the braces carry the tree)
@@ -237,6 +251,13 @@ def write_bvh(motion: Motion, path: str | Path) -> None:
 
 
 def _unwritable(motion: Motion) -> str | None:
+    for name in motion.skeleton.joint_names:
+        problem = name_problem(name)
+        if problem:
+            return f"joint name {name!r}: {problem}"
+    names = motion.skeleton.joint_names
+    if len(set(names)) != len(names):
+        return f"joint names appear twice: {listed(sorted({n for n in names if names.count(n) > 1}))}"
     values = motion.channel_values
     bad = np.flatnonzero(~np.all(np.abs(values) <= MAX_VALUE, axis=1))
     if len(bad):

@@ -15,11 +15,12 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..errors import ArgumentError, MotionDataError
+from ..errors import ArgumentError, MotionDataError, listed, located
 from ..geometry import so3
 from ..limits import FPS_RANGE, check_frame_count
+from ..memory import RESAMPLE_BYTES, check_memory
 from .motion import Motion
-from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton
+from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, EndSite, Skeleton, name_problem
 from .symmetry import lateral_direction, mirror_partners
 
 INTERPOLATIONS = ("cubic", "linear")
@@ -78,6 +79,11 @@ def resample(motion: Motion, fps: float, *, interpolation: str = "cubic") -> Mot
         step = float(simple)
     check_frame_count((motion.frame_count - 1) / step + 1, f"resampling to {fps:g} fps")
     count = int(np.floor((motion.frame_count - 1) / step + 1e-6)) + 1
+    check_memory(
+        float(count) * motion.skeleton.joint_count * RESAMPLE_BYTES,
+        f"{located(motion.source)}resampling {motion.skeleton.joint_count} joints to {count:,} frames at {fps:g} fps",
+        by_option=True,
+    )
     where = np.arange(count) * step
     sample = sample_cubic if interpolation == "cubic" else Motion.sample
     return sample(motion, where, frame_time=1.0 / fps)
@@ -226,7 +232,7 @@ def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = 
     chosen = set(skeleton.joint_names if joints is None else joints)
     unknown = chosen - set(skeleton.joint_names)
     if unknown:
-        raise ArgumentError(f"no joint named {', '.join(sorted(unknown))}")
+        raise ArgumentError(f"no joint named {listed(sorted(unknown))}")
     channels = list(skeleton.channels)
     for joint, names in enumerate(skeleton.channels):
         if skeleton.joint_names[joint] in chosen and len(set(skeleton.rotation_order(joint))) == 3:
@@ -248,9 +254,14 @@ def with_euler_order(motion: Motion, order: str, joints: Sequence[str] | None = 
 
 def renamed(motion: Motion, mapping: Mapping[str, str]) -> Motion:
     """The motion with joints renamed by ``mapping`` (old to new; names not in it stay). Raises
-    :class:`MotionDataError` when a name would appear twice."""
+    :class:`MotionDataError` when a name would appear twice, :class:`ArgumentError` for a new name that would not
+    read back from BVH (empty, whitespace, braces, control characters)."""
+    for old, new in mapping.items():
+        problem = name_problem(new, words=False)
+        if problem:
+            raise ArgumentError(f"cannot rename joint {old!r} to {new!r}: {problem}")
     names = tuple(mapping.get(n, n) for n in motion.skeleton.joint_names)
     if len(set(names)) != len(names):
         twice = sorted({n for n in names if names.count(n) > 1})
-        raise MotionDataError(f"{motion.source}: renaming gives two joints the name {', '.join(twice)}")
+        raise MotionDataError(f"{located(motion.source)}renaming gives two joints the name {listed(twice)}")
     return replace(motion, skeleton=replace(motion.skeleton, joint_names=names))

@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..elastic import BAND
-from ..errors import ArgumentError, InputNotFoundError, MotionDataError
+from ..errors import ArgumentError, InputNotFoundError, MotionDataError, listed, located
+from ..limits import MIN_FRAME_TIME
 
 GEOMETRIES = ("directions", "rotations")
 HEADINGS = ("fixed", "free")
@@ -97,6 +98,14 @@ class Metric:
             raise ArgumentError(f"geometry must be one of {', '.join(GEOMETRIES)}, got {self.geometry!r}")
         if self.heading not in HEADINGS:
             raise ArgumentError(f"heading must be one of {', '.join(HEADINGS)}, got {self.heading!r}")
+        # the filter's Gaussian (smoothing.sigma_seconds) spans +-3 sigma, in frames of at least MIN_FRAME_TIME s
+        if self.cutoff > 0 and not math.isfinite(
+            3 * math.sqrt(math.log(2.0)) / (2 * math.pi * self.cutoff) / MIN_FRAME_TIME
+        ):
+            raise ArgumentError(
+                f"cutoff {self.cutoff:g} Hz gives an infinitely long filter kernel; use 0 for no filter, or a cutoff "
+                "of at least 1e-300 Hz"
+            )
         if 0 < self.analysis_rate < 2 * self.cutoff:
             raise ArgumentError(
                 f"analysis_rate {self.analysis_rate:g} Hz cannot hold the cutoff {self.cutoff:g} Hz; "
@@ -143,7 +152,7 @@ class Metric:
         known = {f.name for f in fields(cls)}
         unknown = set(values) - known
         if unknown:
-            raise ArgumentError(f"unknown metric fields: {', '.join(sorted(unknown))}")
+            raise ArgumentError(f"unknown metric fields: {listed(sorted(unknown))}")
         if values.get("joints") is not None:
             values["joints"] = tuple(values["joints"])
         values["exclude"] = tuple(values.get("exclude", ()))
@@ -183,12 +192,18 @@ def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int
         raise MotionDataError(f"{path}: cannot read the {what} ({reason})") from None
     if Path(path).suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_pairs)
         except json.JSONDecodeError as error:
             raise MotionDataError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
-        if not isinstance(data, dict):
+        except RecursionError:
+            raise MotionDataError(f"{path}: not a {what} file (nested too deeply)") from None
+        if not isinstance(data, _Pairs):
             raise MotionDataError(f"{path}: a {what} is a JSON object {example}")
-        return [(None, name, value) for name, value in data.items()]
+        names = [name for name, _ in data]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise MotionDataError(f"{path}: the {what} names {listed(map(repr, twice))} more than once")
+        return [(None, name, _plain(value)) for name, value in data]
     rows: list[tuple[int | None, Any, Any]] = []
     for number, line in enumerate(text.splitlines(), 1):
         if not line.strip() or line.lstrip().startswith("#"):
@@ -200,6 +215,21 @@ def read_name_table(path: str | Path, what: str, example: str) -> list[tuple[int
     return rows
 
 
+class _Pairs(list):
+    """A JSON object's (key, value) pairs in file order, duplicates kept (json.loads keeps the last silently)."""
+
+
+def _pairs(pairs: list) -> "_Pairs":
+    return _Pairs(pairs)
+
+
+def _plain(value: Any) -> Any:
+    """A value read with :func:`_pairs` as plain JSON again (objects as dicts), for messages."""
+    if isinstance(value, _Pairs):
+        return {key: _plain(item) for key, item in value}
+    return [_plain(item) for item in value] if isinstance(value, list) else value
+
+
 def read_joint_weights(path: str | Path) -> dict[str, float]:
     """Joint weights from a JSON object ``{"joint": weight}`` or lines ``joint,weight`` / ``joint weight``."""
     result = {}
@@ -209,7 +239,8 @@ def read_joint_weights(path: str | Path) -> dict[str, float]:
             if not (math.isfinite(weight) and weight >= 0):
                 raise ValueError
         except (TypeError, ValueError):
-            where = f"{path}:{line_number}" if line_number else str(path)
-            raise MotionDataError(f"{where}: weight of {name!r} must be a non-negative number, got {value!r}") from None
+            raise MotionDataError(
+                f"{located(path, line_number)}weight of {name!r} must be a non-negative number, got {repr(value)[:60]}"
+            ) from None
         result[name] = weight
     return result

@@ -9,6 +9,7 @@ import json
 import os
 import shutil
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -18,8 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mocapshape.cli.common import StdoutConsole
-from mocapshape.errors import OutputError
+from mocapshape.cli.common import stdout_console
 from mocapshape.io.bvh import read_bvh
 from mocapshape.limits import MAX_FRAMES
 
@@ -86,9 +86,8 @@ def unwritable_folder(tmp_path):
 
 
 def mocapshape_process(*args, **kwargs) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [PYTHON, "-m", "mocapshape", *map(str, args)], capture_output=True, text=True, timeout=300, **kwargs
-    )
+    streams = {"stdout": subprocess.PIPE, "stderr": subprocess.PIPE, **kwargs}
+    return subprocess.run([PYTHON, "-m", "mocapshape", *map(str, args)], text=True, timeout=300, **streams)
 
 
 # 1 ---------------------------------------------------------------------------------------------------------------
@@ -235,9 +234,9 @@ def test_row05_stdout_on_a_full_device_is_exit_73(args):
     assert completed.stderr == "Error: stdout: cannot write (No space left on device)\n"
 
 
-def test_row05_a_closed_pipe_on_stdout_is_the_same_error():
-    with pytest.raises(OutputError, match="stdout: cannot write"):
-        StdoutConsole().on_broken_pipe()
+def test_row05_a_closed_pipe_on_stdout_ends_quietly():  # issue 24: as coreutils under head, not exit 73
+    with pytest.raises(BrokenPipeError):
+        stdout_console().on_broken_pipe()
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
@@ -256,8 +255,10 @@ def test_row06_a_symlink_loop_as_input_is_exit_66(tmp_path):
     (tmp_path / "b.bvh").symlink_to(tmp_path / "a.bvh")
     clip = short_clip(tmp_path)
     for args in (["info", tmp_path / "a.bvh"], ["distance", tmp_path / "a.bvh", clip], ["convert", clip, "-o", "-"]):
-        if args[0] == "convert":  # an output over the loop: the loop is not an input of this run
-            assert run_cli("convert", clip, "-o", tmp_path / "a.bvh").exit_code == 0
+        if args[0] == "convert":  # an output over the loop: a link is not a regular file, never replaced (issue 24)
+            result = run_cli("convert", clip, "-o", tmp_path / "a.bvh")
+            one_error_line(result, 73, f"{tmp_path / 'a.bvh'}: cannot write, a loop of symbolic links")
+            assert (tmp_path / "a.bvh").is_symlink()
             continue
         one_error_line(run_cli(*args), 66, f"{tmp_path / 'a.bvh'}: cannot read, a loop of symbolic links")
 
@@ -394,7 +395,7 @@ def test_row08_a_full_disk_for_the_cache_is_exit_73_without_temporary_files(tmp_
 
 def test_row09_no_output_is_an_input_or_another_output(tmp_path):
     a, b = short_clip(tmp_path, "a.bvh", frames=20), short_clip(tmp_path, "b.bvh", frames=24)
-    listing, weights = tmp_path / "list.txt", tmp_path / "weights.json"
+    listing, weights = tmp_path / "list.csv", tmp_path / "weights.json"
     listing.write_text(f"{a}\n{b}\n")
     weights.write_text('{"Hips": 1}')
     (tmp_path / "link.bvh").symlink_to(a)
@@ -404,10 +405,10 @@ def test_row09_no_output_is_an_input_or_another_output(tmp_path):
         (["distance", "--list", listing, "-o", listing], f"{listing}: would overwrite an input file"),
         (["distance", a, b, "--joint-weights", weights, "-o", weights], f"{weights}: would overwrite an input"),
         (["distance", a, b, "--jsonl", pairs, "-o", pairs], f"{pairs}: is also another output of this run"),
-        (["close", a, "-o", tmp_path / "x.json", "--report", tmp_path / "x.json"], "is also another output"),
+        (["close", a, "-o", tmp_path / "x", "--report", tmp_path / "x"], "is also another output"),
         (["convert", a, "-o", tmp_path / "link.bvh"], f"would overwrite an input file ({a})"),
         (["convert", b, "-o", tmp_path / "hard.bvh"], f"would overwrite an input file ({b})"),
-        (["align", a, b, "-o", tmp_path / "o.bvh", "--warp", tmp_path / "o.bvh"], "is also another output"),
+        (["align", a, b, "-o", tmp_path / "o", "--warp", tmp_path / "o"], "is also another output"),
         (
             ["blend", a, b, "-w", "0.1", "-w", "0.1000001", "-o", tmp_path / "bl_{w}.bvh"],
             f"{tmp_path / 'bl_0.1.bvh'}: is the output of both -w 0.1 and -w 0.1000001",
@@ -670,3 +671,468 @@ def test_help_texts_state_the_bounds():
     for command in ("info", "convert", "render"):
         text = " ".join(run_cli(command, "--help").stdout.split())
         assert "BVH files of at most 1 GiB, Frame Time 1e-06 to 10 s, values at most 1e+09 in magnitude" in text
+
+
+# Issue 24 ---------------------------------------------------------------------------------------------------------
+# One test (or more) per row of issue 24's table, named test_i24_<row>.
+
+
+def device_node(folder: Path, name: str, kind: int, major: int, minor: int) -> Path:
+    """A device node made in a temporary folder (never in /dev); the test is skipped where mknod is not allowed."""
+    path = folder / name
+    try:
+        os.mknod(path, 0o666 | kind, os.makedev(major, minor))
+    except (PermissionError, OSError) as error:
+        pytest.skip(f"cannot make a device node here ({error.strerror}); needs root outside a restricted container")
+    return path
+
+
+def test_i24_output_onto_a_character_device_is_written_in_place(tmp_path):
+    null = device_node(tmp_path, "null", stat.S_IFCHR, 1, 3)  # the null device, as /dev/null
+    clip, other = short_clip(tmp_path, frames=30), short_clip(tmp_path, "hop.bvh", frames=30, source=HOP)
+    for args in (
+        ["convert", clip, "-o", null],
+        ["convert", clip, "-o", null, "--map", "cmu-max"],
+        ["blend", clip, other, "--no-footplants", "-o", null, "--report", null],
+        ["contacts", clip, "-o", null],
+        ["close", clip, "--whole", "-o", null, "--report", null, "--no-footplants", "--max-iterations", "5"],
+    ):
+        result = run_cli(*args)
+        assert result.exit_code in (0, 1), result.stderr  # close may stop at its iteration limit (exit 1)
+        assert stat.S_ISCHR(null.lstat().st_mode), args  # still the device, never replaced by a file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.bvh", "hop.bvh", "null"]
+
+
+def test_i24_block_devices_folders_sockets_and_link_loops_are_exit_73(tmp_path):
+    import socket
+
+    block = device_node(tmp_path, "block", stat.S_IFBLK, 7, 0)
+    clip = short_clip(tmp_path, frames=20)
+    sock = tmp_path / "sock"
+    server = socket.socket(socket.AF_UNIX)
+    server.bind(str(sock))
+    try:
+        for target, what in ((block, "is a block device"), (tmp_path, "is a folder"), (sock, "is a socket")):
+            for args in (
+                ["convert", clip, "-o", target],
+                ["contacts", clip, "-o", target],
+                ["distance", clip, clip, "--jsonl", target, "-q"],
+                ["align", clip, clip, "-o", tmp_path / "x.bvh", "--warp", target],
+            ):
+                one_error_line(run_cli(*args), 73, f"{target}: {what}")
+        assert stat.S_ISBLK(block.lstat().st_mode) and stat.S_ISSOCK(sock.lstat().st_mode)
+    finally:
+        server.close()
+    assert not (tmp_path / "x.bvh").exists()
+
+
+def test_i24_a_fifo_output_is_written_in_place(tmp_path):
+    import threading
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    clip = short_clip(tmp_path, frames=20)
+    received: list[bytes] = []
+    reader = threading.Thread(target=lambda: received.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    result = run_cli("convert", clip, "-o", fifo)
+    reader.join(60)
+    assert result.exit_code == 0, result.stderr
+    assert received and received[0].startswith(b"HIERARCHY") and stat.S_ISFIFO(fifo.lstat().st_mode)
+    one_error_line(run_cli("distance", clip, clip, "--jsonl", fifo, "--resume", "-q"), 2, "must be a regular file")
+
+
+def test_i24_a_link_to_a_file_is_followed_and_kept(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    (tmp_path / "link.bvh").symlink_to("real.bvh")
+    assert run_cli("convert", clip, "-o", tmp_path / "link.bvh").exit_code == 0
+    assert (tmp_path / "link.bvh").is_symlink() and (tmp_path / "real.bvh").read_text().startswith("HIERARCHY")
+
+
+def test_i24_a_cache_path_under_a_file_is_exit_73_before_any_work(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    (tmp_path / "f").write_text("x")
+    one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f" / "sub", "-q"), 73, "a part of the path")
+    one_error_line(run_cli("distance", clip, clip, "--cache", tmp_path / "f", "-q"), 2, "is a file")
+
+
+def test_i24_a_bad_label_regex_is_exit_2(tmp_path):
+    clip = short_clip(tmp_path, frames=20)
+    for pattern in ("[", "(?P<label", "a{2,1}"):
+        one_error_line(run_cli("distance", clip, clip, "--label-pattern", pattern), 2, "is not a regular expression")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["info", WALK],
+        ["convert", WALK, "-o", "-"],
+        ["distance", WALK, HOP, "--frames", "1:100"],
+    ],
+    ids=["info", "convert -o -", "distance tables"],
+)
+def test_i24_a_closed_stdout_pipe_ends_quietly_with_exit_0(args):
+    """The pipe's reading end is closed before the command writes (what `| head -1` does once it has its line)."""
+    reading, writing = os.pipe()
+    os.close(reading)
+    try:
+        completed = mocapshape_process(*args, stdout=writing)
+    finally:
+        os.close(writing)
+    assert (completed.returncode, completed.stderr) == (0, "")
+
+
+def test_i24_stdin_is_an_input_of_every_command_that_takes_one_file(tmp_path):
+    clip = short_clip(tmp_path, frames=30)
+    text = clip.read_bytes()
+
+    def with_stdin(*args, data=text):
+        from click.testing import CliRunner
+
+        from mocapshape.cli import cli
+
+        return CliRunner().invoke(cli, [str(a) for a in args], input=data)
+
+    info = with_stdin("info", "--json", "-")
+    assert info.exit_code == 0, info.stderr
+    assert strict_json(info.stdout)[0]["frames"] == 30
+    for args in (
+        ["convert", "-", "-o", tmp_path / "c.bvh"],
+        ["contacts", "-", "--json"],
+        ["render", "-", "-o", tmp_path / "r.png", "--size", "64x64"],
+        ["distance", "-", clip, "--json", "-q"],
+        ["align", clip, "-", "-o", tmp_path / "a.bvh"],
+        ["blend", "-", clip, "-o", tmp_path / "b.bvh", "--no-footplants"],
+    ):
+        result = with_stdin(*args)
+        assert result.exit_code == 0, (args, result.stderr)
+    assert read_bvh(tmp_path / "c.bvh").frame_count == 30
+    one_error_line(with_stdin("info", "-", data=b"garbage\n"), 65, "stdin:1: expected 'HIERARCHY'")
+    one_error_line(with_stdin("blend", "-", "-", "-o", tmp_path / "x.bvh"), 2, "can be read only once")
+    one_error_line(with_stdin("distance", "-", clip, "--cache", tmp_path / "cache"), 2, "standard input")
+
+
+@pytest.mark.parametrize(
+    "args, kinds",
+    [
+        (["convert", WALK, "-o", "x.fbx"], ".bvh or .csv or .npz or .json"),
+        (["convert", WALK, "-o", "x.txt", "--frames", "1:5"], ".bvh or .csv"),
+        (["close", WALK, "-o", "x.csv"], ".bvh"),
+        (["close", WALK, "-o", "x.bvh", "--report", "r.png"], ".json"),
+        (["align", WALK, HOP, "-o", "x.bvh", "--plot", "p.jpg"], ".png"),
+        (["blend", WALK, HOP, "-w", "0.2", "-w", "0.4", "-o", "b_{w}.fbx"], ".bvh"),
+        (["distance", WALK, HOP, "-o", "r.txt"], ".json or .csv"),
+        (["contacts", WALK, "-o", "c.xml"], ".json or .csv"),
+        (["concat", WALK, HOP, "-o", "c.bvh", "--report", "r.csv"], ".json"),
+        (["render", WALK, "-o", "x.jpg"], ".gif, .mp4 or .png"),
+        (["render", WALK, "-o", "noext"], ".gif, .mp4 or .png"),
+        (["render", WALK, HOP, "--compare", HOP, "-o", "x.png", "--size", "64x64"], "too small for 3 panels"),
+    ],
+    ids=lambda a: " ".join(map(str, a)) if isinstance(a, str) else a[0] + " " + str(a[-1]),
+)
+def test_i24_an_output_kind_the_command_cannot_write_is_exit_2(args, kinds, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    if args[0] == "render" and len(args) > 5:  # --compare takes its value: the SOURCE is WALK, then HOP twice
+        args = ["render", WALK, "--compare", HOP, "--compare", HOP, "-o", "x.png", "--size", "64x64"]
+    one_error_line(run_cli(*args), 2, kinds)
+    assert list(tmp_path.iterdir()) == []
+    assert run_cli("convert", WALK, "-o", "plain", "--frames", "1:5").exit_code == 0  # no suffix: BVH
+    assert (tmp_path / "plain").read_text().startswith("HIERARCHY")
+
+
+def test_i24_messages_have_no_none_location_and_cut_long_lists(tmp_path):
+    from dataclasses import replace
+
+    from mocapshape.errors import MocapshapeError
+    from mocapshape.operations.closing import close
+
+    clip = short_clip(tmp_path, frames=20)
+    bad, big, twice = tmp_path / "bad.json", tmp_path / "big.json", tmp_path / "twice.json"
+    bad.write_text('{"Hips": 3}')
+    big.write_text(json.dumps({f"Missing{k}": f"New{k}" for k in range(400)}))
+    twice.write_text('{"Hips": "A", "Hips": "B"}')
+    line = one_error_line(run_cli("convert", clip, "--map", bad, "-o", tmp_path / "o.bvh"), 65, f"{bad}: joint")
+    assert "None" not in line
+    line = one_error_line(run_cli("convert", clip, "--map", big, "-o", tmp_path / "o.bvh"), 65, "and 395 more")
+    assert len(line) < 300 and f"{big}: names 400 joints" in line
+    one_error_line(
+        run_cli("convert", clip, "--map", twice, "-o", tmp_path / "o.bvh"), 65, "names 'Hips' more than once"
+    )
+    bad.write_text('{"Hips": -1}')
+    one_error_line(run_cli("distance", clip, clip, "--joint-weights", bad), 65, f"{bad}: weight of 'Hips'")
+    anonymous = replace(read_bvh(clip).frames(0, 2), source=None)
+    with pytest.raises(MocapshapeError) as caught:
+        close(anonymous)
+    assert str(caught.value).startswith("closing a loop needs at least 3 frames")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+@pytest.mark.parametrize(
+    "name, problem",
+    [
+        ("a\nb", "whitespace"),
+        ("a b", "whitespace"),
+        ("{", "braces"),
+        ("x}", "braces"),
+        ("a\x01", "control characters"),
+        ("a\u200b", "control characters"),
+        ("", "non-empty"),
+    ],
+    ids=["newline", "space", "open brace", "close brace", "control", "zero width", "empty"],
+)
+def test_i24_mapped_names_that_would_not_read_back_are_refused(tmp_path, name, problem):
+    clip = short_clip(tmp_path, frames=10)
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"Hips": name}))
+    one_error_line(run_cli("convert", clip, "--map", mapping, "-o", tmp_path / "o.bvh"), 65, f"{mapping}", problem)
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_names_are_checked_in_the_library_and_the_writer(tmp_path):
+    from dataclasses import replace
+
+    from mocapshape.errors import ArgumentError, MotionDataError
+    from mocapshape.io.bvh import write_bvh
+    from mocapshape.model.editing import renamed
+
+    motion = read_bvh(short_clip(tmp_path, frames=5))
+    with pytest.raises(ArgumentError, match="whitespace"):
+        renamed(motion, {"Hips": "a\tb"})
+    for names in (("Hips\n",) + motion.skeleton.joint_names[1:], ("Chest",) * motion.skeleton.joint_count):
+        odd = replace(motion, skeleton=replace(motion.skeleton, joint_names=names))
+        with pytest.raises(MotionDataError, match="joint name"):
+            write_bvh(odd, tmp_path / "o.bvh")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_duplicate_joint_names_are_exit_65_with_both_lines_in_every_command(tmp_path):
+    twice = tmp_path / "twice.bvh"
+    twice.write_text(short_clip(tmp_path, frames=20).read_text().replace("JOINT LeftKnee", "JOINT RightKnee"))
+    clip = tmp_path / "clip.bvh"
+    for args in (
+        ["info", twice],
+        ["convert", twice, "-o", tmp_path / "o.bvh"],
+        ["close", twice, "-o", tmp_path / "o.bvh"],
+        ["blend", twice, clip, "-o", tmp_path / "o.bvh"],
+        ["render", twice, "-o", tmp_path / "o.png"],
+        ["contacts", twice],
+        ["distance", clip, twice],
+        ["align", clip, twice, "-o", tmp_path / "o.bvh"],
+        ["concat", clip, twice, "-o", tmp_path / "o.bvh"],
+    ):
+        one_error_line(run_cli(*args), 65, f"{twice}:43: joint name 'RightKnee' is used twice (lines 14 and 43)")
+    assert not list(tmp_path.glob("o.*"))
+
+
+@pytest.fixture
+def two_logs(tmp_path):
+    """A three-motion batch logged at the default settings and at another --analysis-rate."""
+    clips = [short_clip(tmp_path, "a.bvh", frames=24), short_clip(tmp_path, "b.bvh", 30, HOP), short_clip(tmp_path)]
+    args = ["distance", *clips, "-j", "1", "-q"]
+    logs = {}
+    for name, extra in (("whole", []), ("other", ["--analysis-rate", "30"])):
+        result = run_cli(*args, *extra, "--jsonl", tmp_path / f"{name}.jsonl", "-o", tmp_path / f"{name}.json")
+        assert result.exit_code == 0, result.stderr
+        logs[name] = (tmp_path / f"{name}.jsonl").read_bytes().split(b"\n")
+    return args, logs, tmp_path
+
+
+def test_i24_resume_refuses_rows_of_another_run_and_second_rows(two_logs):
+    args, logs, tmp_path = two_logs
+    whole, other = logs["whole"], logs["other"]
+    rows = [json.loads(line) for line in whole[1:] if line]
+    assert all(row["key"] == json.loads(whole[0])["key"] and "angle_degrees" in row for row in rows)
+    assert any(abs(row["angle_degrees"]) > 1 for row in rows)  # degrees, as the report: not radians
+    log = tmp_path / "mixed.jsonl"
+    again = json.dumps({**json.loads(whole[1]), "distance": 9.0}).encode()
+    for lines, problem in (
+        ([*whole[:3], other[3]], "a row of another run"),  # the same pair, computed at another analysis rate
+        ([*whole[:3], again], "a second row for pair (0, 1) (the first is line 2)"),
+    ):
+        log.write_bytes(b"\n".join(lines) + b"\n")
+        one_error_line(run_cli(*args, "--jsonl", log, "--resume", "-o", tmp_path / "r.json"), 65, f"{log}:4:", problem)
+        assert not (tmp_path / "r.json").exists()
+
+
+def test_i24_resume_gives_the_uninterrupted_report_byte_for_byte(two_logs):
+    args, logs, tmp_path = two_logs
+    log = tmp_path / "part.jsonl"
+    log.write_bytes(b"\n".join([logs["whole"][0], logs["whole"][2]]) + b"\n")  # one pair of three kept
+    result = run_cli(*args, "--jsonl", log, "--resume", "-o", tmp_path / "resumed.json")
+    assert result.exit_code == 0, result.stderr
+    assert (tmp_path / "resumed.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+    clip = tmp_path / "clip.bvh"  # an input edited in place: the log is of other contents
+    clip.write_text(clip.read_text().replace("Frame Time: .0083333", "Frame Time: .01"))
+    one_error_line(run_cli(*args, "--jsonl", log, "--resume"), 65, "the inputs' contents differ")
+
+
+def test_i24_logged_degrees_give_back_the_printed_degrees():
+    from mocapshape.batch.pairlog import radians_of
+
+    angles = np.random.default_rng(24).uniform(-np.pi, np.pi, 5000)
+    degrees = np.degrees(angles)
+    assert all(float(np.degrees(radians_of(float(d)))) == d for d in degrees)
+
+
+def test_i24_render_compare_takes_each_panels_own_skeleton(tmp_path):
+    other = FIXTURES / "pybvh_test1_mixed_orders.bvh"  # 24 joints against CMU's 31, another up axis and unit
+    for args in ([WALK, "--compare", other], [other, "--compare", WALK]):
+        result = run_cli("render", *args, "--frames", "1:20", "--size", "256x128", "-o", tmp_path / "x.png", "--force")
+        assert result.exit_code == 0, result.stderr
+    from mocapshape.pictures.camera import fit_cameras
+
+    walk, odd = read_bvh(WALK)[1:20], read_bvh(other)[1:20]
+    assert walk.up_axis() != odd.up_axis()
+    for camera, motion in zip(fit_cameras([walk, odd], (256, 128)), (walk, odd)):
+        assert abs(camera.up[motion.up_axis()]) > 0.8  # each panel's own up axis is up on screen
+
+
+@pytest.mark.parametrize("value", ["1e-320", "5e-324"])
+def test_i24_a_cutoff_that_derives_an_infinite_kernel_is_exit_2(tmp_path, value):
+    clip = short_clip(tmp_path, frames=20)
+    one_error_line(run_cli("distance", clip, clip, "--cutoff", value), 2, "infinitely long filter kernel")
+    one_error_line(run_cli("align", clip, clip, "--cutoff", value, "-o", tmp_path / "o.bvh"), 2, "cutoff")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_close_on_a_static_zero_offset_file_with_directions_is_exit_65(tmp_path):
+    zero = tmp_path / "zero.bvh"
+    zero.write_text(TINY_BVH.replace("OFFSET 0 10 0", "OFFSET 0 0 0").replace("OFFSET 0 5 0", "OFFSET 0 0 0"))
+    result = run_cli("close", zero, "-o", tmp_path / "z.bvh", "--geometry", "directions")
+    one_error_line(result, 65, f"{zero}: nothing to close with geometry 'directions'")
+    assert not (tmp_path / "z.bvh").exists()
+
+
+def test_i24_close_that_cannot_reach_its_tolerance_stops_when_it_stalls(tmp_path):
+    clip = short_clip(tmp_path, frames=40)
+    out, report = tmp_path / "loop.bvh", tmp_path / "loop.json"
+    started = time.perf_counter()
+    result = run_cli("close", clip, "--whole", "--tolerance", "1e-300", "-o", out, "--report", report)
+    assert time.perf_counter() - started < 60
+    one_error_line(result, 1, "closing stalled above the tolerance 1e-300 rad", "the output was written")
+    written = json.loads(report.read_text())
+    assert written["stalled"] and not written["converged"] and written["iterations"] < 200
+    assert written["max_rotation_error_after"] < 1e-9 and read_bvh(out).frame_count == 39
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["close", "CLIP", "--max-iterations", "\u0661\u0662"],
+        ["close", "CLIP", "--max-iterations", "1_0"],
+        ["close", "CLIP", "--tolerance", "1_0"],
+        ["close", "CLIP", "--tolerance", "\uff10.\uff11"],
+        ["distance", "CLIP", "CLIP", "-j", "\uff12"],
+        ["distance", "CLIP", "CLIP", "--frames", "\u0661:"],
+        ["render", "CLIP", "--size", "\uff1640x480"],
+        ["blend", "CLIP", "CLIP", "--transition", "1_0:1"],
+    ],
+    ids=["arabic int", "underscore int", "underscore float", "fullwidth float", "jobs", "range", "size", "window"],
+)
+def test_i24_numbers_are_ascii_only(tmp_path, args):
+    clip = short_clip(tmp_path, frames=20)
+    args = [clip if a == "CLIP" else a for a in args] + ["-o", tmp_path / "o.bvh"] * (args[0] != "distance")
+    one_error_line(run_cli(*args), 2, "Invalid value")
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def star(joints: int) -> str:
+    """BVH text of a root with ``joints - 1`` children (each with an End Site) and two frames."""
+    lines = ["HIERARCHY", "ROOT J0", "{", "OFFSET 0 0 0", "CHANNELS 6 Xposition Yposition Zposition Zrotation "
+             "Xrotation Yrotation"]  # fmt: skip
+    for k in range(1, joints):
+        lines += [f"JOINT J{k}", "{", "OFFSET 0 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
+        lines += ["End Site", "{", "OFFSET 0 1 0", "}", "}"]
+    channels = 6 + 3 * (joints - 1)
+    lines += [
+        "}",
+        "MOTION",
+        "Frames: 2",
+        "Frame Time: 0.0333333",
+        " ".join(["0"] * channels),
+        " ".join(["1"] * channels),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def test_i24_memory_is_estimated_before_large_allocations(tmp_path, monkeypatch):
+    wide = tmp_path / "wide.bvh"
+    wide.write_text(star(5000))
+    out = tmp_path / "o.bvh"
+    monkeypatch.setenv("MOCAPSHAPE_MAX_MEMORY", "8G")
+    line = one_error_line(run_cli("convert", wide, "--fps", "1e6", "-o", out), 2, "33,334 frames", "79.5 GiB")
+    assert "budget of 8 GiB (an option asked for it" in line
+    clip, hop = short_clip(tmp_path, frames=40), short_clip(tmp_path, "hop.bvh", frames=40, source=HOP)
+    cases = [
+        (["blend", clip, hop, "--frame-count", "100000", "-o", out, "--max-memory", "50M"], 2, "the blend of 31"),
+        (["render", clip, "-o", tmp_path / "r.gif", "--size", "8000x8000", "--max-memory", "100M"], 2, "pictures"),
+        (["distance", clip, hop, "--max-memory", "100K"], 65, "the input makes it that large"),
+        (["convert", clip, "-o", out, "--max-memory", "1_0"], 2, "is not a size"),
+    ]
+    for args, code, part in cases:
+        one_error_line(run_cli(*args), code, part)
+    monkeypatch.setenv("MOCAPSHAPE_MAX_MEMORY", "lots")
+    one_error_line(run_cli("convert", clip, "-o", out), 2, "MOCAPSHAPE_MAX_MEMORY: 'lots' is not a size")
+    assert not out.exists() and not (tmp_path / "r.gif").exists()
+
+
+def test_i24_running_out_of_memory_anyway_is_one_line_not_a_traceback(tmp_path):
+    """Under an address-space limit, with the budget set above it, numpy's MemoryError is one line and exit 1."""
+    resource = pytest.importorskip("resource")
+    wide = tmp_path / "wide.bvh"
+    wide.write_text(star(5000))
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, resource.getrlimit(resource.RLIMIT_AS)[1]))
+
+    completed = mocapshape_process(
+        "convert", wide, "--fps", "1e6", "-o", tmp_path / "o.bvh", "--max-memory", "1T", preexec_fn=limited
+    )
+    assert completed.returncode == 1, completed.stderr
+    assert completed.stderr.startswith("Error: out of memory") and completed.stderr.count("\n") == 1
+    assert not (tmp_path / "o.bvh").exists()
+
+
+def test_i24_a_batch_written_with_o_ends_with_a_summary_line(tmp_path):
+    clips = [short_clip(tmp_path, f"walk_{k}.bvh", frames=20 + 4 * k) for k in range(2)]
+    clips += [short_clip(tmp_path, f"hop_{k}.bvh", frames=20 + 4 * k, source=HOP) for k in range(2)]
+    args = ["distance", *clips, "--label-pattern", "^([a-z]+)_", "-j", "1", "-q"]
+    result = run_cli(*args, "-o", tmp_path / "r.json")
+    assert result.exit_code == 0, result.stderr
+    summary = result.stderr.splitlines()[-1]
+    assert summary.startswith(f"wrote {tmp_path / 'r.json'}: 6 pairs of 4 motions in ")
+    assert (
+        "leave-one-out 1-NN" in summary and "% elastic" in summary and "% unaligned over 4 labelled motions" in summary
+    )
+    assert "wrote" not in run_cli(*args, "--json").stderr  # data on stdout: no summary line among it
+
+
+def test_i24_make_test_prints_the_reason_of_every_skip():
+    recipe = (ROOT / "Makefile").read_text().split("\ntest: ", 1)[1].split("\n\n", 1)[0]
+    assert "pytest" in recipe and " -rs" in recipe
+
+
+def test_i24_start_up_loads_only_what_the_command_needs():
+    """--help loads neither numpy nor rich; info (reading a file) loads neither numba, scipy nor matplotlib. The
+    times are in bench/bench_startup.py."""
+    code = (
+        "import sys\n"
+        "from click.testing import CliRunner\n"
+        "from mocapshape.cli import cli\n"
+        "heavy = ('numba', 'scipy', 'matplotlib', 'numpy', 'rich')\n"
+        "assert CliRunner().invoke(cli, ['--help']).exit_code == 0\n"
+        "print(' '.join(m for m in heavy if m in sys.modules))\n"
+        f"assert CliRunner().invoke(cli, ['info', {str(WALK)!r}]).exit_code == 0\n"
+        "print(' '.join(m for m in heavy if m in sys.modules))\n"
+    )
+    completed = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert completed.returncode == 0, completed.stderr
+    assert completed.stdout.split("\n")[:2] == ["", "numpy rich"]
+
+
+def test_i24_mp4_without_ffmpeg_is_a_usage_error(tmp_path, monkeypatch):
+    import mocapshape.pictures.render as render
+
+    monkeypatch.setattr(render, "ffmpeg_available", lambda: False)
+    one_error_line(run_cli("render", WALK, "-o", tmp_path / "x.mp4"), 2, "writing MP4 needs ffmpeg")
+    assert not (tmp_path / "x.mp4").exists()
