@@ -4,11 +4,9 @@ for a query clip, by elastic distance)."""
 from pathlib import Path
 
 import click
-from rich.console import Console
-from rich.table import Table
 
 from ..io.output import atomic_write, check_outputs, json_text
-from .common import EXIT_CODES_HELP, read_motion, short, stderr
+from .common import EXIT_CODES_HELP, read_motion, short, stderr, stdout_console
 from .options import JOBS_HELP, analysis_options, force_option, map_option, metric_from, plot_option, strict_option
 from .types import FRAMES, MAX_JOBS
 
@@ -81,6 +79,8 @@ def cycles_command(source, foot, as_json, as_csv, output, write_dir, frame_range
     if as_json or as_csv:
         atomic_write(output or "-", found.to_csv() if as_csv else json_text(report))
         return
+    from rich.table import Table
+
     click.echo(f"{source}: {len(found)} cycles ({found.reason})")
     table = Table(show_edge=False, pad_edge=False)
     for column in ("cycle", "foot", "frames", "seconds", "duration", "seam (deg)"):
@@ -95,7 +95,7 @@ def cycles_command(source, foot, as_json, as_csv, output, write_dir, frame_range
             f"{row['seam_degrees']:.1f}",
         )
     if report["cycles"]:
-        Console(highlight=False).print(table)
+        stdout_console(highlight=False).print(table)
 
 
 @click.command(name="search", epilog=EXIT_CODES_HELP)
@@ -169,6 +169,8 @@ def search_command(
     if as_json or as_csv:
         atomic_write(output or "-", found.to_csv() if as_csv else json_text(found.to_dict(with_warp)))
         return
+    from rich.table import Table
+
     table = Table(show_edge=False, pad_edge=False)
     for column in ("query", "rank", "take", "frames", "seconds", "distance", "heading (deg)"):
         table.add_column(column, justify="left" if column in ("query", "take") else "right")
@@ -183,7 +185,7 @@ def search_command(
             f"{match.distance:.4f}",
             f"{row['heading_angle_degrees']:.1f}",
         )
-    Console(highlight=False).print(table)
+    stdout_console(highlight=False).print(table)
     stderr.print(f"{len(found)} matches; {found.pruned:.0%} of the screen's candidates pruned by the lower bound")
 
 
