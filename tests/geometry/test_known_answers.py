@@ -1,0 +1,191 @@
+"""Known answers for the core maths, each derived here by hand from an analytic curve, not from the code under test.
+
+Every distance test elsewhere is relative (ratios, d_S <= d_P, invariances), which a uniform rescaling of the SRV
+or a sign flip of an angle passes; these pin the values themselves.
+"""
+
+import numpy as np
+import pytest
+
+import mocapshape
+from mocapshape import Metric
+from mocapshape.elastic import Warp, elastic_distance, parametrized_distance
+from mocapshape.geometry import heading, so3
+from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
+from mocapshape.geometry.srv import srv_inverse, srv_nodes, srv_transform
+
+from conftest import FIXTURES
+
+AXIS = np.array([2.0, -1.0, 2.0]) / 3.0  # a unit vector
+
+
+def geodesic_curve(frames: int, angle: float, axis: np.ndarray, start: np.ndarray, shift: np.ndarray) -> Curve:
+    """A translation moving by ``shift`` at constant velocity and a rotation turning by ``angle`` about the world
+    ``axis`` at constant speed (R(t) = exp(t angle axis) R0), both over theta in [0, 1]."""
+    t = np.linspace(0.0, 1.0, frames)
+    positions = (np.array([0.3, -0.2, 1.0]) + t[:, None] * shift)[:, None]
+    rotations = so3.exp(t[:, None] * angle * axis) @ start
+    return Curve((positions, rotations[:, None]))
+
+
+ONE_OF_EACH = ProductSpace((Euclidean(1), Rotations(1)), ("root position", "joint"))
+
+
+def test_srv_nodes_of_a_constant_speed_geodesic_is_the_velocity_over_the_root_of_its_weighted_speed():
+    """v = (shift, angle axis) per unit parameter at every node; |v| = sqrt(w_t |shift|^2 + w_r angle^2); q = v /
+    sqrt(|v|). Numbers: shift (0.6, 0, 0.8) (length 1), angle 1.5, w_t 4, w_r 9: |v| = sqrt(4 + 20.25) = 4.924...
+    """
+    start = so3.exp(np.array([0.2, 0.4, -0.1]))
+    shift, angle = np.array([0.6, 0.0, 0.8]), 1.5
+    diagonal = np.array([4.0, 4.0, 4.0, 9.0, 9.0, 9.0])
+    speed = np.sqrt(4.0 * 1.0 + 9.0 * angle**2)
+    expected = np.concatenate([shift, angle * AXIS]) / np.sqrt(speed)
+    for frames in (2, 3, 17):
+        curve = geodesic_curve(frames, angle, AXIS, start, shift)
+        q = srv_nodes(curve, ONE_OF_EACH, diagonal)
+        assert q.shape == (frames, 6)
+        np.testing.assert_allclose(q, np.tile(expected, (frames, 1)), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            srv_transform(curve, ONE_OF_EACH, diagonal), np.tile(expected, (frames - 1, 1)), rtol=0, atol=1e-12
+        )
+    # the SRV of a curve four times as fast is twice as large (q scales with the root of the speed)
+    faster = srv_nodes(geodesic_curve(9, 4 * angle, AXIS, start, 4 * shift), ONE_OF_EACH, diagonal)
+    np.testing.assert_allclose(faster, np.tile(2 * expected, (9, 1)), rtol=0, atol=1e-12)
+
+
+def accelerating_rotation(frames: int, omega: float) -> Curve:
+    """One joint turning about AXIS by the angle omega t^2 (speed 2 omega t), no translation factor."""
+    t = np.linspace(0.0, 1.0, frames)
+    return Curve((np.zeros((frames, 0, 3)), so3.exp((omega * t**2)[:, None] * AXIS)[:, None]))
+
+
+ONE_JOINT = ProductSpace((Euclidean(0), Rotations(1)), ("joint",))
+
+
+def test_srv_of_a_known_speed_profile_node_by_node_and_interval_by_interval():
+    """angle(t) = omega t^2 on N intervals: interval i turns omega (2 i + 1) / N^2, so its velocity is omega (2 i
+    + 1) / N. The node velocity is the mean of the two intervals next to it, 2 omega k / N = 2 omega t_k (exact: a
+    central difference of a quadratic), and the one interval's at either end: omega / N and omega (2 N - 1) / N.
+    With weight 1 the SRV is AXIS times the root of the speed; at the inner nodes it is the continuous SRV
+    sqrt(2 omega t) AXIS."""
+    omega, n = 1.3, 10
+    curve = accelerating_rotation(n + 1, omega)
+    speeds = np.array([omega / n] + [2 * omega * k / n for k in range(1, n)] + [omega * (2 * n - 1) / n])
+    np.testing.assert_allclose(srv_nodes(curve, ONE_JOINT, np.ones(3)), np.sqrt(speeds)[:, None] * AXIS, atol=1e-12)
+    t = np.linspace(0, 1, n + 1)[1:-1]
+    np.testing.assert_allclose(srv_nodes(curve, ONE_JOINT, np.ones(3))[1:-1], np.sqrt(2 * omega * t)[:, None] * AXIS)
+    interval_speeds = omega * (2 * np.arange(n) + 1) / n
+    q = srv_transform(curve, ONE_JOINT, np.ones(3))
+    np.testing.assert_allclose(q, np.sqrt(interval_speeds)[:, None] * AXIS, atol=1e-12)
+    # a weight w on the joint divides q by w^(1/4); the inverse gives the curve back
+    weighted = srv_nodes(curve, ONE_JOINT, np.full(3, 16.0))
+    np.testing.assert_allclose(weighted, np.sqrt(speeds)[:, None] * AXIS / 2, atol=1e-12)
+    rebuilt = srv_inverse(q, curve.frames(slice(0, 1)), ONE_JOINT, np.ones(3))
+    np.testing.assert_allclose(rebuilt.points[1], curve.points[1], atol=1e-12)
+
+
+def test_srv_nodes_equal_a_plain_loop_on_a_random_curve_of_every_family():
+    """A second, plain implementation: per frame, the neighbouring steps by each family's own log, their mean, then
+    v / sqrt(|v|_w)."""
+    rng = np.random.default_rng(5)
+    frames = 9
+    space = ProductSpace((Euclidean(1), Rotations(2), Directions(1)), ("p", "r1", "r2", "u"))
+    directions = rng.normal(size=(frames, 1, 3))
+    curve = Curve(
+        (
+            rng.normal(size=(frames, 1, 3)),
+            so3.exp(rng.normal(scale=0.4, size=(frames, 2, 3))),
+            directions / np.linalg.norm(directions, axis=-1, keepdims=True),
+        )
+    )
+    diagonal = np.repeat(rng.uniform(0.5, 3.0, size=4), 3)
+    n = frames - 1
+
+    def step(k):  # the right-trivialized step from frame k to k + 1, per unit parameter
+        p, r, u = (points[k : k + 2] for points in curve.points)
+        rotation = [so3.log(r[1, j] @ r[0, j].T) for j in range(2)]
+        cross = np.cross(u[0, 0], u[1, 0])
+        turn = np.arctan2(np.linalg.norm(cross), u[0, 0] @ u[1, 0]) * cross / np.linalg.norm(cross)
+        return n * np.concatenate([p[1, 0] - p[0, 0], *rotation, turn])
+
+    steps = [step(k) for k in range(n)]
+    expected = []
+    for k in range(frames):
+        v = steps[0] if k == 0 else steps[-1] if k == n else (steps[k - 1] + steps[k]) / 2
+        expected.append(v / np.sqrt(np.sqrt(np.sum(diagonal * v * v))))
+    np.testing.assert_allclose(srv_nodes(curve, space, diagonal), np.array(expected), atol=1e-12)
+
+
+def test_a_direction_on_a_great_circle_has_the_srv_of_its_turn():
+    """u(t) = (cos 2t, sin 2t, 0) turns about z at speed 2: xi = (0, 0, 2) at every node, q = xi / sqrt(2)."""
+    t = np.linspace(0, 1, 12)
+    u = np.stack([np.cos(2 * t), np.sin(2 * t), 0 * t], axis=-1)[:, None]
+    space = ProductSpace((Directions(1),), ("bone",))
+    np.testing.assert_allclose(srv_nodes(Curve((u,)), space, np.ones(3)), np.tile([0, 0, np.sqrt(2)], (12, 1)))
+
+
+def rotation_about(axis: np.ndarray, angle: float, frames: int) -> np.ndarray:
+    t = np.linspace(0, 1, frames)
+    curve = Curve((np.zeros((frames, 0, 3)), so3.exp((angle * t)[:, None] * axis)[:, None]))
+    return srv_nodes(curve, ONE_JOINT, np.full(3, 4.0))
+
+
+@pytest.mark.parametrize("cosine", [0.6, -0.6])
+def test_distances_between_two_geodesics_in_closed_form(cosine):
+    """Constant-speed rotations by angles a and b about axes at cosine c, weight w = 4 on the joint: q = sqrt(a)
+    n w^(-1/4), so d_P^2 = w |q_a - q_b|^2 = sqrt(w) (a + b - 2 sqrt(a b) c). No warp lowers it where c > 0 (by
+    Cauchy-Schwarz int sqrt(phi') <= 1); where c < 0 the best is to match nothing with nothing (a pause, then a
+    jump: int sqrt(phi') = 0), d_S^2 = sqrt(w) (a + b)."""
+    a, b = 1.7, 0.9
+    first = np.array([1.0, 0.0, 0.0])
+    second = np.array([cosine, np.sqrt(1 - cosine**2), 0.0])
+    q_a, q_b = rotation_about(first, a, 31), rotation_about(second, b, 46)
+    weights = np.full(3, 4.0)
+    unaligned = np.sqrt(2.0 * (a + b - 2 * np.sqrt(a * b) * cosine))
+    assert parametrized_distance(q_a, q_b, weights) == pytest.approx(unaligned, rel=1e-12)
+    elastic = unaligned if cosine > 0 else np.sqrt(2.0 * (a + b))
+    assert elastic_distance(q_a, q_b, weights).distance == pytest.approx(elastic, rel=1e-9)
+
+
+FREE = Metric()
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return mocapshape.read(FIXTURES / "cmu_12_01_walk.bvh", warnings=[])[1:181]
+
+
+def turned(motion, angle):
+    """The whole motion turned by ``angle`` (radians, right-handed) about the world up axis, at its root."""
+    turn = so3.axis_rotation("XYZ"[motion.up_axis()], np.array(angle))
+    return motion.moved(turn, np.zeros(3))
+
+
+@pytest.mark.parametrize("angle", [0.7, -2.2])
+def test_the_free_heading_reports_the_turn_that_undoes_a_known_one(walk, angle):
+    """b is a turned by ``angle`` about the up axis, so the rotation that turns b onto a is -angle: the reported
+    angle, to 1e-9 rad; the distance and d_P (each at its own best angle) are 0, the fixed heading's are not. Read
+    the other way round, a is b turned by -angle: the angle is +angle."""
+    b = turned(walk, angle)
+    fixed = mocapshape.distance(walk, b, Metric(heading="fixed"))
+    pair = mocapshape.distance(walk, b, FREE)
+    assert pair.angle == pytest.approx(-angle, abs=1e-9)
+    assert pair.distance <= 1e-9 * fixed.distance and pair.unaligned <= 1e-9 * fixed.unaligned
+    assert fixed.distance > 0.5
+    back = mocapshape.distance(b, walk, FREE)
+    assert back.angle == pytest.approx(angle, abs=1e-9) and back.unaligned <= 1e-9 * fixed.unaligned
+
+
+def test_best_angle_and_anchor_angle_undo_a_known_turn():
+    """On arrays: q1 is q0 with its turning factors turned by 0.8 rad, so the angle fitting q1 to q0 is -0.8, for
+    the identity warp and for the anchors alike."""
+    rng = np.random.default_rng(7)
+    q0 = rng.normal(size=(21, 9))
+    turn = heading.Heading(np.array([True, False, True]), 1)
+    q1 = heading.rotate(q0, turn, 0.8)
+    np.testing.assert_allclose(heading.rotate(q1, turn, -0.8), q0, atol=1e-14)
+    assert heading.best_angle(q0, q1, np.ones(9), Warp.identity(), turn) == pytest.approx(-0.8, abs=1e-12)
+    anchors = rng.normal(size=(5, 3))
+    assert heading.anchor_angle(anchors, anchors @ so3.axis_rotation("Y", np.array(0.8)).T, 1) == pytest.approx(
+        -0.8, abs=1e-12
+    )
