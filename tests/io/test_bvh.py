@@ -176,3 +176,40 @@ def test_failed_write_leaves_existing_file_untouched(tmp_path):
         write_bvh(parse_bvh(TINY_BVH), tmp_path / "missing-folder" / "x.bvh")
     assert target.read_text() == "precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.bvh"]
+
+
+def test_values_with_17_significant_digits_are_read_exactly():
+    """Every number is the double nearest its decimal text (Python's own float(), correctly rounded, is the
+    reference): 19 digits, the smallest normal and subnormal magnitudes, the largest double below the 1e9 bound,
+    and in the OFFSET and the Frame Time too. The largest finite double is read exactly and refused as out of
+    bounds, its value named in full."""
+    row = [
+        "0.1234567890123456789",
+        "1e-300",
+        "-2.2250738585072014e-308",
+        "5e-324",
+        "999999999.99999988",
+        "-123456.78901234567",
+        "0.30000000000000004",
+        "1e9",
+        "-0",
+    ]
+    text = (
+        "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0.1234567890123456789 1e-300 -999999999.99999988\n"
+        "\tCHANNELS 9 Xposition Yposition Zposition Zrotation Xrotation Yrotation Xrotation Yrotation Zrotation\n"
+        "\tEnd Site\n\t{\n\t\tOFFSET 0 1 0\n\t}\n}\nMOTION\nFrames: 2\nFrame Time: 0.0083333333333333332\n"
+        + " ".join(row)
+        + "\n"
+        + " ".join(reversed(row))
+        + "\n"
+    )
+    motion = parse_bvh(text)
+    expected = np.array([[float(v) for v in row], [float(v) for v in reversed(row)]])
+    assert same_bits(motion.channel_values, expected)
+    assert same_bits(motion.skeleton.offsets[0], np.array([0.1234567890123456789, 1e-300, -999999999.99999988]))
+    assert motion.frame_time == float("0.0083333333333333332") and motion.frame_time != 0.0083333
+    assert expected[0, 4] != 1e9 and expected[0, 1] != 0.0  # the test's own values are what they claim
+    huge = text.replace("999999999.99999988 -123456", "1.7976931348623157e308 -123456", 1)
+    with pytest.raises(BvhSyntaxError, match=r"value 1\.7976931348623157e\+308 in channel 5 of frame 0 is beyond"):
+        parse_bvh(huge)
+    assert format_bvh(motion).count("0.12345678901234568") == 3  # written back as the shortest exact decimals
