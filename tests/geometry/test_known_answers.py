@@ -10,9 +10,10 @@ import pytest
 import mocapshape
 from mocapshape import Metric
 from mocapshape.elastic import Warp, elastic_distance, parametrized_distance
+from mocapshape.errors import MotionDataError
 from mocapshape.geometry import heading, so3
 from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
-from mocapshape.geometry.srv import srv_inverse, srv_nodes, srv_transform
+from mocapshape.geometry.srv import srv_inverse, srv_inverse_on_grid, srv_nodes, srv_on_grid, srv_transform
 
 from conftest import FIXTURES
 
@@ -189,3 +190,23 @@ def test_best_angle_and_anchor_angle_undo_a_known_turn():
     assert heading.anchor_angle(anchors, anchors @ so3.axis_rotation("Y", np.array(0.8)).T, 1) == pytest.approx(
         -0.8, abs=1e-12
     )
+
+
+def test_srv_on_a_grid_of_unequal_intervals_by_hand():
+    """Angles 0, 0.2, 0.35, 0.65, 1.25 about AXIS on intervals of lengths 0.1, 0, 0.3, 0.6 (a blend's grid): the
+    velocities are 2, 0 (an empty interval has none, whatever its step), 1 and 1, so with weight 16 q = AXIS sqrt(v)
+    / 2; integrated back on the same grid it takes the other steps and none over the empty interval."""
+    angles = np.array([0.0, 0.2, 0.35, 0.65, 1.25])
+    curve = Curve((np.zeros((5, 0, 3)), so3.exp(angles[:, None] * AXIS)[:, None]))
+    lengths = np.array([0.1, 0.0, 0.3, 0.6])
+    q = srv_on_grid(curve, ONE_JOINT, lengths, np.full(3, 16.0))
+    np.testing.assert_allclose(q, np.sqrt([2.0, 0.0, 1.0, 1.0])[:, None] * AXIS / 2, atol=1e-12)
+    back = srv_inverse_on_grid(q, curve.frames(slice(0, 1)), ONE_JOINT, np.full(3, 16.0), lengths)
+    expected = so3.exp(np.array([0.0, 0.2, 0.2, 0.5, 1.1])[:, None] * AXIS)
+    np.testing.assert_allclose(back.points[1][:, 0], expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("transform", [srv_transform, srv_nodes])
+def test_a_one_frame_curve_has_no_srv(transform):
+    with pytest.raises(MotionDataError, match=r"^a curve needs at least two frames for its SRV$"):
+        transform(accelerating_rotation(1, 1.0), ONE_JOINT, np.ones(3))
