@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 import mocapshape
 from mocapshape import Metric, Motion, elastic
@@ -19,39 +19,7 @@ from mocapshape.elastic import elastic_distance
 from mocapshape.operations.prepared import configuration_for, prepare
 
 from conftest import SHARED_BVH, shared
-
-
-def resampled(motion: Motion, times: np.ndarray, frame_time: float) -> Motion:
-    """``motion`` at fractional frames ``times`` by scipy's Slerp (rotations) and linear interpolation
-    (positions), written with ``frame_time``."""
-    skeleton, values = motion.skeleton, motion.channel_values
-    frames = np.arange(motion.frame_count)
-    out = np.empty((len(times), values.shape[1]))
-    for joint, channels in enumerate(skeleton.channels):
-        start = skeleton.channel_starts[joint]
-        rotation_columns = [start + k for k, c in enumerate(channels) if c.endswith("rotation")]
-        position_columns = [start + k for k, c in enumerate(channels) if c.endswith("position")]
-        for column in position_columns:
-            out[:, column] = np.interp(times, frames, values[:, column])
-        if rotation_columns:
-            order = skeleton.rotation_order(joint)
-            rotations = Rotation.from_euler(order, values[:, rotation_columns], degrees=True)
-            out[:, rotation_columns] = Slerp(frames, rotations)(times).as_euler(order, degrees=True)
-    return Motion(skeleton, out, frame_time, motion.source)
-
-
-def at_rate(motion: Motion, fps: float) -> Motion:
-    """The motion resampled to ``fps`` frames per second over its duration."""
-    count = round(motion.duration * fps) + 1
-    return resampled(motion, np.linspace(0, motion.frame_count - 1, count), motion.duration / (count - 1))
-
-
-def retimed(motion: Motion, amplitude: float = 0.05) -> Motion:
-    """``motion o phi`` with phi(t) = t + amplitude sin(2 pi t), on the same frames."""
-    theta = np.linspace(0, 1, motion.frame_count)
-    return resampled(
-        motion, (theta + amplitude * np.sin(2 * np.pi * theta)) * (motion.frame_count - 1), motion.frame_time
-    )
+from helpers import at_rate, retimed
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ from mocapshape.errors import MotionDataError
 from mocapshape.feet.contacts import (
     CONTACT_RULE,
     ContactRule,
+    FootContacts,
     detect_contacts,
     find_legs,
     floor_height,
@@ -26,7 +27,7 @@ from mocapshape.model import editing
 from mocapshape.model.skeleton import Skeleton
 
 from conftest import CONTACT_REFERENCES, FIXTURES, run_cli, shared
-from helpers import cmu_style
+from helpers import cmu_style, footstrike_errors
 
 WALKS = {
     "cmu_12_01_walk": "cmu_pybvh/cmu_12_01_walk.bvh",
@@ -39,40 +40,19 @@ WALKS = {
 }
 
 
-def footstrike_errors(name: str, clip: str, rule=None) -> tuple[list[float], list[int]]:
-    """Per reference footstrike, the nearest detected footstrike of that foot minus it, in frames at 30 fps; and the
-    detected footstrikes inside the reference's complete range with no reference within 6 frames at 30 fps."""
-    reference = json.loads((CONTACT_REFERENCES / f"{name}.json").read_text())
-    first = reference["first_frame_used"]
-    motion = read_bvh(shared(clip))[first:]
-    found = detect_contacts(motion, rule)
-    per_30fps = motion.fps / 30
-    errors, extra = [], []
-    low, high = reference["complete_range"]
-    for foot in found.feet:
-        strikes = foot.footstrikes + first
-        expected = np.array(reference[f"{foot.leg.side}_footstrikes"])
-        edges = np.array(reference.get("edge_events", {}).get(f"{foot.leg.side}_footstrikes", []), int)
-        for frame in expected:
-            errors.append(float(np.min(np.abs(strikes - frame)) if len(strikes) else np.inf) / per_30fps)
-            errors[-1] *= np.sign(strikes[np.argmin(np.abs(strikes - frame))] - frame) if len(strikes) else 1
-        known = np.concatenate([expected, edges])
-        extra += [int(s) for s in strikes if low <= s <= high and np.min(np.abs(known - s)) > 6 * per_30fps]
-    return errors, extra
-
-
-def test_footstrikes_agree_with_the_independent_reference_within_3_frames_at_30_fps():
-    """93 footstrikes of 11 walks (CMU 12_01, four Xia walks, six Bandai-Namco walks): every one is found, within
-    3 frames at 30 fps (measured: within 2, 0.5 frames after on average), and no footstrike is found where the
+def test_footstrikes_agree_with_the_independent_reference_within_2_frames_at_30_fps():
+    """93 footstrikes of 11 walks (CMU 12_01, four Xia walks, six Bandai-Namco walks): every one is found within 2
+    frames at 30 fps, 0.5 frames after on average (the README's figures), and no footstrike is found where the
     reference has none."""
     errors, extra = [], []
     for name, clip in WALKS.items():
-        found, spurious = footstrike_errors(name, clip)
+        found, spurious = footstrike_errors(name, shared(clip))
         errors += found
         extra += [(name, frame) for frame in spurious]
     errors = np.array(errors)
     assert len(errors) == 93
-    assert np.abs(errors).max() <= 3, errors
+    assert np.abs(errors).max() <= 2, errors
+    assert errors.mean() == pytest.approx(0.5, abs=0.05), errors.mean()
     assert not extra, extra
 
 
@@ -95,10 +75,10 @@ def test_the_default_rule_is_not_tuned_to_a_knife_edge(change):
     rule = replace(CONTACT_RULE, **change)
     errors, extra = [], []
     for name, clip in WALKS.items():
-        found, spurious = footstrike_errors(name, clip, rule)
+        found, spurious = footstrike_errors(name, shared(clip), rule)
         errors += found
         extra += spurious
-    assert np.abs(errors).max() <= 3 and not extra
+    assert np.abs(errors).max() <= 2 and not extra
 
 
 def airborne_reference(name):
@@ -179,14 +159,19 @@ def test_a_foot_that_never_touches_has_no_contacts_and_the_other_keeps_its_own()
 
 
 def test_intervals_and_masks_are_inverse_and_footstrikes_exclude_the_clip_ends():
-    mask = np.array([1, 1, 0, 0, 1, 1, 1, 0, 1], bool)
+    """Contacts 0-2, 4-7 and 8-9 of 10 frames: the first was under way at frame 0, so it has no footstrike; the
+    last ends at 9, inside the clip, so it has a toe-off (by hand: footstrikes 4 and 8, toe-offs 2, 7 and 9)."""
+    mask = np.array([1, 1, 0, 0, 1, 1, 1, 0, 1, 0], bool)
     runs = intervals_of(mask)
     assert runs.tolist() == [[0, 2], [4, 7], [8, 9]] and np.array_equal(mask_of(runs, len(mask)), mask)
+    zeros = np.zeros(len(mask))
+    foot = FootContacts(None, mask, mask, zeros, zeros, zeros, zeros, np.zeros(2))  # type: ignore[arg-type]
+    assert foot.footstrikes.tolist() == [4, 8] and foot.toe_offs.tolist() == [2, 7, 9]
+    still_on = FootContacts(None, ~mask, ~mask, zeros, zeros, zeros, zeros, np.zeros(2))  # type: ignore[arg-type]
+    assert still_on.footstrikes.tolist() == [2, 7, 9] and still_on.toe_offs.tolist() == [4, 8]
     walk = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
-    for foot in detect_contacts(walk).feet:
-        starts, stops = foot.intervals.T
-        assert set(foot.footstrikes) == set(starts[starts > 0]) and set(foot.toe_offs) == set(stops[stops < 523])
-        assert np.all(foot.planted <= foot.contact)  # a plant lies inside its contact
+    for found in detect_contacts(walk).feet:
+        assert np.all(found.planted <= found.contact)  # a plant lies inside its contact
 
 
 def test_rule_checks_its_thresholds():
@@ -197,13 +182,19 @@ def test_rule_checks_its_thresholds():
 
 
 def test_contacts_command_table_json_csv_and_plot(tmp_path):
+    """The left footstrikes of the fixture walk, in file frames, within 2 frames at 30 fps (8 at its 120 fps) of the
+    independent Zeni reference (tests/data/contacts/cmu_12_01_walk.json), in the table and the JSON alike."""
     walk = FIXTURES / "cmu_12_01_walk.bvh"
-    result = run_cli("contacts", walk, "--frames", "1:")
-    assert result.exit_code == 0, result.stderr
-    assert "left (LeftFoot)" in result.stdout and "footstrikes [99, 249, 405]" in result.stdout
+    zeni = json.loads((CONTACT_REFERENCES / "cmu_12_01_walk.json").read_text())["left_footstrikes"]
     result = run_cli("contacts", walk, "--frames", "1:", "--json")
+    assert result.exit_code == 0, result.stderr
     report = json.loads(result.stdout)
-    assert report["first_frame"] == 1 and report["feet"][0]["footstrikes"] == [99, 249, 405]
+    strikes = report["feet"][0]["footstrikes"]
+    assert report["first_frame"] == 1 and report["feet"][0]["side"] == "left"
+    assert len(strikes) == len(zeni) == 3 and np.abs(np.subtract(strikes, zeni)).max() <= 8, (strikes, zeni)
+    table = run_cli("contacts", walk, "--frames", "1:")
+    assert table.exit_code == 0, table.stderr
+    assert "left (LeftFoot)" in table.stdout and f"footstrikes [{', '.join(map(str, strikes))}]" in table.stdout
     assert report["feet"][0]["joints"] == {
         "pelvis": "Hips",
         "hip": "LeftUpLeg",
