@@ -12,7 +12,7 @@ from mocapshape import Metric, elastic
 from mocapshape.io.bvh import read_bvh
 from mocapshape.operations.prepared import configuration_for, prepare
 
-from conftest import shared
+from conftest import FIXTURES
 
 
 def plain_gram(q0w, q1, first, last):
@@ -66,7 +66,9 @@ def plain_tables(gram, first, energy0, energy1, max_step, lower, upper):
 
 
 def real_srvs(first_frames, second_frames):
-    motion = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
+    """SRVs of two windows of the fixture walk at its own 120 fps (no ../shared needed, so the tests that use them
+    run, and pass or fail, everywhere)."""
+    motion = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")[1:]
     configuration = configuration_for(motion, Metric(analysis_rate=0, cutoff=6))
     a = prepare(motion.frames(*first_frames), configuration=configuration)
     b = prepare(motion.frames(*second_frames), configuration=configuration)
