@@ -9,7 +9,7 @@ from mocapshape.model import editing
 from mocapshape.model.configuration import body_root
 from mocapshape.model.motion import Motion
 
-from conftest import FIXTURES, SHARED_FILES, corpus_files, run_cli, shared
+from conftest import FIXTURE_FILES, FIXTURES, SHARED_FILES, corpus_files, run_cli, shared
 from helpers import rotation_gaps_degrees
 
 
@@ -60,20 +60,26 @@ def test_a_frame_rate_round_trip_keeps_the_kept_frames_and_bounds_the_rest():
     assert down.frame_count == 131 and down.frame_time == 1 / 30
     n = back.frame_count
     gaps = rotation_gaps_degrees(walk.rotations()[:n], back.rotations()[:n])
-    assert gaps[::4].max() < 1e-6  # the frames 30 fps kept
+    assert gaps[::4].max() < 2e-13  # the frames 30 fps kept (the README's figure; measured 7.5e-14)
     assert np.percentile(gaps, 99) < 2.5 and np.median(gaps) < 0.3
     smooth = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     back = editing.resample(editing.resample(smooth, 30), 1 / smooth.frame_time)
     gaps = rotation_gaps_degrees(smooth.rotations()[: back.frame_count], back.rotations())
-    assert gaps.max() < 2.0 and gaps[::4].max() < 1e-6
+    assert gaps.max() < 2.0 and gaps[::4].max() < 2e-13  # measured 1.06e-13
     down = editing.resample(smooth, 30, interpolation="linear")
     linear = editing.resample(down, 1 / smooth.frame_time, interpolation="linear")
     linear_gaps = rotation_gaps_degrees(smooth.rotations()[: linear.frame_count], linear.rotations())
     assert np.percentile(gaps, 99) < 0.5 * np.percentile(linear_gaps, 99)  # cubic beats slerp
 
 
-@pytest.mark.parametrize("path", [pytest.param(p, id=p.name) for p in SHARED_FILES if "bandai2" not in str(p)][:40])
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, id=f"fixture {p.name}") for p in FIXTURE_FILES]
+    + [pytest.param(p, id=p.name) for p in SHARED_FILES if "bandai2" not in str(p)][:40],
+)
 def test_an_euler_order_change_keeps_forward_kinematics(path):
+    """README, convert --euler-order: forward kinematics kept to 2e-14 of the body height (measured at most 2.3e-15
+    on the shared files, 7.5e-16 on the fixtures)."""
     motion = read_bvh(path, warnings=[])[:300]
     for order in ("XYZ", "ZXY", "YZX"):
         changed = editing.with_euler_order(motion, order)
@@ -83,7 +89,7 @@ def test_an_euler_order_change_keeps_forward_kinematics(path):
             if len(set(motion.skeleton.rotation_order(j))) == 3
         )
         error = np.abs(changed.world_positions() - motion.world_positions()).max()
-        assert error <= 1e-9 * motion.skeleton.characteristic_length()
+        assert error <= 2e-14 * motion.body_height()
 
 
 def test_convert_options_chain_and_write_what_they_say(tmp_path):
@@ -104,6 +110,17 @@ def test_convert_options_chain_and_write_what_they_say(tmp_path):
     assert result.exit_code == 0, result.stderr
     motion = read_bvh(out)
     assert motion.fps == pytest.approx(30) and motion.skeleton.rotation_order(0) == "ZXY"
+    # mirrored: each output frame k is input frame 1 + 4 k (30 fps keeps every fourth frame of 120), with the left
+    # foot where the reflection through the plane x = 0 puts the right foot (the CMU lateral axis is X)
+    source = read_bvh(FIXTURES / "cmu_12_01_walk.bvh")
+    names = source.skeleton.point_names
+    kept = source.world_positions()[1::4][: motion.frame_count]
+    assert len(kept) == motion.frame_count
+    for left, right in (("LeftFoot", "RightFoot"), ("RightHand", "LeftHand")):
+        expected = kept[:, names.index(right)] * np.array([-1.0, 1.0, 1.0])
+        found = motion.world_positions()[:, motion.skeleton.point_names.index(left)]
+        np.testing.assert_allclose(found, expected, rtol=0, atol=1e-9 * source.body_height())
+        assert np.abs(found - kept[:, names.index(left)]).max() > 0.1 * source.body_height()  # it did change
     for bad, message in (("--fps", "nan"), ("--euler-order", "XXY"), ("--mirror", "W")):
         result = run_cli("convert", FIXTURES / "cmu_12_01_walk.bvh", bad, message, "-o", tmp_path / "x.bvh")
         assert result.exit_code == 2
