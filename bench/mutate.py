@@ -55,7 +55,8 @@ MODULES = {
     ),
     "contacts": (
         "mocapshape/feet/contacts.py",
-        ["tests/feet/test_contacts_synthetic.py", "tests/feet/test_contacts.py", "tests/feet/test_claims.py"],
+        ["tests/feet/test_contacts_synthetic.py", "tests/feet/test_contacts.py", "tests/test_readme_claims.py"]
+        + ["-k", "not readme_claims or footstrikes"],
     ),
     "ik": ("mocapshape/feet/ik.py", ["tests/feet/test_footplant.py"]),
     "closing": ("mocapshape/operations/closing.py", ["tests/operations/test_closing_known.py"]),
