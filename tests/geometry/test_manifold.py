@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from mocapshape.errors import ArgumentError
 from mocapshape.geometry import so3
 from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
 
@@ -70,3 +71,58 @@ def test_closure_gradient_matches_finite_differences(family):
     numeric = (plus - minus) / 2 / (2 * eps)  # closure returns 2 phi
     assert np.sum(gradient * direction) == pytest.approx(numeric, rel=1e-6)
     assert twice_phi > 0
+
+
+def test_curves_and_spaces_check_their_shapes_with_one_clear_message():
+    with pytest.raises(ArgumentError, match=r"^every family needs the same number of frames, got \[4, 5\]$"):
+        Curve((np.zeros((5, 1, 3)), np.zeros((5, 1, 3)), np.zeros((4, 1, 3))))
+    with pytest.raises(ArgumentError, match=r"^1 names for 3 factors$"):
+        ProductSpace((Euclidean(1), Rotations(2)), ("a",))
+    assert repr(Rotations(3)) == "Rotations(3)" and repr(Directions(1)) == "Directions(1)"
+
+
+def test_rotation_logs_of_one_frame_and_of_many():
+    """log(R_z(0.3) R_x(0.2) (R_x(0.2))^T) = 0.3 z, for arrays (count, 3, 3) and (frames, count, 3, 3) alike."""
+    start = so3.axis_rotation("X", np.array([0.2, -0.4]))
+    end = so3.axis_rotation("Z", np.array([0.3, 0.1])) @ start
+    expected = np.array([[0.0, 0.0, 0.3], [0.0, 0.0, 0.1]])
+    np.testing.assert_allclose(Rotations(2).log(start, end), expected, atol=1e-15)
+    np.testing.assert_allclose(Rotations(2).log(start[None], end[None])[0], expected, atol=1e-15)
+
+
+def test_direction_logs_at_zero_and_antipodal_for_every_start():
+    """The same direction: rotation vector 0. Antipodal directions: a half turn about an axis perpendicular to the
+    start, whichever axis the start lies along (the helper axis changes near x)."""
+    family = Directions(4)
+    start = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(family.log(start, start), np.zeros((4, 3)))
+    half = family.log(start, -start)
+    np.testing.assert_allclose(np.linalg.norm(half, axis=-1), np.pi, rtol=1e-15)
+    np.testing.assert_allclose(np.einsum("ci,ci->c", half, start), 0.0, atol=1e-15)
+    np.testing.assert_allclose(family.exp(half, start), -start, atol=1e-15)
+    mixed = family.log(start, np.array([[-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.6, 0.8, 0.0], [0.0, -1.0, 0.0]]))
+    np.testing.assert_allclose(mixed[1], [-np.pi / 2, 0.0, 0.0], atol=1e-15)  # z to y: a quarter turn about -x
+    np.testing.assert_allclose(mixed[2], 0.0, atol=0)
+    np.testing.assert_allclose(np.linalg.norm(mixed[[0, 3]], axis=-1), np.pi, rtol=1e-15)
+
+
+def test_end_gaps_geodesics_and_samples_by_hand():
+    """A direction turned about z by 0.1 rad ten times ends 1 rad about z from its start; the midpoint of two curves is the midpoint on each factor; sampling clips to the curve and interpolates on it."""
+    steps = np.tile([[0.0, 0.0, 0.1]], (10, 1, 1))
+    np.testing.assert_allclose(Directions(1).end_gap(steps, np.array([[1.0, 0.0, 0.0]])), [[0, 0, 1.0]], atol=1e-14)
+    space = ProductSpace((Euclidean(1), Rotations(1), Directions(1)), ("p", "r", "u"))
+    a = Curve((np.zeros((1, 1, 3)), np.eye(3)[None, None], np.array([[[1.0, 0.0, 0.0]]])))
+    b = Curve(
+        (np.full((1, 1, 3), 2.0), so3.axis_rotation("Y", np.array(0.8))[None, None], np.array([[[0.0, 1.0, 0.0]]]))
+    )
+    middle = space.geodesic(a, b, 0.5)
+    np.testing.assert_allclose(middle.points[0], np.ones((1, 1, 3)))
+    np.testing.assert_allclose(middle.points[1][0, 0], so3.axis_rotation("Y", np.array(0.4)), atol=1e-15)
+    np.testing.assert_allclose(middle.points[2][0, 0], [np.sqrt(0.5), np.sqrt(0.5), 0.0], atol=1e-15)
+    line = Curve(
+        (np.arange(4.0)[:, None, None] * np.ones(3), so3.exp(np.zeros((4, 1, 3))), np.tile(a.points[2], (4, 1, 1)))
+    )
+    sampled = space.sample(line, [-1, 0, 1.25, 3, 7])
+    np.testing.assert_allclose(sampled.points[0][:, 0, 0], [0.0, 0.0, 1.25, 3.0, 3.0])
+    single = space.sample(line.frames(slice(0, 1)), np.array([0.0, 0.5]))
+    np.testing.assert_allclose(single.points[0][:, 0, 0], [0.0, 0.0])
