@@ -113,7 +113,7 @@ def pinned(warp: Warp, grid: list[tuple[float, float]], exact: list[tuple[float,
     for point in anchors_grid[1:-1]:  # the knot index of each grid point, in path order
         hits = np.flatnonzero(np.all(np.abs(knots[start:] - point) <= 1e-12, axis=1))
         if not len(hits):
-            raise ValueError(f"the warp does not pass through the grid point {tuple(point)}")
+            raise ValueError(f"the warp does not pass through the grid point {tuple(float(v) for v in point)}")
         start += int(hits[0])
         positions.append(start)
     positions.append(len(knots) - 1)

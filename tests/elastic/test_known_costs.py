@@ -3,7 +3,19 @@
 import numpy as np
 import pytest
 
-from mocapshape.elastic import FIXED, Ends, Warp, elastic_distance, parametrized_distance, turning_sums, warp_cost
+from mocapshape.elastic import (
+    FIXED,
+    Ends,
+    Warp,
+    elastic_distance,
+    interpolate,
+    parametrized_distance,
+    pinned,
+    turning_sums,
+    warp_cost,
+    warp_distance,
+)
+from mocapshape.errors import ArgumentError
 
 # a pause (t moves, phi stays), a pass-over (phi jumps at t = 0.5), then a pause again
 PAUSE_JUMP_PAUSE = Warp(np.array([0.0, 0.5, 0.5, 1.0]), np.array([0.0, 0.0, 1.0, 1.0]))
@@ -129,3 +141,112 @@ def test_equal_constant_srvs_on_grids_no_step_joins_fall_back_to_the_identity_at
     np.testing.assert_array_equal(found.warp.t, [0.0, 1.0])
     np.testing.assert_array_equal(found.warp.phi, [0.0, 1.0])
     assert not elastic_distance(q0, q0, np.ones(2)).fallback  # the grid holds the identity of equal grids
+
+
+def test_pinned_moves_each_piece_affinely_onto_the_exact_points():
+    """Knots (0, 0), (0.1, 0.3), (0.25, 0.5), (0.6, 0.55), (1, 1) pinned from (0.25, 0.5) to (0.3, 0.45): on the
+    first piece t -> 1.2 t and phi -> 0.9 phi, on the second t -> 0.3 + (t - 0.25) 0.7 / 0.75 and phi -> 0.45 +
+    (phi - 0.5) 1.1 (by hand)."""
+    warp = Warp(np.array([0.0, 0.1, 0.25, 0.6, 1.0]), np.array([0.0, 0.3, 0.5, 0.55, 1.0]))
+    moved = pinned(warp, [(0.25, 0.5)], [(0.3, 0.45)])
+    np.testing.assert_allclose(moved.t, [0.0, 0.12, 0.3, 0.3 + 0.35 * 0.7 / 0.75, 1.0], atol=1e-15)
+    np.testing.assert_allclose(moved.phi, [0.0, 0.27, 0.45, 0.45 + 0.05 * 1.1, 1.0], atol=1e-15)
+    # a vertical piece (no span in t) is spread by its share of the piece's length: t 0.5 -> 0.5 .. 0.52
+    vertical = Warp(np.array([0.0, 0.5, 0.5, 1.0]), np.array([0.0, 0.2, 0.6, 1.0]))
+    moved = pinned(vertical, [(0.5, 0.2), (0.5, 0.6)], [(0.5, 0.25), (0.52, 0.6)])
+    np.testing.assert_allclose(moved.t, [0.0, 0.5, 0.52, 1.0], atol=1e-15)
+    np.testing.assert_allclose(moved.phi, [0.0, 0.25, 0.6, 1.0], atol=1e-15)
+    # two pins on one knot become a straight segment between their exact points
+    moved = pinned(Warp.identity(), [(1.0, 1.0)], [(1.0, 1.0)])
+    np.testing.assert_allclose(np.column_stack([moved.t, moved.phi]), [[0, 0], [1, 1], [1, 1]], atol=0)
+    with pytest.raises(ValueError, match=r"^the warp does not pass through the grid point \(0\.3, 0\.3\)$"):
+        pinned(warp, [(0.3, 0.3)], [(0.3, 0.3)])
+
+
+def test_windows_and_ends_by_hand():
+    free = Warp(np.array([0.2, 0.5, 0.8]), np.array([0.0, 0.4, 1.0]))
+    assert free.window(0) == (0.2, 0.8) and free.window(1) == (0.0, 1.0) and free.window() == (0.0, 1.0)
+    assert Warp.identity().window(0) == (0.0, 1.0) and free.inverse().window(1) == (0.2, 0.8)
+    assert Ends.window() == Ends((False, True), (False, True)) and Ends.window(0) == Ends((True, False), (True, False))
+    ends = Ends((True, False), (False, True))
+    assert ends.piece(True, False) == Ends((True, False), (False, False))
+    assert ends.piece(False, True) == Ends((False, False), (False, True)) and ends.piece(True, True) == ends
+    assert FIXED.fixed and not ends.fixed and not Ends((False, False), (False, True)).fixed
+
+
+def test_interpolation_at_the_nodes_between_them_and_at_the_last():
+    q = np.arange(6.0)[:, None] ** 2  # nodes 0, 1, 4, 9, 16, 25
+    np.testing.assert_allclose(interpolate(q, np.array([0.0, 2.5, 4.0, 4.75, 5.0]))[:, 0], [0, 6.5, 16, 22.75, 25])
+    np.testing.assert_allclose(interpolate(q[:2], np.array([0.0, 0.5, 1.0]))[:, 0], [0.0, 0.5, 1.0])
+
+
+def test_turning_sums_and_distances_of_ramps_against_quadrature():
+    """q0(t) = (t, 1 - t) and q1(u) = (u^2 ... as nodes, linear between them) along BENT, against scipy's quad."""
+    from scipy.integrate import quad
+
+    q0 = np.column_stack([np.linspace(0, 1, 9), 1 - np.linspace(0, 1, 9)])
+    nodes1 = np.linspace(0, 1, 6)
+    q1 = np.column_stack([nodes1**2, np.sin(3 * nodes1)])
+
+    def q1_at(u):
+        return np.array([np.interp(u, nodes1, q1[:, 0]), np.interp(u, nodes1, q1[:, 1])])
+
+    def integrand(t, which):
+        slope = 0.5 if t < 0.5 else 1.5
+        a0, b0 = t, 1 - t
+        a1, b1 = np.sqrt(slope) * q1_at(float(BENT(t)))
+        return a0 * a1 + b0 * b1 if which == "along" else b0 * a1 - a0 * b1
+
+    points = [0.5] + list(np.interp(nodes1, BENT.phi, BENT.t))
+    along = sum(quad(integrand, a, b, args=("along",), points=points, epsabs=1e-13)[0] for a, b in ((0, 0.5), (0.5, 1)))
+    across = sum(
+        quad(integrand, a, b, args=("across",), points=points, epsabs=1e-13)[0] for a, b in ((0, 0.5), (0.5, 1))
+    )
+    found = turning_sums(q0, q1, np.array([3.0, 3.0]), BENT, np.array([0]), np.array([1]))
+    assert found[0] == pytest.approx(3 * along, rel=1e-9) and found[1] == pytest.approx(3 * across, rel=1e-9)
+    assert warp_distance(q0, q0, np.ones(2), Warp.identity()) == 0.0
+    assert warp_distance(q0, 0.5 * q0, np.ones(2), Warp.identity()) == pytest.approx(0.5 * np.sqrt(2 / 3), rel=1e-12)
+
+
+def test_landmarks_that_cross_are_one_clear_error():
+    q = np.random.default_rng(1).normal(size=(41, 2))
+    with pytest.raises(ArgumentError, match=r"^landmarks \(10, 30\) and \(20, 25\) cross: a warp cannot pass through"):
+        elastic_distance(q, q, np.ones(2), landmarks=[(10, 30), (20, 25)])
+    with pytest.raises(ArgumentError, match=r"cross"):
+        elastic_distance(q, q, np.ones(2), landmarks=[(50, 20)])
+
+
+def test_pure_pause_and_pass_over_pieces_cost_their_own_energy():
+    """Landmarks (10, 20), (10, 30), (15, 30): a pass-over of q1 from node 20 to 30 at t = 10/40 (it costs int |q1|^2
+    there) and a pause of q0 from node 10 to 15 (int |q0|^2); with the pieces before and after solved on their own.
+    A landmark at a corner with a free end there makes that end fixed; one inside a window's free axis makes the
+    piece before it a single point (the window starts there, at no cost)."""
+    rng = np.random.default_rng(12)
+    q0, q1, weights = rng.normal(size=(41, 2)), rng.normal(size=(41, 2)), np.array([1.0, 2.0])
+    found = elastic_distance(q0, q1, weights, landmarks=[(10, 20), (10, 30), (15, 30)], coarse_to_fine=False)
+    energy0 = warp_cost(q0[10:16], np.zeros((2, 2)), weights, Warp.identity()).sum() * 5 / 40
+    energy1 = warp_cost(np.zeros((2, 2)), q1[20:31], weights, Warp.identity()).sum() * 10 / 40
+    sides = [(q0[:11], q1[:21], 10 / 40, 20 / 40), (q0[15:], q1[30:], 25 / 40, 10 / 40)]
+    rest = sum(
+        dt * elastic_distance(a, np.sqrt(dphi / dt) * b, weights, coarse_to_fine=False).distance ** 2
+        for a, b, dt, dphi in sides
+    )
+    assert found.distance**2 == pytest.approx(energy0 + energy1 + rest, rel=1e-9)
+    assert found.refinements == 0 and found.fallback is False and found.to_dict()["fallback"] is False
+    window = Ends.window(1)
+    start_pinned = elastic_distance(q0, q1, weights, landmarks=[(0, 0)], ends=window, coarse_to_fine=False)
+    fixed_start = elastic_distance(q0, q1, weights, ends=Ends((False, False), (False, True)), coarse_to_fine=False)
+    assert start_pinned.warp.phi[0] == 0.0 and start_pinned.distance == pytest.approx(fixed_start.distance, rel=1e-12)
+    entered = elastic_distance(q0, q1, weights, landmarks=[(0, 12)], ends=window, coarse_to_fine=False)
+    rest = elastic_distance(q0, np.sqrt(28 / 40) * q1[12:], weights, ends=Ends((False, False), (False, True)))
+    assert entered.warp.phi[0] == pytest.approx(12 / 40) and entered.warp.t[0] == 0.0
+    assert entered.distance == pytest.approx(rest.distance, rel=1e-9)
+
+
+def test_the_default_slopes_are_those_up_to_7():
+    """Equal constants on 8 and 1 intervals: the identity is the one step (8, 1), costing 0 with slopes up to 8;
+    with the default 7 every grid path costs more (a landmark at the start keeps the off-grid identity out)."""
+    q0, q1 = constant([1.0], 9), constant([1.0], 2)
+    assert elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)], max_step=8).distance == pytest.approx(0, abs=1e-15)
+    default = elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)]).distance
+    assert default > 0.1 and default == elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)], max_step=7).distance
