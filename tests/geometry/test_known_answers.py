@@ -162,7 +162,7 @@ def turned(motion, angle):
     return motion.moved(turn, np.zeros(3))
 
 
-@pytest.mark.parametrize("angle", [0.7, -2.2])
+@pytest.mark.parametrize("angle", [0.1, 0.7, -2.2, 3.0])
 def test_the_free_heading_reports_the_turn_that_undoes_a_known_one(walk, angle):
     """b is a turned by ``angle`` about the up axis, so the rotation that turns b onto a is -angle: the reported
     angle, to 1e-9 rad; the distance and d_P (each at its own best angle) are 0, the fixed heading's are not. Read
@@ -172,7 +172,7 @@ def test_the_free_heading_reports_the_turn_that_undoes_a_known_one(walk, angle):
     pair = mocapshape.distance(walk, b, FREE)
     assert pair.angle == pytest.approx(-angle, abs=1e-9)
     assert pair.distance <= 1e-9 * fixed.distance and pair.unaligned <= 1e-9 * fixed.unaligned
-    assert fixed.distance > 0.5
+    assert fixed.distance > 0.2
     back = mocapshape.distance(b, walk, FREE)
     assert back.angle == pytest.approx(angle, abs=1e-9) and back.unaligned <= 1e-9 * fixed.unaligned
 
@@ -210,3 +210,61 @@ def test_srv_on_a_grid_of_unequal_intervals_by_hand():
 def test_a_one_frame_curve_has_no_srv(transform):
     with pytest.raises(MotionDataError, match=r"^a curve needs at least two frames for its SRV$"):
         transform(accelerating_rotation(1, 1.0), ONE_JOINT, np.ones(3))
+
+
+def test_heading_planes_screen_sizes_and_wrapping_by_hand():
+    """The horizontal axes follow the up axis cyclically (up Y: Z then X); the screen has a quarter of the
+    geometric mean of the interval counts, rounded up, and at least 8; angles wrap into [-pi, pi)."""
+    factors = np.array([True, False, True])
+    assert [a.tolist() for a in heading.Heading(factors, 1).planes()] == [[2, 8], [0, 6]]
+    assert [a.tolist() for a in heading.Heading(factors, 2).planes()] == [[0, 6], [1, 7]]
+    assert [a.tolist() for a in heading.Heading(factors, 0).planes()] == [[1, 7], [2, 8]]
+    assert [heading.screen_nodes(*n) for n in ((100, 100), (10, 10), (30, 120), (33, 34), (1, 300))] == [
+        25,
+        8,
+        15,
+        9,
+        8,
+    ]
+    assert heading._wrapped(4.0) == pytest.approx(4.0 - 2 * np.pi) and heading._wrapped(-4.0) == pytest.approx(
+        2.2832, abs=1e-4
+    )
+    assert heading._wrapped(np.pi) == pytest.approx(-np.pi) and heading._wrapped(0.5) == 0.5
+    q = np.linspace(0, 1, 9)[:, None] * np.array([1.0, -2.0])
+    assert heading._coarse(q, 8) is q
+    np.testing.assert_allclose(heading._coarse(q, 4), np.linspace(0, 1, 5)[:, None] * np.array([1.0, -2.0]))
+
+
+@pytest.mark.parametrize("up", [0, 2])
+def test_anchor_and_best_angles_about_every_up_axis(up):
+    rng = np.random.default_rng(up)
+    anchors = rng.normal(size=(6, 3))
+    turn = so3.axis_rotation("XYZ"[up], np.array(-1.1))
+    assert heading.anchor_angle(anchors, anchors @ turn.T, up) == pytest.approx(1.1, abs=1e-12)
+    flat = np.zeros((6, 3))
+    flat[:, up] = 1.0  # anchors along the up axis: no turn fits better than another
+    assert heading.anchor_angle(flat, flat, up) == 0.0
+    q = rng.normal(size=(12, 6))
+    planes = heading.Heading(np.array([True, True]), up)
+    assert heading.best_angle(q, heading.rotate(q, planes, -1.1), np.ones(6), Warp.identity(), planes) == pytest.approx(
+        1.1, abs=1e-12
+    )
+    vertical = np.zeros((12, 6))
+    vertical[:, [up, 3 + up]] = 1.0
+    assert heading.best_angle(vertical, vertical, np.ones(6), Warp.identity(), planes) == 0.0
+
+
+def test_the_screen_finds_a_known_turn_from_every_start():
+    """q1 is a smooth q0 turned by 2.5 rad (an uneven diagonal): from each start the screen's alternation ends in the
+    basin of -2.5 (its coarse DP prices slanted steps by the trapezoid rule, which can go a few % below 0, so the
+    screen only picks the basin that the full-resolution search then refines), and its cost at the start itself
+    is higher a whole radian off."""
+    t = np.linspace(0, 1, 41)[:, None]
+    q0 = np.sin(2 * np.pi * t * np.array([1.0, 1.5, 0.5, 2.0, 1.0, 0.7]) + np.arange(6))
+    diagonal = np.array([1.0, 4.0, 0.5, 2.0, 3.0, 0.25])
+    turn = heading.Heading(np.array([True, False]), 1)
+    q1 = heading.rotate(q0, turn, 2.5)
+    costs, angles, at_start = heading.screen(q0, q1, diagonal, turn, [-2.5, -2.0, -1.0])
+    energy = float(np.sum(diagonal * q0 * q0)) / len(q0)
+    assert np.abs(costs).max() <= 0.1 * energy and np.abs(angles + 2.5).max() <= 0.3, (costs / energy, angles)
+    assert abs(at_start[0]) <= 0.1 * energy and at_start[2] > max(at_start[:2]) + 0.1 * energy, at_start / energy
