@@ -2,10 +2,13 @@
 
 import numpy as np
 import pytest
+from hypothesis import given
 
 from mocapshape.errors import ArgumentError
 from mocapshape.geometry import so3
 from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
+
+from strategies import direction_pairs
 
 
 def random_directions(rng, frames, count):
@@ -107,7 +110,8 @@ def test_direction_logs_at_zero_and_antipodal_for_every_start():
 
 
 def test_end_gaps_geodesics_and_samples_by_hand():
-    """A direction turned about z by 0.1 rad ten times ends 1 rad about z from its start; the midpoint of two curves is the midpoint on each factor; sampling clips to the curve and interpolates on it."""
+    """A direction turned about z by 0.1 rad ten times ends 1 rad about z from its start; the midpoint of two
+    curves is the midpoint on each factor; sampling clips to the curve and interpolates on it."""
     steps = np.tile([[0.0, 0.0, 0.1]], (10, 1, 1))
     np.testing.assert_allclose(Directions(1).end_gap(steps, np.array([[1.0, 0.0, 0.0]])), [[0, 0, 1.0]], atol=1e-14)
     space = ProductSpace((Euclidean(1), Rotations(1), Directions(1)), ("p", "r", "u"))
@@ -126,3 +130,19 @@ def test_end_gaps_geodesics_and_samples_by_hand():
     np.testing.assert_allclose(sampled.points[0][:, 0, 0], [0.0, 0.0, 1.25, 3.0, 3.0])
     single = space.sample(line.frames(slice(0, 1)), np.array([0.0, 0.5]))
     np.testing.assert_allclose(single.points[0][:, 0, 0], [0.0, 0.0])
+
+
+@given(direction_pairs)
+def test_direction_log_and_exp_are_inverse_on_equal_antipodal_and_any_pairs(pair):
+    """The minimal rotation from u to v takes u to v, is perpendicular to u, and turns by the angle between them
+    (pi for antipodal directions, 0 for equal ones). Near a half turn its axis comes from the small sine |u x v|, so
+    it is good to rounding over that sine."""
+    u, v = (np.asarray(x)[None] for x in pair)
+    v = v / np.linalg.norm(v)
+    rotvec = Directions(1).log(u, v)
+    sine = np.linalg.norm(np.cross(u[0], v[0]))
+    conditioned = 1e-12 + 1e-15 / max(sine, 1e-12) if sine > 1e-12 else 1e-12
+    np.testing.assert_allclose(Directions(1).exp(rotvec, u), v, atol=10 * conditioned)
+    assert abs(float(rotvec[0] @ u[0])) <= 10 * conditioned
+    angle = np.arctan2(np.linalg.norm(np.cross(u[0], v[0])), u[0] @ v[0])
+    assert np.linalg.norm(rotvec) == pytest.approx(angle, abs=1e-8)

@@ -6,19 +6,27 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
 from mocapshape.errors import ArgumentError
 from mocapshape.geometry import so3
 
-rotvecs = arrays(np.float64, 3, elements=st.floats(-1.8, 1.8, allow_nan=False))
+from strategies import rotation_vectors
+
+rotvecs = rotation_vectors  # angles 0 to pi, the branch points among them (tests/strategies.py)
 
 
 @given(rotvecs)
-def test_log_after_exp_is_identity(rotvec):
+def test_log_after_exp_is_identity_and_at_pi_either_half_turn(rotvec):
+    """log(exp(v)) = v below pi; at a half turn both v and -v are the same rotation and either may come back;
+    exp(log(R)) = R always."""
+    back = so3.log(so3.exp(rotvec))
     if np.linalg.norm(rotvec) < np.pi - 1e-6:
-        np.testing.assert_allclose(so3.log(so3.exp(rotvec)), rotvec, atol=1e-9)
+        np.testing.assert_allclose(back, rotvec, atol=1e-9)
+    else:
+        assert np.allclose(back, rotvec, atol=1e-5) or np.allclose(back, -rotvec, atol=1e-5), (back, rotvec)
+    assert np.linalg.norm(back) <= np.pi + 1e-12
+    np.testing.assert_allclose(so3.exp(back), so3.exp(rotvec), atol=1e-12)
 
 
 @given(rotvecs)
@@ -26,6 +34,7 @@ def test_exp_is_a_rotation_and_matches_scipy(rotvec):
     matrix = so3.exp(rotvec)
     np.testing.assert_allclose(matrix @ matrix.T, np.eye(3), atol=1e-12)
     np.testing.assert_allclose(matrix, Rotation.from_rotvec(rotvec).as_matrix(), atol=1e-12)
+    assert np.linalg.det(matrix) == pytest.approx(1.0, abs=1e-12)
 
 
 def test_exp_and_log_are_accurate_near_zero():
