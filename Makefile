@@ -6,7 +6,7 @@ BLENDER_VENV ?= .venv-blender
 OUT ?= out
 FIX := data/fixtures
 
-.PHONY: install demo test lint test-blender bench fuzz clean
+.PHONY: install demo test lint test-blender bench fuzz mutate clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -55,6 +55,13 @@ lint: $(VENV)/.installed-dev
 	$(VENV)/bin/ruff check mocapshape tests bench
 	$(VENV)/bin/ruff format --check mocapshape tests bench
 	$(VENV)/bin/mypy
+
+# mutation testing (mutmut) of the core modules, each with its own fast tests; prints each module's score and the
+# surviving mutants with file:line (bench/mutate.py). Slow (about an hour on 2 cores), so not part of `make test` or
+# CI. MODULES=srv heading picks some; results are kept in build/mutate/ and re-used by the next run.
+MODULES ?=
+mutate: $(VENV)/.installed-dev
+	$(PY) bench/mutate.py $(MODULES)
 
 # Blender's importer lives in its own environment (bpy pins its own numpy); tests call it as a subprocess.
 $(BLENDER_VENV)/.installed:

@@ -17,9 +17,10 @@ Needs the ``dev`` extra (``pip install -e '.[test,dev]'``).
 """
 
 import argparse
+import ast
+import difflib
 import json
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -118,11 +119,23 @@ KILLED = {1, 3, 36, 37, -24, 24, 152, 255, -11, -9}  # failed, errored, timed ou
 STATUS = {0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", None: "not checked"}
 
 
-def changed_line(folder: Path, key: str) -> str:
-    """The mutant's change as mutmut shows it (its - and + lines)."""
-    shown = subprocess.run([mutmut(), "show", key], cwd=folder, capture_output=True, text=True, check=False).stdout
-    lines = [line for line in shown.splitlines() if re.match(r"^[-+](?![-+]{2} )", line)]
-    return " | ".join(line.strip() for line in lines)[:200]
+def functions(path: Path) -> dict[str, str]:
+    """Source of every function in a mutmut-generated file, by name (originals end in ``__mutmut_orig``)."""
+    text = path.read_text()
+    return {
+        node.name: ast.get_source_segment(text, node) or ""
+        for node in ast.walk(ast.parse(text))
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+    }
+
+
+def changed_line(sources: dict[str, str], key: str) -> str:
+    """The mutant's change: the original's lines it removes and the lines it has instead (``- old | + new``)."""
+    name = key.rsplit(".", 1)[1]
+    original = sources.get(name.rsplit("__mutmut_", 1)[0] + "__mutmut_orig", "").splitlines()
+    mutant = sources.get(name, "").splitlines()[1:]  # without the def line, whose name differs
+    lines = [line for line in difflib.ndiff(original[1:], mutant) if line[:2] in ("- ", "+ ")]
+    return " | ".join(line[0] + " " + line[2:].strip() for line in lines)[:240]
 
 
 def report(names: list[str], show: bool = True) -> dict[str, float]:
@@ -154,10 +167,11 @@ def report(names: list[str], show: bool = True) -> dict[str, float]:
             f"{name:<12} {len(codes):>7} {len(killed):>6} {len(alive) - len(untested):>8} {len(untested):>8} "
             f"{len(equivalent):>10} {100 * score:>6.1f}%"
         )
+        sources = functions(folder / "mutants" / source) if show else {}
         for key in sorted(alive, key=lambda k: (spans.get(k, [0])[0], k)):
             line = spans.get(key, [0])[0]
             status = STATUS.get(codes[key], str(codes[key]))
-            change = changed_line(folder, key) if show else ""
+            change = changed_line(sources, key) if show else ""
             survivors.append(f"  {source}:{line}  {key}  [{status}]  {change}")
     if survivors:
         print("\nsurviving mutants (file:line, mutmut name, status, change):")
