@@ -52,7 +52,7 @@ MODULES = {
     ),
     "bvh_parse": (
         "mocapshape/io/bvh_parse.py",
-        ["tests/io/test_bvh.py", "tests/cli/test_hostile.py", "-k", "row02 or row10 or row16 or not row"],
+        ["tests/io/test_bvh.py", "tests/cli/test_hostile.py", "-k", "not (row01 or row05 or row11 or row12 or row17)"],
     ),
     "contacts": (
         "mocapshape/feet/contacts.py",
@@ -122,8 +122,9 @@ STATUS = {0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", None: "no
 def functions(path: Path) -> dict[str, str]:
     """Source of every function in a mutmut-generated file, by name (originals end in ``__mutmut_orig``)."""
     text = path.read_text()
+    lines = text.splitlines()
     return {
-        node.name: ast.get_source_segment(text, node) or ""
+        node.name: "\n".join(lines[node.lineno - 1 : node.end_lineno])
         for node in ast.walk(ast.parse(text))
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
     }

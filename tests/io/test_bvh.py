@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from mocapshape.errors import BvhSyntaxError, InputNotFoundError, OutputError
+from mocapshape.io import bvh_parse
 from mocapshape.io.bvh import format_bvh, read_bvh, write_bvh
-from mocapshape.io.bvh_parse import parse_bvh
+from mocapshape.io.bvh_parse import BvhWarning, parse_bvh
 
 from conftest import FIXTURE_FILES, TINY_BVH, corpus_files
 
@@ -109,17 +110,55 @@ def lines_replaced(number: int, *new_lines: str) -> str:
     return "\n".join(lines[: number - 1] + list(new_lines) + lines[number:])
 
 
-MALFORMED = {
-    "short row": (lines_replaced(20, "1 90 0 10 0 0 5 0"), 20, "frame row has 8 values, expected 9"),
-    "long row": (lines_replaced(20, "1 90 0 10 0 0 5 0 0 7"), 20, "frame row has 10 values, expected 9"),
-    "wrapped row": (lines_replaced(20, "1 90 0 10", "0 0 5 0 0"), 20, "wrapped over two lines"),
-    "no MOTION": ("\n".join(TINY_BVH.split("\n")[:15]) + "\n", 15, "no MOTION section"),
-    "no Frame Time": (lines_replaced(18), 18, "expected 'Frame Time: seconds'"),
+MALFORMED = {  # name: (text, line, the whole message after "path:line: ")
+    "short row": (
+        lines_replaced(20, "1 90 0 10 0 0 5 0"),
+        20,
+        "frame row has 8 values, expected 9 (one per declared channel)",
+    ),
+    "long row": (
+        lines_replaced(20, "1 90 0 10 0 0 5 0 0 7"),
+        20,
+        "frame row has 10 values, expected 9 (one per declared channel)",
+    ),
+    "wrapped row": (
+        lines_replaced(20, "1 90 0 10", "0 0 5 0 0"),
+        20,
+        "frame row has 4 values, expected 9 (one per declared channel); it looks like one frame wrapped over two lines",
+    ),
+    "no MOTION": ("\n".join(TINY_BVH.split("\n")[:15]) + "\n", 15, "no MOTION section after the hierarchy"),
+    "no Frame Time": (lines_replaced(18), 18, "expected 'Frame Time: seconds' after the Frames line"),
     "no Frames line": (lines_replaced(17), 17, "expected 'Frames: N' after MOTION"),
     "nan value": (lines_replaced(21, "2 90 0 20 nan 0 10 0 0"), 21, "non-finite value nan in channel 5 of frame 2"),
-    "inf value": (lines_replaced(19, "0 90 0 0 0 0 0 0 -inf"), 19, "non-finite value -inf"),
+    "inf value": (lines_replaced(19, "0 90 0 0 0 0 0 0 -inf"), 19, "non-finite value -inf in channel 9 of frame 0"),
+    "huge value": (
+        lines_replaced(21, "2 90 0 20 0 0 10 0 -2e9"),
+        21,
+        "value -2000000000.0 in channel 9 of frame 2 is beyond the bound of 1e+09 in magnitude",
+    ),
     "not a number": (lines_replaced(20, "1 90 0 10 0 0 5,0 0 0"), 20, "'5,0' is not a number"),
-    "unknown channel": (lines_replaced(9, "\t\tCHANNELS 3 Zrotation Xrotation Yrot"), 9, "unknown channel 'Yrot'"),
+    "underscore number": (lines_replaced(20, "1 90 0 10 0 0 1_000 0 0"), 20, "'1_000' is not a number"),
+    "control character": (
+        lines_replaced(20, "1 90 0 10 0 \x07 0 5 0 0"),
+        20,
+        "control character b'\\x07' in the MOTION block",
+    ),
+    "NUL byte": (
+        lines_replaced(20, "1 90 0 10 0\x00 0 5 0 0"),
+        20,
+        "binary data (NUL byte) in what should be a BVH text file",
+    ),
+    "unknown channel": (
+        lines_replaced(9, "\t\tCHANNELS 3 Zrotation Xrotation Yrot"),
+        9,
+        "unknown channel 'Yrot'; expected one of Xposition, Yposition, Zposition, Xrotation, Yrotation, Zrotation",
+    ),
+    "a keyword for a channel": (
+        lines_replaced(9, "\t\tCHANNELS 4 Zrotation Xrotation Yrotation OFFSET"),
+        9,
+        "unknown channel 'OFFSET'; expected one of Xposition, Yposition, Zposition, Xrotation, Yrotation, Zrotation"
+        " (CHANNELS declares 4 but lists 3)",
+    ),
     "channel count too high": (
         lines_replaced(9, "\t\tCHANNELS 4 Zrotation Xrotation Yrotation"),
         9,
@@ -130,27 +169,100 @@ MALFORMED = {
         9,
         "CHANNELS declares 2 channels but lists more",
     ),
-    "missing brace": (lines_replaced(14), 14, "joint 'Hips' (line 2) is not closed before MOTION"),
-    "extra brace": (lines_replaced(14, "\t}", "\t}"), 16, "expected 'ROOT', found '}'"),
+    "no channel count": (
+        lines_replaced(9, "\t\tCHANNELS three Zrotation Xrotation Yrotation"),
+        9,
+        "CHANNELS needs a count, found 'three'",
+    ),
+    "a position twice": (
+        lines_replaced(5, "\tCHANNELS 6 Xposition Xposition Zposition Zrotation Xrotation Yrotation"),
+        5,
+        "a position channel is listed twice",
+    ),
+    "missing brace": (lines_replaced(14), 14, "joint 'Hips' (line 2) is not closed before MOTION; a '}' is missing"),
+    "missing brace at the end": (
+        "\n".join(TINY_BVH.split("\n")[:13]) + "\n",
+        13,
+        "joint 'Chest' (line 6) is not closed at end of file; a '}' is missing",
+    ),
+    "extra brace": (lines_replaced(14, "\t}", "\t}"), 16, "expected 'ROOT', found '}' (one '}' too many above?)"),
+    "ROOT inside a joint": (
+        lines_replaced(6, "\tROOT Chest"),
+        6,
+        "ROOT inside joint 'Hips': a '}' is missing before it",
+    ),
+    "unexpected keyword": (lines_replaced(6, "\tJOINTS Chest"), 6, "unexpected 'JOINTS' in joint 'Hips'"),
+    "End without Site": (lines_replaced(10, "\t\tEnd Sight"), 10, "expected 'End Site', found 'End Sight'"),
+    "no ROOT": ("HIERARCHY\nMOTION\nFrames: 1\nFrame Time: 0.1\n0\n", 1, "no ROOT joint after HIERARCHY"),
+    "no joint name": (lines_replaced(2, "ROOT"), 2, "joint without a name"),
     "Frames: 0": (lines_replaced(17, "Frames: 0").split("0 90 0")[0], 17, "'Frames: 0': the file has no motion"),
+    "no frame rows": ("\n".join(TINY_BVH.split("\n")[:18]) + "\n", 17, "'Frames: 3' but no frame rows follow"),
+    "bad Frames": (lines_replaced(17, "Frames: many"), 17, "'Frames:' needs a whole number, found 'many'"),
+    "negative Frames": (lines_replaced(17, "Frames: -3"), 17, "'Frames:' needs a whole number, found '-3'"),
     "bad offset": (lines_replaced(8, "\t\tOFFSET 0 ten 0"), 8, "OFFSET needs three numbers, found 'ten'"),
-    "zero frame time": (lines_replaced(18, "Frame Time: 0"), 18, "'Frame Time:' needs a positive number"),
-    "not BVH": ("hello world\n", 1, "expected 'HIERARCHY' at the start"),
-    "empty": ("", 1, "empty file"),
+    "infinite offset": (lines_replaced(8, "\t\tOFFSET 0 inf 0"), 8, "OFFSET values must be finite"),
+    "huge offset": (lines_replaced(8, "\t\tOFFSET 0 2e9 0"), 8, "OFFSET values must be at most 1e+09 in magnitude"),
+    "zero frame time": (
+        lines_replaced(18, "Frame Time: 0"),
+        18,
+        "'Frame Time:' needs a positive number of seconds, found '0'",
+    ),
+    "slow frame time": (
+        lines_replaced(18, "Frame Time: 11"),
+        18,
+        "'Frame Time: 11' is out of bounds: it must be 1e-06 to 10 seconds (0.1 to 1,000,000 frames per second)",
+    ),
+    "fast frame time": (
+        lines_replaced(18, "Frame Time: 1e-7"),
+        18,
+        "'Frame Time: 1e-7' is out of bounds: it must be 1e-06 to 10 seconds (0.1 to 1,000,000 frames per second)",
+    ),
+    "not BVH": ("hello world\n", 1, "expected 'HIERARCHY' at the start of a BVH file, found 'hello'"),
+    "empty": ("", 1, "empty file; a BVH file starts with HIERARCHY"),
 }
 
 
 @pytest.mark.parametrize("name", MALFORMED)
 def test_malformed_input_names_file_and_line(name, tmp_path):
+    """Each failure is one line, ``path:line: what is wrong``, the whole of it as written here."""
     text, line, problem = MALFORMED[name]
     path = tmp_path / "bad.bvh"
     path.write_bytes(text.encode())
     with pytest.raises(BvhSyntaxError) as caught:
         read_bvh(path)
-    message = str(caught.value)
-    assert message.startswith(f"{path}:{line}: "), message
-    assert problem in message
+    assert str(caught.value) == f"{path}:{line}: {problem}"
     assert caught.value.exit_code == 65
+
+
+@pytest.mark.parametrize("chunk", [40, 1 << 20])
+def test_rows_read_in_chunks_of_any_size_are_the_same_numbers_and_lines(chunk, monkeypatch):
+    """The MOTION block is parsed in chunks of whole lines: tiny chunks (one or two rows each) give the same values,
+    and a bad number in a later chunk is named at its own line."""
+    monkeypatch.setattr(bvh_parse, "_CHUNK_BYTES", chunk)
+    rows = [" ".join(str(k * 10 + c) for c in range(9)) for k in range(50)]
+    text = TINY_BVH.split("MOTION")[0] + "MOTION\nFrames: 50\nFrame Time: 0.1\n" + "\n".join(rows) + "\n"
+    motion = parse_bvh(text)
+    np.testing.assert_array_equal(motion.channel_values, np.arange(50)[:, None] * 10 + np.arange(9))
+    broken = text.replace("\n" + rows[37] + "\n", "\n" + rows[37].replace("372", "3x2") + "\n")
+    with pytest.raises(BvhSyntaxError, match=r"^x:56: '3x2' is not a number$"):
+        parse_bvh(broken, source="x")
+    short = text.replace("\n" + rows[44] + "\n", "\n" + rows[44].rsplit(" ", 1)[0] + "\n")
+    with pytest.raises(BvhSyntaxError, match=r"^x:63: frame row has 8 values, expected 9"):
+        parse_bvh(short, source="x")
+
+
+def test_line_endings_byte_order_marks_and_latin_1_names():
+    """CR-only (classic Mac OS), CRLF and a UTF-8 byte order mark read as the plain file; a Latin-1 name is read
+    as Latin-1; a wrong Frames: count warns (BvhWarning) when no warning list is given."""
+    plain = parse_bvh(TINY_BVH)
+    for variant in (TINY_BVH.replace("\n", "\r"), TINY_BVH.replace("\n", "\r\n"), "\ufeff" + TINY_BVH):
+        again = parse_bvh(variant)
+        assert again.skeleton.joint_names == ("Hips", "Chest") and same_bits(again.channel_values, plain.channel_values)
+    latin = parse_bvh(TINY_BVH.replace("Chest", "Br\xfcst").encode("latin-1"))
+    assert latin.skeleton.joint_names == ("Hips", "Br\xfcst")
+    with pytest.warns(BvhWarning, match=r"^x:17: 'Frames: 5' but 3 frame rows follow; read 3 frames$"):
+        parse_bvh(TINY_BVH.replace("Frames: 3", "Frames: 5"), source="x")
+    assert parse_bvh(TINY_BVH.replace("Frames: 3", "Frames: 5"), warnings=[]).frame_count == 3
 
 
 def test_binary_garbage_is_refused_without_hanging(tmp_path):
