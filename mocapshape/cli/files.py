@@ -135,8 +135,8 @@ def convert(source, output, frames, joint_map, euler_order, mirror, fps, interpo
 
     if joint_map == "auto":
         raise click.UsageError("--map auto needs two motions; give a file or a preset to convert")
+    check_outputs([output], [source], force=force)  # an input is never overwritten, whatever its kind
     check_kinds((output, MOTION + EXPORT_SUFFIXES, "a motion or its positions"))
-    check_outputs([output], [source], force=force)
     motion = read_motion(source, strict, frames)
     if joint_map:
         mapping = preset_map(joint_map, motion.skeleton.joint_names) if isinstance(joint_map, str) else joint_map

@@ -294,6 +294,7 @@ def plot_bands(report: dict, path: str | Path, *, size: tuple[int, int] = (900, 
         f"{report['side']} leg: mean +- 1 SD of {report['motions']} cycles, elastic registration against plain time "
         "normalization"
     )
+    _save(figure, path)
 
 
 def plot_cycles(report: dict, path: str | Path, *, size: tuple[int, int] = (1000, 360)) -> None:
