@@ -45,7 +45,7 @@ from mocapshape.model.metric import Metric  # noqa: E402
 from mocapshape.operations.comparison import compare_srvs  # noqa: E402
 from mocapshape.statistics.karcher import centred, karcher_mean  # noqa: E402
 from mocapshape.statistics.mean import medoid, prepare_set  # noqa: E402
-from mocapshape.statistics.registration import Registrar, pairwise  # noqa: E402
+from mocapshape.statistics.registration import Registrar  # noqa: E402
 
 
 def cpu_seconds() -> float:
@@ -181,7 +181,9 @@ def classes_part() -> None:
     configuration = prepared[0].configuration
     labels = [e.label for e in entries]
     qs, anchors = [p.q for p in prepared], [p.anchors for p in prepared]
-    distances = pairwise(qs, anchors, configuration.diagonal, configuration.heading, configuration.metric, jobs=2)
+    distances = Registrar(
+        qs, anchors, configuration.diagonal, configuration.heading, configuration.metric, jobs=2
+    ).pairwise()
     matrix_seconds = time.perf_counter() - started
     masked = distances + np.diag(np.full(len(qs), np.inf))
     nearest = [labels[int(np.argmin(row))] for row in masked]
@@ -253,8 +255,9 @@ def fdasrsf_part() -> None:
     heading = Heading(np.zeros(1, bool), 1)
     print(f"\n## Against fdasrsf: Karcher means of {len(paths)} root paths in R^3 ({points} points; {load()})")
     started = time.perf_counter()
-    distances = pairwise(qs, [np.zeros((0, 3))] * len(qs), diagonal, heading, metric)
-    with Registrar(qs, [np.zeros((0, 3))] * len(qs), diagonal, heading, metric) as work:
+    registrar = Registrar(qs, [np.zeros((0, 3))] * len(qs), diagonal, heading, metric)
+    distances = registrar.pairwise()
+    with registrar as work:
         start = medoid(distances)
         state = centred(work, karcher_mean(work, qs[start], np.zeros((0, 3)), tolerance=1e-4))
     ours_seconds = time.perf_counter() - started

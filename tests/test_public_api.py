@@ -7,6 +7,7 @@ import pkgutil
 import pytest
 
 import mocapshape
+from mocapshape.batch.index import build_index
 
 
 def public_modules():
@@ -119,3 +120,25 @@ def test_every_result_type_has_a_strict_to_dict_and_a_short_repr():
     assert blended.footplants.report() == blended.footplants.to_dict()
     assert len(series) == 2 and series.to_dict()["blends"][1] == series[1].to_dict()["blends"][0]
     assert repr(walk).endswith("cmu_131_01_walk.bvh': 199 frames at 120 fps, 31 joints, from file frame 1)")
+
+
+WALK = "data/fixtures/cmu_131_01_walk.bvh"
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda walk: mocapshape.distance(walk, walk, common_joint=True),
+        lambda walk: mocapshape.align(walk, walk, landmark="contacts"),
+        lambda walk: mocapshape.blend(walk, walk, 0.5, frame=10),
+        lambda walk: mocapshape.distance_matrix([walk, walk[:50]], frames_range=(0, 10)),
+        lambda walk: mocapshape.nearest([walk, walk[:50]], cache="x"),
+        lambda walk: build_index([walk, walk[:50]], joints_map="cmu-mb"),
+    ],
+    ids=["distance", "align", "blend", "distance_matrix", "nearest", "build_index"],
+)
+def test_a_misspelt_shared_keyword_is_a_type_error_not_ignored(call):
+    # the shared keyword sets (PairOptions, BlendOptions, Reading) are **kwargs: a typo must still fail loudly
+    walk = mocapshape.read(WALK)[1:60]
+    with pytest.raises(TypeError, match="unexpected keyword argument"):
+        call(walk)

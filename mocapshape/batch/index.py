@@ -33,7 +33,7 @@ import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -52,7 +52,7 @@ from ..version import __version__
 from .backends import Workload
 from .inputs import BatchInputError
 from .nearest import Neighbours, assemble
-from .preparation import Input, _sources, prepare_all
+from .preparation import Input, Reading, prepare_library
 from .search import Domain, search
 
 FORMAT = "mocapshape index"
@@ -129,36 +129,21 @@ def build_index(
     metric: Metric | None = None,
     *,
     labels: Sequence[str | None] | None = None,
-    frame_range: tuple[int | None, int | None] | None = None,
     jobs: int = 1,
-    skip_bad: bool = False,
-    strict: bool = False,
-    warnings: list | None = None,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
+    **reading: Unpack[Reading],
 ) -> LibraryIndex:
     """Prepare a library once and (with ``output``) write it as an index file (module docstring); the arguments are
     those of :func:`~mocapshape.batch.matrix.distance_matrix`. Returns the index in memory."""
     metric = metric or Metric()
-    prepared, kept, _, configuration, reference = prepare_all(
-        _sources(list(motions), None if labels is None else list(labels)),
-        metric,
-        frame_range=frame_range,
-        skip_bad=skip_bad,
-        strict=strict,
-        warnings=warnings,
-        jobs=jobs,
-        joint_map=joint_map,
-        common_joints=common_joints,
-    )
+    prepared, kept, _, configuration, reference = prepare_library(motions, metric, labels=labels, jobs=jobs, **reading)
     index = index_from(
         prepared,
         kept,
         configuration,
         reference,
-        joint_map=joint_map,
-        common_joints=common_joints,
-        frame_range=frame_range,
+        joint_map=reading.get("joint_map"),
+        common_joints=reading.get("common_joints", False),
+        frame_range=reading.get("frame_range"),
     )
     if output is not None:
         write_index(index, output)

@@ -14,7 +14,7 @@ Public names: DistanceMatrix, distance_matrix.
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -24,13 +24,13 @@ from ..memory import BATCH_BYTES, check_memory
 from ..model.configuration import Configuration
 from ..model.correspondence import Matching
 from ..model.metric import Metric
-from ..operations.comparison import JointMap, PairResult, pair_result
+from ..operations.comparison import PairResult, pair_result
 from ..operations.windows import BATCH_MATCHES, MINIMUM_WINDOW, WINDOW_RATIO, Window, compare_matched
 from ..version import __version__
 from .backends import Row, Workload, run_pairs
 from .classification import nearest_lists, nearest_neighbour_summary
 from .pairlog import PairLog, run_key
-from .preparation import Input, _sources, prepare_all
+from .preparation import Input, Reading, prepare_library
 
 
 @dataclass(frozen=True, eq=False)
@@ -190,19 +190,13 @@ def distance_matrix(
     *,
     labels: Sequence[str | None] | None = None,
     reference: Input | None = None,
-    frame_range: tuple[int | None, int | None] | None = None,
     jobs: int = 1,
     scheduler: str | None = None,
     jsonl: str | None = None,
     resume: bool = False,
-    cache_dir: str | None = None,
-    skip_bad: bool = False,
-    strict: bool = False,
-    warnings: list | None = None,
     on_progress: Callable[[int, int], None] | None = None,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
     match: str = "whole",
+    **reading: Unpack[Reading],
 ) -> DistanceMatrix:
     """Elastic distances between all pairs of ``motions`` (or from ``reference`` to each).
 
@@ -245,36 +239,28 @@ def distance_matrix(
         others whole. Window distances are smaller for shorter clips, so mixing them in one ranking lowers
         whole-clip 1-NN (README, Method notes): use windows to find cuts in takes. Without alignment every pair is
         whole.
+
+    ``frame_range``, ``cache_dir``, ``skip_bad``, ``strict``, ``warnings``, ``joint_map`` and ``common_joints`` are
+    the :class:`~mocapshape.batch.preparation.Reading` keywords, shared with ``nearest`` and ``build_index``.
     """
     metric = metric or Metric()
     if match not in BATCH_MATCHES:
         raise ArgumentError(f"match must be one of {', '.join(BATCH_MATCHES)}, got {match!r}")
     if not metric.align:
         match = "whole"
-    everything = _sources(
-        ([reference] if reference is not None else []) + list(motions),
-        None if labels is None else ([None] if reference is not None else []) + list(labels),
-    )
+    frame_range, joint_map = reading.get("frame_range"), reading.get("joint_map")
+    count = len(motions) + (reference is not None)
     check_memory(
-        float(len(everything)) ** 2 * BATCH_BYTES,
-        f"a batch of {len(everything):,} motions (its matrices and report)",
-        by_option=False,
+        float(count) ** 2 * BATCH_BYTES, f"a batch of {count:,} motions (its matrices and report)", by_option=False
     )
-    prepared, kept, skipped, configuration, _ = prepare_all(
-        everything,
+    prepared, kept, skipped, configuration, _ = prepare_library(
+        motions,
         metric,
-        frame_range=frame_range,
-        cache_dir=cache_dir,
-        skip_bad=skip_bad,
-        strict=strict,
-        warnings=warnings,
+        labels=labels,
+        reference=reference,
         jobs=jobs if scheduler is None else 1,
-        joint_map=joint_map,
-        common_joints=common_joints,
-        keep_first=reference is not None,
+        **reading,
     )
-    if reference is not None and (not kept or kept[0] is not everything[0]):
-        raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
     names = [p.name for p in kept]
     n = len(names)
     if n < 2:
@@ -290,7 +276,7 @@ def distance_matrix(
         "metric": metric.to_json(),
         "frame_range": list(frame_range) if frame_range else None,
         "reference": reference is not None,
-        "joints": {"map": None if joint_map is None else str(joint_map), "common": common_joints},
+        "joints": {"map": None if joint_map is None else str(joint_map), "common": reading.get("common_joints", False)},
         "match": match,
     }
     header["key"] = run_key(header, [p.digest for p in prepared])

@@ -13,7 +13,7 @@ Public names: Neighbours, nearest, neighbours_from, assemble.
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -22,11 +22,10 @@ from ..io.output import REPORT_VERSION, json_text
 from ..model.configuration import Configuration
 from ..model.metric import Metric
 from ..operations.bounds import bound_vectors
-from ..operations.comparison import JointMap
 from ..operations.windows import BATCH_MATCHES
 from .backends import Workload
 from .classification import classification_summary
-from .preparation import Input, _sources, prepare_all
+from .preparation import Input, Reading, prepare_library
 from .search import Domain, SearchResult, search
 
 BOUND_NAME = "signed energies (docs/METHOD.md section 14)"
@@ -144,16 +143,10 @@ def nearest(
     *,
     labels: Sequence[str | None] | None = None,
     reference: Input | None = None,
-    frame_range: tuple[int | None, int | None] | None = None,
     jobs: int = 1,
-    cache_dir: str | None = None,
-    skip_bad: bool = False,
-    strict: bool = False,
-    warnings: list | None = None,
     on_progress: Callable[[int, int], None] | None = None,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
     match: str = "whole",
+    **reading: Unpack[Reading],
 ) -> Neighbours:
     """The exact ``k`` nearest neighbours of each motion (or of ``reference`` among the motions), computing only
     the pairs that the lower bounds cannot rule out.
@@ -177,25 +170,9 @@ def nearest(
         raise ArgumentError(f"k must be a whole number of at least 1, got {k!r}")
     if match not in BATCH_MATCHES:
         raise ArgumentError(f"match must be one of {', '.join(BATCH_MATCHES)}, got {match!r}")
-    everything = _sources(
-        ([reference] if reference is not None else []) + list(motions),
-        None if labels is None else ([None] if reference is not None else []) + list(labels),
+    prepared, kept, skipped, configuration, _ = prepare_library(
+        motions, metric, labels=labels, reference=reference, jobs=jobs, **reading
     )
-    prepared, kept, skipped, configuration, _ = prepare_all(
-        everything,
-        metric,
-        frame_range=frame_range,
-        cache_dir=cache_dir,
-        skip_bad=skip_bad,
-        strict=strict,
-        warnings=warnings,
-        jobs=jobs,
-        joint_map=joint_map,
-        common_joints=common_joints,
-        keep_first=reference is not None,
-    )
-    if reference is not None and (not kept or kept[0] is not everything[0]):
-        raise MotionDataError(f"{everything[0].name}: the reference cannot be used")
     if len(kept) < 2:
         raise MotionDataError("nearest neighbours need at least two usable motions")
     work = Workload(

@@ -7,7 +7,7 @@ when there are several, or its SRV is taken from the on-disk cache (:mod:`.cache
 is collected first and raised together, or skipped. Body heights are in file units, spans and frame times in
 seconds.
 
-Public names: prepare_all, Input.
+Public names: prepare_library, prepare_all, Reading, Input.
 """
 
 import hashlib
@@ -15,6 +15,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -34,6 +35,20 @@ from .cache import SrvCache
 from .inputs import BatchInputError, Entry
 
 Input = Motion | str | Path | Entry
+
+
+class Reading(TypedDict, total=False):
+    """How a batch reads and matches its inputs: the keyword arguments that
+    :func:`~mocapshape.batch.matrix.distance_matrix`, :func:`~mocapshape.batch.nearest.nearest` and
+    :func:`~mocapshape.batch.index.build_index` share (each documented in ``distance_matrix``)."""
+
+    frame_range: tuple[int | None, int | None] | None
+    cache_dir: str | None
+    skip_bad: bool
+    strict: bool
+    warnings: list | None
+    joint_map: JointMap
+    common_joints: bool
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +85,32 @@ def _sources(items: Sequence[Input], labels: Sequence[str | None] | None) -> lis
         else:
             sources.append(_Source(str(item), label, None))
     return sources
+
+
+def _prepared(
+    q: np.ndarray, anchors: np.ndarray, motion: Motion, metric: Metric, matching: Matching, digest: str
+) -> _Prepared:
+    span = analysis_span(q, metric.analysis_rate, motion.duration)
+    return _Prepared(q, anchors, motion.frame_count, motion.body_height(), matching, span, motion.frame_time, digest)
+
+
+def prepare_library(
+    motions: Sequence[Input],
+    metric: Metric,
+    *,
+    labels: Sequence[str | None] | None = None,
+    reference: Input | None = None,
+    jobs: int = 1,
+    **reading: Unpack[Reading],
+) -> tuple[list[_Prepared], list[_Source], list[dict[str, str]], Configuration, Motion]:
+    """:func:`prepare_all` of ``motions`` (with their ``labels``), ``reference`` first when there is one; a
+    reference that cannot be read or matched is an error even with ``skip_bad``."""
+    first = [reference] if reference is not None else []
+    sources = _sources(first + list(motions), None if labels is None else [None] * len(first) + list(labels))
+    result = prepare_all(sources, metric, jobs=jobs, keep_first=reference is not None, **reading)
+    if reference is not None and (not result[1] or result[1][0] is not sources[0]):
+        raise MotionDataError(f"{sources[0].name}: the reference cannot be used")
+    return result
 
 
 def prepare_all(
@@ -150,17 +191,7 @@ def prepare_all(
         digest = file_digests.get(id(source))
         cached = cache.load(digest, warnings) if cache is not None and digest is not None else None
         if cached is not None:
-            span = analysis_span(cached[0], metric.analysis_rate, motion.duration)
-            prepared[k] = _Prepared(
-                cached[0],
-                cached[1],
-                motion.frame_count,
-                motion.body_height(),
-                matchings[k],
-                span,
-                motion.frame_time,
-                content_digests[k],
-            )
+            prepared[k] = _prepared(cached[0], cached[1], motion, metric, matchings[k], content_digests[k])
         usable.append(k)
     todo = [k for k in usable if k not in prepared]
     transformed = _transform_all(configuration, [motions[k][1] for k in todo], jobs)
@@ -171,17 +202,7 @@ def prepare_all(
             codes.append(outcome.exit_code)
             continue
         q, anchors = outcome
-        span = analysis_span(q, metric.analysis_rate, motion.duration)
-        prepared[k] = _Prepared(
-            q,
-            anchors,
-            motion.frame_count,
-            motion.body_height(),
-            matchings[k],
-            span,
-            motion.frame_time,
-            content_digests[k],
-        )
+        prepared[k] = _prepared(q, anchors, motion, metric, matchings[k], content_digests[k])
         digest = file_digests.get(id(source))
         if cache is not None and digest is not None:
             cache.store(digest, q, anchors)

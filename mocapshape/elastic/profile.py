@@ -164,10 +164,9 @@ def distance_profile(
 
     Parameters
     ----------
-    query, take : ndarray, shapes (M + 1, d) and (N + 1, d)
-        Node SRVs on [0, 1] (linear between nodes) in one configuration space.
-    diagonal : ndarray, shape (d,)
-        The inner product.
+    query, take, diagonal : ndarray, shapes (M + 1, d), (N + 1, d) and (d,)
+        The query's and the take's node SRVs on [0, 1] (linear between nodes) in one configuration space, and its
+        inner product.
     max_step : int
         Slopes (a, b) with a, b <= max_step, besides the flat steps.
     relax : (ndarray, ndarray), optional

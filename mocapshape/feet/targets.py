@@ -4,7 +4,7 @@ of an operation, and its weighted mixes.
 Frames are fractional input frames (linear between frames); steps and heights are in file units, heights along the
 up axis, and time in seconds.
 
-Public names: FootTarget, carried_target, sampled_points.
+Public names: FootTarget, carried_target, sampled_points, signed_seconds.
 """
 
 from dataclasses import dataclass
@@ -24,6 +24,19 @@ def sampled_points(motion: Motion, frames: np.ndarray) -> np.ndarray:
     high = np.minimum(low + 1, motion.frame_count - 1)
     t = (position - low)[:, None, None]
     return (1 - t) * points[low] + t * points[high]
+
+
+def signed_seconds(inside: np.ndarray, frame_time: float) -> np.ndarray:
+    """A plant's signed time (seconds, positive inside) from each frame to the nearest boundary of ``inside``
+    (frames,); a boundary sits midway between two frames that differ."""
+    frames = np.arange(len(inside), dtype=float)
+    change = np.flatnonzero(inside[1:] != inside[:-1])
+    if not len(change):
+        return np.where(inside, 1.0, -1.0) * (len(inside) + 1.0) * frame_time
+    boundaries = change + 0.5
+    k = np.clip(np.searchsorted(boundaries, frames), 0, len(boundaries) - 1)
+    nearest = np.minimum(np.abs(frames - boundaries[k]), np.abs(frames - boundaries[np.maximum(k - 1, 0)]))
+    return np.where(inside, nearest, -nearest) * frame_time
 
 
 @dataclass(frozen=True)

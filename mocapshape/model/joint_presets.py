@@ -1,7 +1,7 @@
 """The joint-name conventions the joint-map presets rename into (pure data; :mod:`.joint_maps` uses them).
 
 Each convention is a table from a shared anatomical key (the ``cmu-mb`` names) to the names one convention gives
-that joint; right sides are made from the left by :func:`_sided`.
+that joint, read from one column of :data:`_ROWS`; right sides are made from the left by :func:`_sided`.
 
 Public names: PRESETS, ALIASES.
 """
@@ -23,91 +23,45 @@ def _sided(table: dict[str, list[str]]) -> dict[str, list[str]]:
     return out
 
 
-# Anatomical names (the CMU MotionBuilder ones) -> each convention's names, the first of each list being the name
-# the preset writes; the rest are aliases met in real files.
-_CMU_MB = _sided(
-    {
-        "Hips": ["Hips"],
-        "LHipJoint": ["LHipJoint"],
-        "LeftUpLeg": ["LeftUpLeg"],
-        "LeftLeg": ["LeftLeg"],
-        "LeftFoot": ["LeftFoot"],
-        "LeftToeBase": ["LeftToeBase"],
-        "LowerBack": ["LowerBack"],
-        "Spine": ["Spine"],
-        "Spine1": ["Spine1"],
-        "Neck": ["Neck"],
-        "Neck1": ["Neck1"],
-        "Head": ["Head"],
-        "LeftShoulder": ["LeftShoulder"],
-        "LeftArm": ["LeftArm"],
-        "LeftForeArm": ["LeftForeArm"],
-        "LeftHand": ["LeftHand"],
-        "LeftFingerBase": ["LeftFingerBase"],
-        "LeftHandIndex1": ["LeftHandIndex1", "LFingers"],
-        "LeftThumb": ["LThumb"],
-    }
-)
-_CMU_MB["RHipJoint"] = ["RHipJoint"]
-_CMU_MAX = _sided(
-    {
-        "Hips": ["Hips"],
-        "LHipJoint": ["LHipJoint"],
-        "LeftUpLeg": ["LeftHip"],
-        "LeftLeg": ["LeftKnee"],
-        "LeftFoot": ["LeftAnkle"],
-        "LeftToeBase": ["LeftToe"],
-        "LowerBack": ["lowerback"],
-        "Spine": ["Chest"],
-        "Spine1": ["Chest2"],
-        "Neck": ["lowerneck"],
-        "Neck1": ["Neck"],
-        "Head": ["Head"],
-        "LeftShoulder": ["LeftCollar"],
-        "LeftArm": ["LeftShoulder"],
-        "LeftForeArm": ["LeftElbow"],
-        "LeftHand": ["LeftWrist"],
-        "LeftFingerBase": ["lhand"],
-        "LeftHandIndex1": ["LFingers"],
-        "LeftThumb": ["LThumb"],
-    }
-)
-_CMU_MAX["RHipJoint"] = ["RHipJoint"]
-_BANDAI = _sided(
-    {
-        "Hips": ["Hips"],
-        "Spine": ["Spine"],
-        "Spine1": ["Chest"],
-        "Neck": ["Neck"],
-        "Head": ["Head"],
-        "LeftShoulder": ["Shoulder_L"],
-        "LeftArm": ["UpperArm_L"],
-        "LeftForeArm": ["LowerArm_L"],
-        "LeftHand": ["Hand_L"],
-        "LeftUpLeg": ["UpperLeg_L"],
-        "LeftLeg": ["LowerLeg_L"],
-        "LeftFoot": ["Foot_L"],
-        "LeftToeBase": ["Toes_L"],
-    }
-)
-_LAFAN = _sided(
-    {
-        "Hips": ["Hips"],
-        "LowerBack": ["Spine"],
-        "Spine": ["Spine1"],
-        "Spine1": ["Spine2"],
-        "Neck": ["Neck"],
-        "Head": ["Head"],
-        "LeftShoulder": ["LeftShoulder"],
-        "LeftArm": ["LeftArm"],
-        "LeftForeArm": ["LeftForeArm"],
-        "LeftHand": ["LeftHand"],
-        "LeftUpLeg": ["LeftUpLeg"],
-        "LeftLeg": ["LeftLeg"],
-        "LeftFoot": ["LeftFoot"],
-        "LeftToeBase": ["LeftToe"],
-    }
-)
+# One row per joint: its anatomical key (the CMU MotionBuilder name), then its names in cmu-mb, cmu-max, bandai and
+# lafan ("-": the convention has no such joint). In a cell, the first name is the one the preset writes; the others,
+# after "/", are aliases met in real files. Left-side rows stand for both sides (:func:`_sided`).
+_CONVENTIONS = ("cmu-mb", "cmu-max", "bandai", "lafan")
+_ROWS = """
+Hips            Hips                     Hips        Hips        Hips
+LHipJoint       LHipJoint                LHipJoint   -           -
+RHipJoint       RHipJoint                RHipJoint   -           -
+LeftUpLeg       LeftUpLeg                LeftHip     UpperLeg_L  LeftUpLeg
+LeftLeg         LeftLeg                  LeftKnee    LowerLeg_L  LeftLeg
+LeftFoot        LeftFoot                 LeftAnkle   Foot_L      LeftFoot
+LeftToeBase     LeftToeBase              LeftToe     Toes_L      LeftToe
+LowerBack       LowerBack                lowerback   -           Spine
+Spine           Spine                    Chest       Spine       Spine1
+Spine1          Spine1                   Chest2      Chest       Spine2
+Neck            Neck                     lowerneck   Neck        Neck
+Neck1           Neck1                    Neck        -           -
+Head            Head                     Head        Head        Head
+LeftShoulder    LeftShoulder             LeftCollar  Shoulder_L  LeftShoulder
+LeftArm         LeftArm                  LeftShoulder UpperArm_L LeftArm
+LeftForeArm     LeftForeArm              LeftElbow   LowerArm_L  LeftForeArm
+LeftHand        LeftHand                 LeftWrist   Hand_L      LeftHand
+LeftFingerBase  LeftFingerBase           lhand       -           -
+LeftHandIndex1  LeftHandIndex1/LFingers  LFingers    -           -
+LeftThumb       LThumb                   LThumb      -           -
+"""
+
+
+def _convention(column: int) -> dict[str, list[str]]:
+    """One convention's table (anatomical key -> its names) from column ``column`` of :data:`_ROWS`, both sides."""
+    table = {}
+    for row in _ROWS.split("\n"):
+        cells = row.split()
+        if cells and cells[column + 1] != "-":
+            table[cells[0]] = cells[column + 1].split("/")
+    return _sided(table)
+
+
+_CMU_MB, _CMU_MAX, _BANDAI, _LAFAN = (_convention(k) for k in range(len(_CONVENTIONS)))
 _MIXAMO = {key: [f"mixamorig:{n}" for n in names] for key, names in _LAFAN.items()}
 for _side in ("Left", "Right"):
     _MIXAMO[f"{_side}ToeBase"] = [f"mixamorig:{_side}ToeBase"]

@@ -6,14 +6,14 @@ Public names: Alignment, align.
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
 from ..elastic import Warp
 from ..errors import ArgumentError
 from ..feet.correction import Footplants
-from ..feet.landmarks import Landmark, LandmarkSpec, landmark_parameters, landmark_rows, residuals, resolve_landmarks
+from ..feet.landmarks import Landmark, landmark_parameters, landmark_rows, residuals, resolve_landmarks
 from ..feet.retimed import source_footplants
 from ..io.bvh import as_motion
 from ..io.output import REPORT_VERSION
@@ -21,7 +21,7 @@ from ..model.configuration import Configuration
 from ..model.correspondence import Matching, in_layout
 from ..model.metric import Metric
 from ..model.motion import Motion
-from .comparison import JointMap, compare_prepared, prepare_pair
+from .comparison import PairOptions, compare_prepared, pair_options, prepare_pair
 from .pose import nearest_frames, pose_report
 from .windows import Window, compare_prepared_matched
 
@@ -136,16 +136,14 @@ def align(
     moving: Motion | str | Path,
     metric: Metric | None = None,
     *,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
-    landmarks: LandmarkSpec = None,
     footplants: bool = False,
-    match: str = "whole",
+    **options: Unpack[PairOptions],
 ) -> Alignment:
     """Retime ``moving`` onto ``reference``'s frame grid and frame time by the optimal elastic warp.
 
     ``reference`` and ``moving`` are Motions or BVH paths; ``metric`` (default ``Metric()``) says how the warp
-    is found; ``joint_map`` and ``common_joints`` say how their joints correspond (see :func:`distance`).
+    is found; the keywords ``joint_map`` and ``common_joints`` (:class:`~.comparison.PairOptions`, as in
+    :func:`~.comparison.distance`) say how their joints correspond.
     ``landmarks`` ("contacts", or (reference frame, moving frame) pairs) pin the warp
     (:mod:`mocapshape.feet.landmarks`).
     ``footplants`` holds the moving motion's planted feet still in the retimed motion
@@ -164,6 +162,7 @@ def align(
     >>> aligned.motion.frame_count == walk.frame_count and aligned.after <= aligned.before
     True
     """
+    joint_map, common_joints, landmarks, match = pair_options(options)
     reference, moving = as_motion(reference), as_motion(moving)
     first, second, matching = prepare_pair(reference, moving, metric, joint_map=joint_map, common_joints=common_joints)
     configuration = first.configuration

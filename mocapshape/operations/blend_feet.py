@@ -14,22 +14,9 @@ from ..easing import smoothstep
 from ..feet.correction import Footplants
 from ..feet.footplant import RAMP_SECONDS, enforce_footplants
 from ..feet.release import input_bounds
-from ..feet.targets import carried_target
+from ..feet.targets import carried_target, signed_seconds
 from ..model.motion import Motion
 from .blend_plan import BlendPlan
-
-
-def _signed_seconds(inside: np.ndarray, frame_time: float) -> np.ndarray:
-    """Signed time (seconds, positive inside) from each frame to the nearest boundary of ``inside`` (frames,); a
-    boundary sits midway between two frames that differ."""
-    frames = np.arange(len(inside), dtype=float)
-    change = np.flatnonzero(inside[1:] != inside[:-1])
-    if not len(change):
-        return np.where(inside, 1.0, -1.0) * (len(inside) + 1.0) * frame_time
-    boundaries = change + 0.5
-    k = np.clip(np.searchsorted(boundaries, frames), 0, len(boundaries) - 1)
-    nearest = np.minimum(np.abs(frames - boundaries[k]), np.abs(frames - boundaries[np.maximum(k - 1, 0)]))
-    return np.where(inside, nearest, -nearest) * frame_time
 
 
 def blend_footplants(
@@ -58,10 +45,10 @@ def blend_footplants(
     for foot_a, foot_b in zip(contacts_a.feet, partners):
         assert foot_b is not None
         seconds_a = np.interp(
-            plan.theta * (frames_a - 1), np.arange(frames_a), _signed_seconds(foot_a.planted, motion_a.frame_time)
+            plan.theta * (frames_a - 1), np.arange(frames_a), signed_seconds(foot_a.planted, motion_a.frame_time)
         )
         seconds_b = np.interp(
-            plan.phi * (frames_b - 1), np.arange(frames_b), _signed_seconds(foot_b.planted, motion_b.frame_time)
+            plan.phi * (frames_b - 1), np.arange(frames_b), signed_seconds(foot_b.planted, motion_b.frame_time)
         )
         mixed = (1 - nodes) * seconds_a + nodes * seconds_b
         shown = np.interp(position, node_index, mixed) > 0

@@ -44,12 +44,13 @@ c1 with its own timing, resampled to the blend's frames.
 The plan is :mod:`.blend_plan`, the footplants :mod:`.blend_feet`, the results and report :mod:`.blend_results`
 and the varying fractions :mod:`.transitions`.
 
-Public names: blend, blend_series, blend_with_plan.
+Public names: blend, blend_series, blend_with_plan, BlendOptions.
 """
 
 from collections.abc import Callable, Iterable
 from dataclasses import replace
 from pathlib import Path
+from typing import TypedDict, Unpack
 
 import numpy as np
 
@@ -71,18 +72,24 @@ from .comparison import JointMap
 from .transitions import Fraction, Transition, checked_fraction
 
 
+class BlendOptions(TypedDict, total=False):
+    """The keyword arguments of :func:`blend`, which it passes on to :func:`blend_series` (documented in
+    ``blend``; the defaults are ``blend_series``'s)."""
+
+    frames: int | None
+    frame_time: float | None
+    joint_map: JointMap
+    common_joints: bool
+    landmarks: LandmarkSpec
+    footplants: bool
+
+
 def blend(
     first: Motion | str | Path,
     second: Motion | str | Path,
     s: Fraction = 0.5,
     metric: Metric | None = None,
-    *,
-    frames: int | None = None,
-    frame_time: float | None = None,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
-    landmarks: LandmarkSpec = "auto",
-    footplants: bool = True,
+    **options: Unpack[BlendOptions],
 ) -> BlendResult:
     """The blend a fraction ``s`` of the way from ``first`` to ``second`` on the elastic SRV geodesic.
 
@@ -98,6 +105,8 @@ def blend(
     metric : Metric, optional
         The geometry blended and how the warp is found; default ``BLEND_METRIC`` (joint rotations, the other
         fields as ``Metric()``); ``align=False`` gives the plain geodesic.
+    **options : BlendOptions
+        The keywords below.
     frames : int, optional
         Frame count of the result (default from the interpolated duration).
     frame_time : float, optional
@@ -133,18 +142,7 @@ def blend(
     >>> half.skeleton is walk.skeleton and half.frame_time == walk.frame_time
     True
     """
-    return blend_series(
-        first,
-        second,
-        [s],
-        metric,
-        frames=frames,
-        frame_time=frame_time,
-        joint_map=joint_map,
-        common_joints=common_joints,
-        landmarks=landmarks,
-        footplants=footplants,
-    )[0]
+    return blend_series(first, second, [s], metric, **options)[0]
 
 
 def blend_series(

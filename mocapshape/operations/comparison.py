@@ -6,15 +6,15 @@ act on the second
 motion: the forward result finds phi with ``b o phi`` nearest ``a``; the backward result warps ``a`` onto ``b``, and
 the two agree (the DP's steps and costs are symmetric), so the distance is the forward one.
 
-Public names: Comparison, compare_srvs, compare_prepared, PairResult, pair_result, distance, corresponding,
-prepare_pair.
+Public names: Comparison, compare_srvs, compare_prepared, PairResult, pair_result, distance, PairOptions,
+pair_options, corresponding, prepare_pair.
 """
 
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypedDict, Unpack
 
 import numpy as np
 
@@ -383,15 +383,36 @@ def pair_result(
     )
 
 
+class PairOptions(TypedDict, total=False):
+    """How two motions are matched and compared: the keyword arguments :func:`distance` and
+    :func:`~mocapshape.operations.alignment.align` share (documented in ``distance``; defaults in
+    :func:`pair_options`)."""
+
+    joint_map: JointMap
+    common_joints: bool
+    landmarks: LandmarkSpec
+    match: str
+
+
+def pair_options(options: PairOptions) -> tuple[JointMap, bool, LandmarkSpec, str]:
+    """(joint_map, common_joints, landmarks, match) of ``options``, defaults None, False, None and "whole"; an
+    unknown keyword is a TypeError, as for any function."""
+    unknown = sorted(set(options) - set(PairOptions.__annotations__))
+    if unknown:
+        raise TypeError(f"unexpected keyword argument {unknown[0]!r}")
+    return (
+        options.get("joint_map"),
+        options.get("common_joints", False),
+        options.get("landmarks"),
+        options.get("match", "whole"),
+    )
+
+
 def distance(
     a: Motion | str | Path,
     b: Motion | str | Path,
     metric: Metric | None = None,
-    *,
-    joint_map: JointMap = None,
-    common_joints: bool = False,
-    landmarks: LandmarkSpec = None,
-    match: str = "whole",
+    **options: Unpack[PairOptions],
 ) -> PairResult:
     """The elastic (reparametrization-invariant) distance between two motions whose joints correspond.
 
@@ -403,6 +424,8 @@ def distance(
     metric : Metric, optional
         How to compare (default ``Metric()``: bone directions, 6 Hz Gaussian analysis curve at 60 Hz, free heading,
         elastic alignment).
+    **options : PairOptions
+        The keywords below.
     joint_map : dict, str or path, optional
         Renames b's joints into a's names: ``{"theirs": "ours"}``, a preset (``"cmu-mb"``, ...), ``"auto"`` or a
         JSON/CSV file (:mod:`mocapshape.model.joint_maps`).
@@ -431,6 +454,7 @@ def distance(
     >>> mocapshape.distance(walk, walk).distance
     0.0
     """
+    joint_map, common_joints, landmarks, match = pair_options(options)
     first, second, matching = prepare_pair(
         as_motion(a), as_motion(b), metric, joint_map=joint_map, common_joints=common_joints
     )

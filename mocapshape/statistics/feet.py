@@ -21,20 +21,9 @@ from ..feet.correction import Footplants
 from ..feet.footplant import enforce_footplants
 from ..feet.footskate import foot_frames
 from ..feet.release import FLEXION_MARGIN_DEGREES, Bounds, knee_flexion
+from ..feet.targets import signed_seconds
 from ..model.configuration import body_root
 from ..model.motion import Motion
-
-
-def _signed_seconds(inside: np.ndarray, frame_time: float) -> np.ndarray:
-    """Signed time (seconds, positive inside) from each frame to the nearest boundary of ``inside`` (frames,)."""
-    frames = np.arange(len(inside), dtype=float)
-    change = np.flatnonzero(inside[1:] != inside[:-1])
-    if not len(change):
-        return np.where(inside, 1.0, -1.0) * (len(inside) + 1.0) * frame_time
-    boundaries = change + 0.5
-    k = np.clip(np.searchsorted(boundaries, frames), 0, len(boundaries) - 1)
-    nearest = np.minimum(np.abs(frames - boundaries[k]), np.abs(frames - boundaries[np.maximum(k - 1, 0)]))
-    return np.where(inside, nearest, -nearest) * frame_time
 
 
 def _contacts(motions: Sequence[Motion]) -> list[Contacts] | None:
@@ -61,7 +50,7 @@ def mean_footplants(mean: Motion, inputs: Sequence[Motion], frames: Sequence[np.
         for foot, motion, shown in zip(feet, inputs, frames):
             assert foot is not None
             own = np.arange(motion.frame_count)
-            signed.append(np.interp(shown, own, _signed_seconds(foot.planted, motion.frame_time)))
+            signed.append(np.interp(shown, own, signed_seconds(foot.planted, motion.frame_time)))
             lift.append(np.interp(shown, own, foot.lift))
             pitch.append(np.interp(shown, own, foot.pitch))
         plants.append(np.mean(signed, axis=0) > 0)

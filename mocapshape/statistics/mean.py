@@ -37,7 +37,7 @@ from ..operations.prepared import PreparedMotion, configuration_for, prepare
 from .curves import mean_curve, placed_starts, point_mean, raw_mean, rotation_mean, sampled_rotations
 from .feet import mean_footplants
 from .karcher import KarcherState, centred, karcher_mean
-from .registration import Registrar, Registration, pairwise
+from .registration import Registrar, Registration
 
 
 @dataclass(frozen=True, eq=False)
@@ -278,11 +278,10 @@ def mean(
         state = KarcherState(qs[0], anchors[0], identity, qs[0][None], [_single()], True, "single")
         index = 0
     else:
+        registrar = Registrar(qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler)
         if start == "medoid":
             if distances is None:
-                distances = pairwise(
-                    qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler
-                )
+                distances = registrar.pairwise()
             elif np.shape(distances) != (n, n):
                 raise ArgumentError(f"distances must be {n} x {n}, got {np.shape(distances)}")
             index = medoid(distances)
@@ -292,7 +291,7 @@ def mean(
             index = int(start)
         if not 0 <= index < n:
             raise ArgumentError(f"start {start!r} is not one of the {n} motions")
-        with Registrar(qs, anchors, diagonal, heading, configuration.metric, jobs=jobs, scheduler=scheduler) as work:
+        with registrar as work:
             state = karcher_mean(
                 work,
                 qs[index],

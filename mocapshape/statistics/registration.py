@@ -11,7 +11,7 @@ the global search, the previous warp and angle repriced against the new mean, an
 with a DP from the mean to the motion as previously registered (:meth:`_Set.refined`). That is what makes every
 accepted step of the mean lower the energy (docs/METHOD.md section 15).
 
-Public names: Registration, Registrar, pairwise.
+Public names: Registration, Registrar.
 """
 
 from collections.abc import Sequence
@@ -244,28 +244,19 @@ class Registrar:
         """The exact distance of motion ``i`` to ``q_mean`` under ``warp`` and ``angle``."""
         return self.data.price(q_mean, i, warp, angle)
 
+    def pairwise(self) -> np.ndarray:
+        """The symmetric matrix (n, n) of elastic distances between all pairs of the set, on the batch's backends
+        (:func:`~mocapshape.batch.backends.run_pairs`, with this registrar's ``jobs`` and ``scheduler``; needs no
+        ``with``)."""
+        data = self.data
+        n = len(data.qs)
+        matrix = np.zeros((n, n))
+        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
 
-def pairwise(
-    qs: list[np.ndarray],
-    anchors: list[np.ndarray],
-    diagonal: np.ndarray,
-    heading: Heading,
-    metric: Metric,
-    *,
-    jobs: int = 1,
-    scheduler: str | None = None,
-) -> np.ndarray:
-    """The symmetric matrix (n, n) of elastic distances between all pairs, on the batch's backends
-    (:func:`~mocapshape.batch.backends.run_pairs`)."""
-    n = len(qs)
-    matrix = np.zeros((n, n))
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+        def collect(rows: list) -> None:
+            for i, j, d, *_ in rows:
+                matrix[i, j] = matrix[j, i] = d
 
-    def collect(rows: list) -> None:
-        for i, j, d, *_ in rows:
-            matrix[i, j] = matrix[j, i] = d
-
-    run_pairs(
-        Workload(qs, anchors, diagonal, heading, metric), pairs, on_result=collect, jobs=jobs, scheduler=scheduler
-    )
-    return matrix
+        work = Workload(data.qs, data.anchors, data.diagonal, data.heading, data.metric)
+        run_pairs(work, pairs, on_result=collect, jobs=self.jobs, scheduler=self.scheduler)
+        return matrix
