@@ -15,18 +15,20 @@ import logging
 import os
 import signal
 import sys
+import warnings
 
 import click
 
 from ..version import __version__
 from . import compare, feet, files, library, pictures, statistics, synthesis, takes
-from .common import EXIT_CODES_HELP, Group, quiet_stdout, stderr, stdout_broken
+from .common import EXIT_CODES_HELP, Group, quiet_stdout, show_warning, stderr, stdout_broken
 
 
 @click.group(cls=Group, epilog=EXIT_CODES_HELP)
 @click.version_option(__version__, prog_name="mocapshape")
 def cli():
     """Elastic shape analysis of BVH motion capture: blend, close, distance, align, mean."""
+    warnings.showwarning = show_warning
 
 
 for _command in (

@@ -150,6 +150,13 @@ def refuse_stdin_twice(paths) -> None:
         raise click.UsageError("standard input ('-') can be read only once; name a file for the other inputs")
 
 
+def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """``warnings.showwarning`` for the command line: a warning the library raises where no caller collected it
+    (a file read with a repair, deep inside a command) is one ``warning:`` line on stderr, as every other note,
+    not Python's two lines with the library's source."""
+    stderr.print(f"warning: {message}")
+
+
 def read_motion(path, strict: bool = False, frames=None):
     """Read a BVH file ('-': standard input), print its warnings on stderr, optionally keep a frame range."""
     from ..io.bvh import read_bvh

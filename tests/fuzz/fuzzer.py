@@ -7,12 +7,16 @@ Latin-1, UTF-8, UTF-16 and control bytes; CR-only, CRLF and mixed line endings) 
 (click's CliRunner), under a per-case alarm that turns a hang into a failure.
 
 Every command of the command line is fuzzed: info, convert, contacts, distance (a pair; ``batch``: three files with
-labels), align, blend, close, concat and render.
+labels), align, blend, close, concat, render, cycles, search (the mutated file as the query or as the take), mean and
+modes (of three motions), index (of three) and query (the mutated clip against an index of two others, or a mutated
+index).
 
 The claim checked: no traceback (the result's exception is None or SystemExit), no hang, exit codes only in
-{0, 2, 65, 66, 73} (and 1 for ``close``, which writes its best loop when it stops short of the tolerance); and where
+{0, 2, 65, 66, 73} (and 1 for ``close``, ``mean`` and ``modes`` when they stop short of the tolerance: close writes
+its best loop, mean and modes their last iterate with ``--keep-last``); and where
 a command succeeds, what it wrote is sound: strict JSON (no NaN or Infinity), CSV without non-finite numbers, BVH
-that mocapshape reads back (``convert``: to the same values).
+that mocapshape reads back (``convert``: to the same values), every BVH in a folder written (``--write``, ``modes``)
+likewise, and an index that ``query`` loads.
 
 Public names: COMMANDS, ALLOWED, base_files, make_case, run_cases, Summary.
 """
@@ -31,15 +35,36 @@ from pathlib import Path
 import numpy as np
 from click.testing import CliRunner
 
+from mocapshape.batch.index import build_index, load_index
 from mocapshape.cli import cli
 from mocapshape.io.bvh import read_bvh
 
 ROOT = Path(__file__).resolve().parents[2]
 SHARED_BVH = ROOT.parent / "shared" / "bvh"
 FIXTURES = ROOT / "data" / "fixtures"
-COMMANDS = ("info", "convert", "contacts", "distance", "batch", "align", "close", "blend", "concat", "render")
+COMMANDS = (
+    "info",
+    "convert",
+    "contacts",
+    "distance",
+    "batch",
+    "align",
+    "close",
+    "blend",
+    "concat",
+    "render",
+    "cycles",
+    "search",
+    "mean",
+    "modes",
+    "index",
+    "query",
+)
+SETS = ("batch", "mean", "modes", "index", "query")  # commands given three motions
 ALLOWED = {0, 2, 65, 66, 73}
-WROTE_ANYWAY = {"close": 1}  # close's documented exit 1: the tolerance was not reached; the best loop is written
+# the documented exit 1 of an iteration that stopped short of its tolerance: close writes its best loop; mean and
+# modes write nothing, or the last iterate with --keep-last
+WROTE_ANYWAY = {"close": 1, "mean": 1, "modes": 1}
 CASE_SECONDS = 30  # a case running longer is a hang
 
 
@@ -238,8 +263,27 @@ def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random
     elif command == "blend":
         weight = rng.choice(["0", "0.5", "1", f"{rng.random():.3f}"])
         args = ["blend", a, b, "-w", weight, "-o", out + ".bvh"]
-    else:
+    elif command == "render":
         args = ["render", a, "-o", out + rng.choice([".png", ".gif"]), "--size", "64x48", "--frames", "0:3"]
+    elif command == "cycles":
+        args = ["cycles", a] + rng.choice(
+            [[], ["--json"], ["--csv"], ["-o", out + ".json"], ["--write", out + "_cycles"]]
+        )
+    elif command == "search":
+        args = ["search", a, b, "-k", str(rng.choice([1, 2, 5])), "-j", "1"]
+        args += rng.choice([["--json"], ["--csv"], ["--json", "--warp"], ["--write", out + "_matches"], []])
+        args += rng.choice([[], [], ["--min-length", "0.1"], ["--no-prune"], ["--geometry", "rotations"]])
+    elif command == "mean":
+        args = ["mean", *map(str, files), "-o", out + ".bvh", "--report", out + ".json", "--max-iterations", "4"]
+        args += rng.choice([[], ["--no-footplants"], ["--keep-last"], ["--geometry", "rotations"]])
+    elif command == "modes":
+        args = ["modes", *map(str, files), "-o", out + "_modes", "--report", out + ".json", "--max-iterations", "4"]
+        args += rng.choice([[], ["--no-footplants"], ["--keep-last"]])
+    elif command == "index":
+        args = ["index", *map(str, files), "-o", out + ".msi", "-j", "1"] + rng.choice([[], ["--skip-bad"]])
+    else:  # query: files[0] is the index (mutated or not), files[1] the clip
+        args = ["query", str(files[0]), str(files[1]), "--top", "2", "-j", "1"]
+        args += rng.choice([["--json"], ["-o", out + ".json"], []])
     if rng.random() < 0.08:  # a hostile option value instead of a hostile file
         numeric = {
             "info": None,
@@ -252,6 +296,12 @@ def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random
             "close": ["--tolerance"],
             "blend": ["--fps", "-w"],
             "render": ["--fps"],
+            "cycles": None,
+            "search": ["--min-length", "--max-length", "--overlap"],
+            "mean": ["--tolerance", "--gradient-tolerance"],
+            "modes": ["--tolerance"],
+            "index": ["--cutoff", "--analysis-rate"],
+            "query": None,
         }[command]
         if numeric:
             args += [rng.choice(numeric), rng.choice(_NASTY_OPTIONS)]
@@ -303,7 +353,10 @@ def _check_outputs(command: str, args: list[str], stdout: str, source: Path) -> 
         _strict_json(stdout)
     if "--csv" in args and "-o" not in args and re.search(r"nan|inf", stdout, re.IGNORECASE):
         return "non-finite number in the CSV on stdout"
-    outputs = [Path(args[k + 1]) for k, a in enumerate(args) if a in ("-o", "--report", "--warp", "--jsonl")]
+    named = ("-o", "--report", "--warp", "--jsonl", "--write")
+    outputs = [Path(args[k + 1]) for k, a in enumerate(args[:-1]) if a in named and not args[k + 1].startswith("-")]
+    for folder in [path for path in outputs if path.is_dir()]:
+        outputs += sorted(folder.glob("*.bvh"))
     for path in outputs:
         if not path.exists():
             return f"{path.name} was not written"
@@ -315,6 +368,8 @@ def _check_outputs(command: str, args: list[str], stdout: str, source: Path) -> 
         elif path.suffix == ".csv":
             if re.search(r"nan|inf", path.read_text(), re.IGNORECASE):
                 return "non-finite number in the CSV"
+        elif path.suffix == ".msi":
+            load_index(path)
         elif path.suffix == ".bvh":
             written = read_bvh(path, warnings=[])
             if command == "convert" and "--frames" not in args:
@@ -322,6 +377,18 @@ def _check_outputs(command: str, args: list[str], stdout: str, source: Path) -> 
                 if not np.array_equal(written.channel_values.view(np.int64), original.channel_values.view(np.int64)):
                     return "convert changed the values"
     return None
+
+
+def _mutated_index(data: bytes, rng: random.Random) -> bytes:
+    """An index file (a zip) truncated, with bytes flipped, or with bytes inserted."""
+    position = rng.randrange(len(data))
+    kind = rng.choice(["truncate", "flip", "insert"])
+    if kind == "truncate":
+        return data[:position]
+    if kind == "flip":
+        flipped = bytes(b ^ rng.randrange(1, 256) for b in data[position : position + rng.randrange(1, 9)])
+        return data[:position] + flipped + data[position + len(flipped) :]
+    return data[:position] + bytes(rng.randrange(256) for _ in range(rng.randrange(1, 9))) + data[position:]
 
 
 def make_case(command: str, case: int, seed: int, bases: list[_Base], folder: Path) -> tuple[list[str], Path, str]:
@@ -342,17 +409,27 @@ def make_case(command: str, case: int, seed: int, bases: list[_Base], folder: Pa
             data, what = _mutate(data, rng)
         mutations.append(what)
     for stale in folder.iterdir():
-        stale.unlink()
+        shutil.rmtree(stale) if stale.is_dir() else stale.unlink()
     mutated = folder / "mutated.bvh"
     mutated.write_bytes(data)
     partner = folder / "partner.bvh"
     partner.write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
-    pair = command in ("distance", "blend", "batch", "align", "concat")
+    pair = command in ("distance", "blend", "batch", "align", "concat", "search", "mean", "modes", "index")
     files = [mutated, partner] if not pair or rng.random() < 0.7 else [partner, mutated]
-    if command == "batch":  # a third motion, of the partner's skeleton
+    if command in SETS:  # a third motion, of the partner's skeleton
         files.append(folder / "third.bvh")
         files[-1].write_bytes(base.cut(rng.randrange(max(1, len(base.rows) - 40)), rng.randrange(10, 40)))
+    if command == "query":  # an index of the two others, queried with the mutated clip; or the index mutated
+        index = folder / "library.msi"
+        build_index(files[1:], index, jobs=1, warnings=[])
+        files = [index, mutated]
+        if rng.random() < 0.25:
+            files = [folder / "mutated.msi", partner]
+            files[0].write_bytes(_mutated_index(index.read_bytes(), rng))
+            mutations.append("the index file mutated")
     args = _arguments(command, files, folder, rng)
+    if "--write" in args:  # the folder --write fills must exist (a missing one is exit 73, tested elsewhere)
+        Path(args[args.index("--write") + 1]).mkdir()
     return args, mutated, f"{command} case {case} (seed {seed}, {base.name}, {'; '.join(mutations)}): {' '.join(args)}"
 
 
@@ -378,7 +455,9 @@ def run_cases(command: str, cases: int, seed: int = 13, progress=None, first: in
                 elif "Traceback" in result.stderr:
                     summary.tracebacks += 1
                     problem = "traceback printed"
-                elif result.exit_code == 0 or result.exit_code == WROTE_ANYWAY.get(command):
+                elif result.exit_code == 0 or (
+                    result.exit_code == WROTE_ANYWAY.get(command) and (command == "close" or "--keep-last" in args)
+                ):
                     try:
                         unsound = _check_outputs(command, args, result.stdout, mutated)
                     except (ValueError, OSError) as error:

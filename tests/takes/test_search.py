@@ -144,3 +144,16 @@ def test_distorted_windows_of_long_takes_are_found_where_they_were_cut():
             best = next(m for m in matches if m.query_index == index)
             hits += abs(best.start_seconds - origin - case.start) <= 0.1
     assert hits == len(cases)
+
+
+def test_a_take_read_with_a_repair_warns_in_one_line_not_with_pythons_warning(tmp_path):
+    # takes given as paths are read inside the library, where no caller collects the reader's notes
+    text = WALK.read_text()
+    take = tmp_path / "take.bvh"
+    take.write_text(text.replace(f"Frames: {read_bvh(WALK).frame_count}", "Frames: 99999", 1))
+    query = tmp_path / "query.bvh"
+    mocapshape.write(read_bvh(WALK)[100:200], query)
+    result = run_cli("search", query, take, "-k", "1", "--json")
+    assert result.exit_code == 0, result.stderr
+    assert "warning: " in result.stderr and "'Frames: 99999'" in result.stderr
+    assert "BvhWarning" not in result.stderr and "bvh.py" not in result.stderr
