@@ -268,3 +268,14 @@ def test_the_screen_finds_a_known_turn_from_every_start():
     energy = float(np.sum(diagonal * q0 * q0)) / len(q0)
     assert np.abs(costs).max() <= 0.1 * energy and np.abs(angles + 2.5).max() <= 0.3, (costs / energy, angles)
     assert abs(at_start[0]) <= 0.1 * energy and at_start[2] > max(at_start[:2]) + 0.1 * energy, at_start / energy
+
+
+def test_an_exact_quarter_turn_has_no_along_term_and_is_still_found():
+    """q0 along the first horizontal axis, q1 along the second: A = 0 exactly and B = -|q|^2, so the best turn of q1
+    is -pi/2 (and so for anchors), not the 0 returned when both sums vanish."""
+    turn = heading.Heading(np.array([True]), 1)  # horizontal axes: z (first), then x
+    q0, q1 = np.zeros((5, 3)), np.zeros((5, 3))
+    q0[:, 2], q1[:, 0] = 1.0, 1.0
+    assert heading.best_angle(q0, q1, np.ones(3), Warp.identity(), turn) == pytest.approx(-np.pi / 2, abs=1e-15)
+    np.testing.assert_allclose(heading.rotate(q1, turn, -np.pi / 2), q0, atol=1e-15)
+    assert heading.anchor_angle(q0[:2], q1[:2], 1) == pytest.approx(-np.pi / 2, abs=1e-15)
