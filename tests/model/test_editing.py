@@ -62,6 +62,10 @@ def test_a_frame_rate_round_trip_keeps_the_kept_frames_and_bounds_the_rest():
     gaps = rotation_gaps_degrees(walk.rotations()[:n], back.rotations()[:n])
     assert gaps[::4].max() < 2e-13  # the frames 30 fps kept (the README's figure; measured 7.5e-14)
     assert np.percentile(gaps, 99) < 2.5 and np.median(gaps) < 0.3
+
+
+def test_a_frame_rate_round_trip_of_a_smooth_walk_keeps_every_frame_near_and_beats_slerp():
+    """The same on a Xia walk (../shared), whose capture is smooth: every frame comes back within 2 degrees."""
     smooth = read_bvh(shared("xia_dme/neutral_01_000.bvh"))
     back = editing.resample(editing.resample(smooth, 30), 1 / smooth.frame_time)
     gaps = rotation_gaps_degrees(smooth.rotations()[: back.frame_count], back.rotations())
