@@ -250,3 +250,15 @@ def test_the_default_slopes_are_those_up_to_7():
     assert elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)], max_step=8).distance == pytest.approx(0, abs=1e-15)
     default = elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)]).distance
     assert default > 0.1 and default == elastic_distance(q0, q1, np.ones(1), landmarks=[(0, 0)], max_step=7).distance
+
+
+def test_an_elastic_result_is_reported_under_its_documented_keys():
+    q = constant([1.0, 2.0], 4)
+    found = elastic_distance(q, q, np.ones(2), coarse_to_fine=False)
+    assert found.to_dict() == {
+        "distance": 0.0,
+        "warp": {"t": [0.0, 1 / 3, 2 / 3, 1.0], "phi": [0.0, 1 / 3, 2 / 3, 1.0]},
+        "refinements": 0,
+        "fallback": False,
+    }
+    assert repr(found) == "ElasticResult(distance=0, warp nodes=4, refinements=0, fallback=False)"
