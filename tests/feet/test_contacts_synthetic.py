@@ -17,7 +17,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mocapshape.feet.contacts import CONTACT_RULE, detect_contacts, find_legs
+from mocapshape.errors import ArgumentError
+from mocapshape.feet.contacts import CONTACT_RULE, ContactRule, detect_contacts, find_legs, intervals_of
 from mocapshape.io.bvh_parse import parse_bvh
 from mocapshape.model.motion import Motion
 
@@ -168,3 +169,132 @@ def test_each_threshold_moved_across_the_path_flips_its_contact(walk, change, fl
         assert stances == [1, 0, 0, 1] and 72 <= strikes[0] <= 82, strikes
     else:
         assert stances == [1, 0, 0, 1] and strikes[1] == 440, strikes
+
+
+def test_the_report_names_every_foot_and_frame_in_file_frames(walk):
+    """The JSON report and the CSV of the synthetic walk cut at file frame 30: frames shifted by 30, the rule's
+    thresholds, each foot's joints by name, and one CSV row per frame."""
+    cut = walk[30:]
+    found = detect_contacts(cut)
+    report = found.to_dict()
+    left = found.feet[0]
+    keys = {"file", "frames", "first_frame", "frame_time", "up_axis", "body_height", "floor", "units", "rule", "feet"}
+    assert set(report) == keys | {"airborne"}
+    assert (report["file"], report["frames"], report["first_frame"], report["up_axis"]) == ("synthetic", 510, 30, "Y")
+    assert report["frame_time"] == 1 / FPS and report["body_height"] == cut.body_height() and report["floor"] == 0.0
+    assert report["units"] == (
+        "frames are 0-based file frames, intervals [start, stop); heights in file units; clearances in body heights"
+    )
+    assert {k: v for k, v in report["rule"].items() if k != "units"} == {
+        "height_on": 0.02,
+        "height_off": 0.04,
+        "speed_on": 0.15,
+        "speed_off": 0.75,
+        "min_duration": 0.05,
+        "max_gap": 0.05,
+        "cutoff": 6.0,
+    }
+    assert report["rule"]["units"].startswith("heights in body heights above each foot point's ground level")
+    first = report["feet"][0]
+    assert first["side"] == "left" and first["joints"] == {
+        "pelvis": "Hips",
+        "hip": "LeftUpLeg",
+        "knee": "LeftLeg",
+        "ankle": "LeftFoot",
+        "toe": "LeftFoot End Site",
+    }
+    assert (
+        first["intervals"] == (left.intervals + 30).tolist()
+        and first["footstrikes"] == (left.footstrikes + 30).tolist()
+    )
+    assert first["toe_offs"] == (left.toe_offs + 30).tolist() and first["contact_fraction"] == np.mean(left.contact)
+    assert list(first["clearance"]) == ["LeftFoot", "LeftFoot End Site"]
+    assert report["feet"][1]["intervals"] == [[30, 540]] and report["airborne"] == []
+    lines = found.to_csv().splitlines()
+    assert lines[0] == "frame,seconds,left contact,right contact,airborne" and len(lines) == 511
+    k = int(left.footstrikes[0])
+    assert lines[1 + k] == f"{30 + k},{round(k / FPS, 9)!r},1,1,0" and lines[1 + k - 1].endswith(",0,1,0")
+    assert repr(found) == "Contacts('synthetic': 510 frames, 2 feet, floor=0)"
+
+
+def test_gaps_are_filled_and_short_contacts_dropped_by_hand():
+    """max_gap 3 fills the lifts of 1 and 2 frames between contacts (not at the clip's ends), min_duration 3 then
+    drops the runs of 1 and 2 frames."""
+    from mocapshape.feet.contacts import _planted_spans, _tidy
+
+    mask = np.array([0, 1, 1, 0, 1, 1, 0, 0, 1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 1, 1], bool)
+    tidy = _tidy(mask, 3, 3)
+    assert tidy.astype(int).tolist() == [0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0]
+    assert _tidy(np.array([0, 1, 1, 1, 0, 0, 0], bool), 5, 1).astype(int).tolist() == [0, 1, 1, 1, 0, 0, 0]
+    contact = np.array([1, 1, 1, 1, 0, 1, 1, 1, 1, 1], bool)
+    planted = np.array([0, 1, 1, 0, 0, 0, 0, 0, 0, 0], bool)  # the second contact holds no planted frame
+    assert _planted_spans(contact, planted).astype(int).tolist() == [0, 1, 1, 0, 0, 1, 1, 1, 1, 1]
+
+
+def test_foot_pitch_and_speeds_by_hand():
+    """A toe 1 ahead of and 1 below its ankle pitches -45 degrees, one straight ahead 0, one above +30; points
+    moving 3 units/s horizontally (and any speed vertically) at scale 1.5 move 2 body heights/s, filtered or not
+    (a constant velocity passes the low-pass unchanged away from the ends)."""
+    from mocapshape.feet.contacts import Leg, _speeds, foot_pitch
+
+    leg = Leg("left", 0, 0, 0, 0, (0, 1), 1)
+    points = np.zeros((3, 2, 3))
+    points[:, 1] = [[0.0, -1.0, 1.0], [0.0, 0.0, 2.0], [0.0, 0.5, np.sqrt(0.75)]]
+    np.testing.assert_allclose(foot_pitch(points, leg, 1), [-np.pi / 4, 0.0, np.pi / 6], atol=1e-15)
+    t = np.arange(40) / 20
+    moving = np.stack([3 * t, 7 * t**2, 0 * t], axis=-1)[:, None].repeat(2, axis=1)
+    np.testing.assert_allclose(_speeds(moving, 1, 1 / 20, 0.0, 1.5), 2.0, rtol=1e-12)
+    np.testing.assert_allclose(_speeds(moving, 1, 1 / 20, 6.0, 1.5)[10:30], 2.0, rtol=1e-9)
+    assert _speeds(moving[:1], 1, 1 / 20, 6.0, 1.5).tolist() == [[0.0, 0.0]]
+
+
+def test_airborne_is_where_no_foot_touches_by_hand(walk):
+    found = detect_contacts(walk)
+    left = found.feet[0]
+    lifted = replace(found.feet[1], contact=np.zeros(len(left.contact), bool))
+    alone = replace(found, feet=(left, lifted))
+    assert alone.airborne().tolist() == intervals_of(~left.contact).tolist()
+    assert found.airborne().tolist() == []
+
+
+def test_the_rule_refuses_negative_or_missing_thresholds_and_off_below_on():
+    assert ContactRule(height_on=0.0, speed_on=0.0).height_on == 0.0  # 0 is a threshold too
+    assert ContactRule(height_on=0.04, height_off=0.04, speed_on=0.75).speed_off == 0.75  # equal is hysteresis 0
+    for name in ("height_on", "speed_off", "cutoff"):
+        for bad in (-0.01, float("inf")):
+            with pytest.raises(ArgumentError, match=rf"^contact rule: {name} must be a finite number >= 0, got "):
+                ContactRule(**{name: bad})
+    message = r"^contact rule: the 'off' thresholds must be at least the 'on' ones \(hysteresis\)$"
+    with pytest.raises(ArgumentError, match=message):
+        ContactRule(speed_on=0.8)
+
+
+def test_skeletons_without_two_legs_are_one_clear_error():
+    """No two leaves; two leaves whose paths part too low (one foot's heel and toe); a leg too short for a hip, a
+    knee and an ankle."""
+    from mocapshape.errors import MotionDataError
+    from mocapshape.model.skeleton import EndSite, Skeleton
+
+    def motion(offsets, parents, ends):
+        skeleton = Skeleton(
+            tuple(f"j{k}" for k in range(len(parents))),
+            np.array(parents),
+            np.array(offsets, float),
+            (("Xposition", "Yposition", "Zposition"),) + ((),) * (len(parents) - 1),
+            tuple(EndSite(p, o) for p, o in ends),
+        )
+        return Motion(skeleton, np.zeros((4, 3)), 0.1, "m")
+
+    single = motion([[0, 0, 0], [0, -10, 0]], [-1, 0], [(1, (0.0, -1.0, 0.0))])
+    with pytest.raises(MotionDataError, match=r"^m: the skeleton has no two leaves to be feet$"):
+        find_legs(single)
+    heel_and_toe = motion(
+        [[0, 0, 0], [0, -10, 0], [0, -10, 0]],
+        [-1, 0, 1],
+        [(2, (0.0, 40.0, 0.0)), (2, (0.0, -1.0, 0.0)), (2, (0.0, -1.0, 1.0))],  # every leaf on one joint
+    )
+    with pytest.raises(MotionDataError, match=r"^m: found no two feet whose legs part at a pelvis$"):
+        find_legs(heel_and_toe)
+    short = motion([[0, 0, 0], [5, -10, 0], [-5, -10, 0]], [-1, 0, 0], [(1, (0.0, -10.0, 0.0)), (2, (0.0, -10.0, 0.0))])
+    with pytest.raises(MotionDataError, match=r"^m: a leg needs a hip, a knee and an ankle below the pelvis$"):
+        find_legs(short)
