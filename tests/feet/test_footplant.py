@@ -123,3 +123,50 @@ def test_without_plants_nothing_changes():
     floor = found.floor - 0.1 * walk.body_height()  # a floor well under the feet: nothing to raise
     held = enforce_footplants(walk, none, floor=floor, clearances=[f.clearance for f in found.feet])
     assert held.motion is walk and held.max_correction == 0
+
+
+def straight_leg(frames: int = 1, axis: int = 1):
+    """Hip at 0, knee 4 and ankle 8 along -axis: a leg exactly straight (no bend plane of its own)."""
+    down = -np.eye(3)[axis]
+    return np.zeros((frames, 3)), np.tile(4 * down, (frames, 1)), np.tile(8 * down, (frames, 1)), down
+
+
+def test_a_straight_leg_bends_in_the_plane_of_its_nearest_bent_frame_or_its_hint():
+    """A straight leg of two bones of 4 reaching a target 6 below the hip: by the law of cosines the knee goes to
+    sqrt(16 - 9) = sqrt(7) off the line, 3 below the hip. Its hinge is the nearest bent frame's (here z, frames bent
+    in the xy plane), else the hint (projected off the thigh), else a fixed perpendicular of the thigh (z for a
+    thigh along -y, -y for one along -z), so the knee stays in the plane normal to it."""
+    hip, knee, ankle, down = straight_leg(4)
+    bent_knee = knee.copy()
+    bent_knee[[0, 3]] = [1.0, -3.0, 0.0]  # frames 0 and 3 bent in the xy plane (normal z)
+    bent_knee[[0, 3]] *= 4 / np.linalg.norm(bent_knee[0])
+    result = two_bone_ik(hip, bent_knee, ankle, np.tile(6 * down, (4, 1)))
+    for k in (1, 2):
+        assert result.knee[k, 2] == pytest.approx(0.0, abs=1e-12)
+        assert abs(result.knee[k, 0]) == pytest.approx(np.sqrt(7), abs=1e-12)
+        assert result.knee[k, 1] == pytest.approx(-3.0, abs=1e-12)
+    np.testing.assert_allclose(result.ankle, np.tile(6 * down, (4, 1)), atol=1e-12)
+    hinted = two_bone_ik(*straight_leg()[:3], np.array([6 * down]), hinge_hint=np.array([[1.0, 1.0, 0.0]]))
+    assert hinted.knee[0, 0] == pytest.approx(0.0, abs=1e-12) and abs(hinted.knee[0, 2]) == pytest.approx(np.sqrt(7))
+    for axis, plane in ((1, 2), (2, 1)):  # no bent frame, no hint
+        hip, knee, ankle, down = straight_leg(2, axis)
+        alone = two_bone_ik(hip, knee, ankle, np.tile(6 * down, (2, 1)))
+        np.testing.assert_allclose(alone.knee[:, plane], 0.0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(alone.knee - 6 * down, axis=1), 4.0, atol=1e-12)
+
+
+def test_the_knee_axis_in_the_thigh_frame_by_hand():
+    """Knees bent 37 degrees toward +x in the xy plane have the world hinge +z; in a thigh frame R turned 90 degrees
+    about y it reads R^T z. Frames bent under 20 degrees are left out, and with
+    none bent enough the axis is a fixed perpendicular of the thigh."""
+    from mocapshape.feet.ik import _knee_axis_in_thigh
+    from mocapshape.geometry import so3
+
+    hip, knee, ankle, _ = straight_leg(3)
+    ankle = knee + np.array([4 * np.sin(0.65), -4 * np.cos(0.65), 0.0])  # bent 0.65 rad = 37 degrees
+    ankle = np.tile(ankle[0], (3, 1))
+    ankle[2] = knee[2] + [4 * np.sin(-0.2), -4 * np.cos(0.2), 0.0]  # bent 11 degrees the other way: ignored
+    turn = so3.axis_rotation("Y", np.full(3, np.pi / 2))
+    np.testing.assert_allclose(_knee_axis_in_thigh(turn, hip, knee, ankle), turn[0].T @ [0, 0, 1.0], atol=1e-12)
+    straight = _knee_axis_in_thigh(turn, *straight_leg(3)[:3])
+    np.testing.assert_allclose(straight, turn[0].T @ [0, 0, 1.0], atol=1e-12)  # the perpendicular z of -y
