@@ -140,3 +140,36 @@ def test_closing_checks_its_arguments_with_one_clear_message():
         close(motion[:2])
     with pytest.raises(NotConvergedError, match=r"^open: closing did not reach the tolerance 1e-07 rad in 1 iter"):
         close(motion, window="whole", footplants=False, max_iterations=1)
+
+
+def test_the_closing_report_by_hand():
+    """The report of the whole open loop: the seam's gaps before (0.4 and 0.2 rad: max 22.9, mean 17.2 degrees)
+    and after (under the tolerance), the window (all 31 frames, 31 / 30 s), the pose change (the chest's at most the
+    0.2 rad of the split seam), the flow's history, and no feet (the skeleton has none)."""
+    loop = close(open_loop(), window="whole", footplants=False)
+    report = loop.to_dict()
+    assert list(report) == [
+        "window", "seam", "pose_change", "flexion_degrees", "iterations", "converged", "relative_change",
+        "max_rotation_error_before", "max_rotation_error_after", "closure_error_before", "closure_error_after",
+        "phi_history", "units", "footplants", "feet",
+    ]  # fmt: skip
+    window = report["window"]
+    assert (window["method"], window["start_frame"], window["stop_frame"], window["frames"]) == ("whole", 0, 31, 31)
+    assert window["seconds"] == pytest.approx(31 / 30) and window["reason"] == "the whole clip, as asked"
+    seam = report["seam"]
+    assert seam["gap_before_max_degrees"] == pytest.approx(np.degrees(0.4), rel=1e-9)
+    assert seam["gap_before_mean_degrees"] == pytest.approx(np.degrees(0.3), rel=1e-9)
+    assert seam["gap_after_max_degrees"] <= np.degrees(1e-7) and seam["step_degrees"] <= np.degrees(1e-7)
+    chest = report["pose_change"]["per_joint_degrees"]["Chest"]
+    assert chest["max"] == pytest.approx(np.degrees(0.2), rel=1e-6)
+    assert report["max_rotation_error_before"] == pytest.approx(0.4, rel=1e-12)
+    assert report["max_rotation_error_after"] <= 1e-7 and report["converged"] is True
+    assert report["closure_error_before"] == loop.errors_before and report["phi_history"] == loop.phi_history
+    assert report["iterations"] == loop.iterations == len(loop.phi_history) - 1
+    assert (
+        report["units"]
+        == "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)"
+    )
+    assert report["footplants"] is None and report["feet"] is None
+    expected = f"Closure(30 frames, converged=True, iterations={loop.iterations}, relative_change="
+    assert repr(loop) == expected + f"{loop.relative_change:.3g})"
