@@ -284,7 +284,7 @@ def search(
         found, turn, at_zero = _alternate(q0, q1, diagonal, heading, solve, start)
         if kept is None or found.distance < kept[0].distance:
             kept = found, turn
-        if runs == [aim] and at_zero <= (1 + FLAT_MARGIN) * found.distance**2:
+        if start != 0.0 and runs == [start] and at_zero <= (1 + FLAT_MARGIN) * found.distance**2:
             runs.append(0.0)  # the full-resolution cost is nearly flat between the best angle and 0: run 0 too
     assert kept is not None
     return kept[0], kept[1], len(candidates)
