@@ -9,7 +9,8 @@ import pytest
 
 import mocapshape
 from mocapshape import Metric
-from mocapshape.elastic import Warp, elastic_distance, parametrized_distance
+from mocapshape.elastic import Warp, elastic_distance, parametrized_distance, warp_cost
+from mocapshape.elastic.driver import ElasticResult
 from mocapshape.errors import MotionDataError
 from mocapshape.geometry import heading, so3
 from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
@@ -279,3 +280,94 @@ def test_an_exact_quarter_turn_has_no_along_term_and_is_still_found():
     assert heading.best_angle(q0, q1, np.ones(3), Warp.identity(), turn) == pytest.approx(-np.pi / 2, abs=1e-15)
     np.testing.assert_allclose(heading.rotate(q1, turn, -np.pi / 2), q0, atol=1e-15)
     assert heading.anchor_angle(q0[:2], q1[:2], 1) == pytest.approx(-np.pi / 2, abs=1e-15)
+
+
+def _turned_pair(scale: float):
+    """q0 (41 nodes, two factors; the first, turned about y, scaled by ``scale``) and q1: q0's first factor turned
+    by 2.5 rad, its second factor replaced, so that no turn brings q1 onto q0 and the turn matters less for small
+    ``scale``; with the identity warp priced exactly as the solver, counting its calls."""
+    t = np.linspace(0, 1, 41)[:, None]
+    q0 = np.sin(2 * np.pi * t * np.array([1.0, 1.5, 0.5, 2.0, 1.0, 0.7]) + np.arange(6))
+    q0[:, [0, 2]] *= scale
+    planes = heading.Heading(np.array([True, False]), 1)
+    q1 = heading.rotate(q0, planes, 2.5)
+    q1[:, 3:] = np.cos(2 * np.pi * t * np.array([0.5, 1.0, 2.0]))
+    diagonal = np.array([2.0, 2.0, 2.0, 0.5, 0.5, 0.5])  # one weight per factor, as a joint's: a turn keeps its norm
+    calls = []
+
+    def solve(turned):
+        calls.append(turned)
+        cost = warp_cost(q0, turned, diagonal, Warp.identity())
+        return ElasticResult(float(np.sqrt(cost.sum())), Warp.identity(), cost, 0, False)
+
+    return q0, q1, diagonal, planes, solve, calls
+
+
+def test_the_full_resolution_alternation_prices_the_closed_form_turn_of_its_warp_exactly():
+    """From a start 0.3 rad, one DP (the identity warp), then the closed-form turn for that warp: the kept result is
+    the warp's exact cost at the start plus that turn (-2.5 in all: only the second factor's difference is left),
+    and the reported cost at angle 0 is the warp's cost of q1 unturned, both computed here by warp_cost."""
+    q0, q1, diagonal, planes, solve, calls = _turned_pair(1.0)
+    found, angle, at_zero = heading._alternate(q0, q1, diagonal, planes, solve, 0.3)
+    assert len(calls) == heading.FULL_ROUNDS == 1
+    np.testing.assert_array_equal(calls[0], heading.rotate(q1, planes, 0.3))
+    assert angle == pytest.approx(-2.5, abs=1e-12)
+    best = warp_cost(q0, heading.rotate(q1, planes, -2.5), diagonal, Warp.identity())
+    np.testing.assert_allclose(found.per_coordinate, best, rtol=1e-12, atol=1e-15)
+    assert found.distance == pytest.approx(np.sqrt(best.sum()), rel=1e-12)
+    np.testing.assert_array_equal(found.warp.phi, [0.0, 1.0])
+    assert found.refinements == 0 and found.fallback is False
+    assert at_zero == pytest.approx(warp_cost(q0, q1, diagonal, Warp.identity()).sum(), rel=1e-12)
+    # the horizontal factor is matched exactly: what is left is the second factor's difference alone
+    assert best[:3].sum() == pytest.approx(0.0, abs=1e-12) and best[3:].sum() > 0.1
+
+
+def test_the_search_runs_once_from_the_screened_angle_when_zero_is_clearly_worse():
+    q0, q1, diagonal, planes, solve, calls = _turned_pair(1.0)
+    candidates = [2 * np.pi * k / heading.GRID for k in range(heading.GRID)]
+    costs, angles, at_start = heading.screen(q0, q1, diagonal, planes, candidates)
+    best = int(np.argmin(costs))
+    assert abs(angles[best]) >= heading.NEAR_ZERO and at_start[0] > (1 + 2 * heading.ZERO_MARGIN) * costs[best]
+    result, angle, count = heading.search(q0, q1, diagonal, planes, solve, [])
+    assert count == heading.GRID and len(calls) == 1
+    np.testing.assert_array_equal(calls[0], heading.rotate(q1, planes, float(angles[best])))
+    assert angle == pytest.approx(-2.5, abs=1e-12)
+    exact = warp_cost(q0, heading.rotate(q1, planes, -2.5), diagonal, Warp.identity()).sum()
+    assert result.distance == pytest.approx(np.sqrt(exact), rel=1e-12)
+    # a flat landscape would have run 0 too: here the warp's cost at 0 is well above the best
+    assert warp_cost(q0, q1, diagonal, Warp.identity()).sum() > (1 + 2 * heading.FLAT_MARGIN) * exact
+
+
+def test_the_search_also_runs_from_exactly_zero_where_the_screen_prices_zero_nearly_as_low():
+    q0, q1, diagonal, planes, solve, calls = _turned_pair(0.05)
+    candidates = [2 * np.pi * k / heading.GRID for k in range(heading.GRID)] + [0.1]
+    costs, angles, at_start = heading.screen(q0, q1, diagonal, planes, candidates)
+    best = int(np.argmin(costs))
+    assert abs(angles[best]) >= heading.NEAR_ZERO and at_start[0] <= (1 + heading.ZERO_MARGIN / 2) * costs[best]
+    _, angle, count = heading.search(q0, q1, diagonal, planes, solve, [0.1])
+    assert count == heading.GRID + 1 and len(calls) == 2
+    np.testing.assert_array_equal(calls[0], heading.rotate(q1, planes, float(angles[best])))
+    np.testing.assert_array_equal(calls[1], q1)  # the run from exactly 0: the fixed heading's DP
+    assert angle == pytest.approx(-2.5, abs=1e-12)
+
+
+def test_the_search_of_a_pair_already_aligned_is_one_dp_at_exactly_zero():
+    q0, _, diagonal, planes, solve, calls = _turned_pair(1.0)
+    result, angle, _ = heading.search(q0, q0.copy(), diagonal, planes, solve, [])
+    assert len(calls) == 1 and np.array_equal(calls[0], q0)
+    assert angle == 0.0 and result.distance == 0.0
+
+
+def test_the_search_runs_zero_too_where_the_best_runs_warp_costs_nearly_as_little_at_zero():
+    """The screen prices 0 over 2 % above the best, so only the best screened angle is run; but at full resolution
+    that run's warp costs under 5 % more at angle 0 (a flat landscape), so 0 is run as well."""
+    q0, q1, diagonal, planes, solve, calls = _turned_pair(0.1)
+    candidates = [2 * np.pi * k / heading.GRID for k in range(heading.GRID)]
+    costs, angles, at_start = heading.screen(q0, q1, diagonal, planes, candidates)
+    best = int(np.argmin(costs))
+    assert abs(angles[best]) >= heading.NEAR_ZERO and at_start[0] > (1 + heading.ZERO_MARGIN) * costs[best]
+    _, angle, _ = heading.search(q0, q1, diagonal, planes, solve, [])
+    exact = warp_cost(q0, heading.rotate(q1, planes, -2.5), diagonal, Warp.identity()).sum()
+    assert warp_cost(q0, q1, diagonal, Warp.identity()).sum() <= (1 + heading.FLAT_MARGIN) * exact
+    assert len(calls) == 2 and np.array_equal(calls[1], q1)
+    assert angle == pytest.approx(-2.5, abs=1e-12)
