@@ -371,3 +371,18 @@ def test_the_search_runs_zero_too_where_the_best_runs_warp_costs_nearly_as_littl
     assert warp_cost(q0, q1, diagonal, Warp.identity()).sum() <= (1 + heading.FLAT_MARGIN) * exact
     assert len(calls) == 2 and np.array_equal(calls[1], q1)
     assert angle == pytest.approx(-2.5, abs=1e-12)
+
+
+def test_the_screen_of_an_exact_turn_ends_on_it_at_zero_cost():
+    """q1 is q0 turned by 2.5 rad (one weight per factor): the resampled curves are turned alike, so from the exact
+    inverse turn, and from a start in its basin, the screen ends at -2.5 with cost 0; the cost at a start 0.5 rad
+    off is that of the turned pair, not 0."""
+    t = np.linspace(0, 1, 41)[:, None]
+    q0 = np.sin(2 * np.pi * t * np.array([1.0, 1.5, 0.5, 2.0, 1.0, 0.7]) + np.arange(6))
+    diagonal = np.array([2.0, 2.0, 2.0, 0.5, 0.5, 0.5])
+    planes = heading.Heading(np.array([True, False]), 1)
+    q1 = heading.rotate(q0, planes, 2.5)
+    costs, angles, at_start = heading.screen(q0, q1, diagonal, planes, [-2.5, -2.0])
+    np.testing.assert_allclose(costs, 0.0, atol=1e-12)
+    np.testing.assert_allclose(angles, -2.5, atol=1e-12)
+    assert abs(at_start[0]) <= 1e-12 and at_start[1] > 0.1
