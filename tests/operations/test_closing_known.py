@@ -11,7 +11,14 @@ from mocapshape import Metric, Motion
 from mocapshape.errors import ArgumentError, MotionDataError, NotConvergedError
 from mocapshape.geometry import so3
 from mocapshape.io.bvh_parse import parse_bvh
-from mocapshape.operations.closing import _closed_mask, close, closure_error_and_gradient, closure_errors
+from mocapshape.operations.closing import (
+    Closure,
+    _closed_mask,
+    _closed_rotations,
+    close,
+    closure_error_and_gradient,
+    closure_errors,
+)
 from mocapshape.operations.prepared import configuration_for
 
 SKELETON = """HIERARCHY
@@ -173,3 +180,25 @@ def test_the_closing_report_by_hand():
     assert report["footplants"] is None and report["feet"] is None
     expected = f"Closure(30 frames, converged=True, iterations={loop.iterations}, relative_change="
     assert repr(loop) == expected + f"{loop.relative_change:.3g})"
+
+
+def test_closed_twist_references_undo_a_constant_spin_exactly():
+    """R_f = C_j exp(t_f w_j) (a constant spin w_j per joint after a fixed C_j, t_f = f / (frames - 1)): ramped to
+    end where they start, R_f exp(t_f log(R_last^T R_0)) = C_j exp(t_f w_j) exp(-t_f w_j) = C_j at every frame."""
+    spins = np.array([[0.3, -0.2, 0.5], [0.0, 1.1, 0.0], [-0.7, 0.1, 0.2]])
+    fixed = so3.exp(np.array([[0.4, 0.0, -0.3], [0.2, 0.9, 0.1], [0.0, 0.0, 2.0]]))
+    t = np.linspace(0.0, 1.0, 9)[:, None, None]
+    rotations = fixed[None] @ so3.exp(t * spins[None])
+    closed = _closed_rotations(rotations)
+    np.testing.assert_allclose(closed, np.broadcast_to(fixed, closed.shape), atol=1e-14)
+
+
+def test_a_closure_made_by_hand_without_a_window_reports_the_whole_input():
+    motion = open_loop(there_and_back=True)
+    errors = {"Hips": 0.0, "Chest": 0.0}
+    closure = Closure(motion, 0, True, errors, errors, 0.0, [0.0], source=motion)
+    window = closure.loop_report()["window"]
+    assert (window["method"], window["start_frame"], window["stop_frame"], window["frames"]) == ("whole", 0, 31, 31)
+    assert window["seconds"] == pytest.approx(31 / 30)
+    assert closure.loop_report()["seam"]["gap_after_max_degrees"] == 0.0
+    assert Closure(motion, 0, True, errors, errors, 0.0, [0.0]).loop_report() is None
