@@ -60,7 +60,11 @@ MODULES = {
         + ["-k", "not readme_claims or footstrikes"],
     ),
     "ik": ("mocapshape/feet/ik.py", ["tests/feet/test_footplant.py"]),
-    "closing": ("mocapshape/operations/closing.py", ["tests/operations/test_closing_known.py"]),
+    "closing": (
+        "mocapshape/operations/closing.py",
+        ["tests/operations/test_closing_known.py", "tests/operations/test_loops.py", "tests/feet/test_no_harm.py"]
+        + ["-k", "not blend"],
+    ),
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "-x", "-q", "-m", "not slow and not blender", "--hypothesis-seed=0"]

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..elastic import Warp
-from ..errors import ArgumentError, NotConvergedError
+from ..errors import ArgumentError, MotionDataError, NotConvergedError
 from ..feet.correction import Footplants
 from ..geometry.heading import rotate
 from ..geometry.manifold import Curve
@@ -198,7 +198,24 @@ def prepare_set(
     first = read[0]
     inputs = [first] + [corresponding(first, m, joint_map)[1] for m in read[1:]]
     configuration = configuration_for(first, metric)
+    _check_durations(read, configuration.metric.max_step)
     return inputs, [prepare(m, configuration=configuration) for m in inputs]
+
+
+def _check_durations(motions: Sequence[Motion], steepest: int) -> None:
+    """Refuse a set whose longest motion lasts more than ``steepest`` (the metric's ``max_step``, the steepest warp
+    slope) times its shortest: a registration between them would have to pause the shorter one for most of its
+    nodes, so the mean would not be a mean of shapes, and the work grows with the longest (a take averaged with
+    clips). Within one Bandai-2 class the ratio is at most 4.6."""
+    durations = [m.duration for m in motions]
+    longest, shortest = int(np.argmax(durations)), int(np.argmin(durations))
+    if durations[shortest] > 0 and durations[longest] > steepest * durations[shortest]:
+        raise MotionDataError(
+            f"{motions[longest].source or f'motion {longest}'} lasts {durations[longest]:.3g} s, over {steepest} "
+            f"times the {durations[shortest]:.3g} s of {motions[shortest].source or f'motion {shortest}'} (the "
+            "steepest warp, --max-step): a mean registers whole motions, so cut them to comparable lengths first "
+            "(mocapshape cycles, --range)"
+        )
 
 
 def medoid(distances: np.ndarray) -> int:

@@ -30,7 +30,10 @@ def test_fuzz_cases_give_no_traceback_no_hang_and_only_documented_exit_codes(com
 # Cases of `make fuzz N=5000` (seed 13, over the shared corpus) that found bugs, replayed: a blend over a held frame
 # wrote NaN (zero-length intervals on the warp path), a close near the value bound wrote a file it could not read,
 # blends of motions whose extreme values gave the two inputs different legs tried to pair their feet (StopIteration).
+# Means and modes of a mutated clip lasting 110-240 s (Frame Time 10) with two clips of 0.1-0.4 s ran over a minute
+# (their registrations): such a set is now refused.
 REGRESSIONS = [("blend", 1955), ("close", 1800), ("blend", 1109), ("blend", 1221), ("blend", 3341)]
+REGRESSIONS += [("mean", 822), ("mean", 3870), ("modes", 3998)]
 
 
 @pytest.mark.parametrize("command, case", REGRESSIONS)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import mocapshape
-from mocapshape.errors import NotConvergedError, SkeletonMismatchError
+from mocapshape.errors import MotionDataError, NotConvergedError, SkeletonMismatchError
 from mocapshape.geometry import so3
 
 from conftest import FIXTURES, shared
@@ -129,3 +129,16 @@ def test_local_workers_register_as_this_process_does():
         with Registrar(*arrays, configuration.metric, jobs=jobs) as work:
             found.append(work.register(prepared[0].q, prepared[0].anchors))
     assert [r.distance for r in found[0]] == [r.distance for r in found[1]] and found[0][0].distance == 0.0
+
+
+def test_a_set_whose_durations_differ_more_than_the_steepest_warp_is_refused_naming_both(walk):
+    """A 0.1 s cut beside a clip over 7 (max_step) times as long: refused before any registration (exit 65), with
+    both names; with max_step 9 the same set is averaged."""
+    short, long = walk[:13], walk[:100]  # 12 and 99 frame intervals at 120 fps
+    short = mocapshape.Motion(short.skeleton, short.channel_values, short.frame_time, "short.bvh")
+    long = mocapshape.Motion(long.skeleton, long.channel_values, long.frame_time, "long.bvh")
+    with pytest.raises(MotionDataError, match=r"long.bvh lasts 0.825 s, over 7 times the 0.1 s of short.bvh") as e:
+        mocapshape.mean([short, long], footplants=False)
+    assert e.value.exit_code == 65
+    result = mocapshape.mean([short, long], mocapshape.Metric(max_step=9), footplants=False, max_iterations=60)
+    assert result.motion.frame_count > 1
