@@ -298,7 +298,7 @@ def _turned_pair(scale: float):
     def solve(turned):
         calls.append(turned)
         cost = warp_cost(q0, turned, diagonal, Warp.identity())
-        return ElasticResult(float(np.sqrt(cost.sum())), Warp.identity(), cost, 0, False)
+        return ElasticResult(float(np.sqrt(cost.sum())), Warp.identity(), cost, 2, True)  # as a banded solve says
 
     return q0, q1, diagonal, planes, solve, calls
 
@@ -316,7 +316,7 @@ def test_the_full_resolution_alternation_prices_the_closed_form_turn_of_its_warp
     np.testing.assert_allclose(found.per_coordinate, best, rtol=1e-12, atol=1e-15)
     assert found.distance == pytest.approx(np.sqrt(best.sum()), rel=1e-12)
     np.testing.assert_array_equal(found.warp.phi, [0.0, 1.0])
-    assert found.refinements == 0 and found.fallback is False
+    assert found.refinements == 2 and found.fallback is True  # the solve's own, kept with its repriced cost
     assert at_zero == pytest.approx(warp_cost(q0, q1, diagonal, Warp.identity()).sum(), rel=1e-12)
     # the horizontal factor is matched exactly: what is left is the second factor's difference alone
     assert best[:3].sum() == pytest.approx(0.0, abs=1e-12) and best[3:].sum() > 0.1
@@ -386,3 +386,20 @@ def test_the_screen_of_an_exact_turn_ends_on_it_at_zero_cost():
     np.testing.assert_allclose(costs, 0.0, atol=1e-12)
     np.testing.assert_allclose(angles, -2.5, atol=1e-12)
     assert abs(at_start[0]) <= 1e-12 and at_start[1] > 0.1
+
+
+def test_an_exact_half_turn_has_no_across_term_and_is_still_found():
+    """q1 is q0 with its horizontal coordinates negated: B = 0 exactly and A = -|q|^2, so the best turn is pi (the
+    guard for A = B = 0 must not take B = 0 alone for no turn), in the closed form and in the alternation."""
+    t = np.linspace(0, 1, 21)[:, None]
+    q0 = np.hstack([np.sin(2 * np.pi * t + 0.3), np.cos(3 * t), np.cos(2 * np.pi * t)])
+    q1 = q0 * np.array([-1.0, 1.0, -1.0])
+    planes = heading.Heading(np.array([True]), 1)
+    assert abs(heading.best_angle(q0, q1, np.ones(3), Warp.identity(), planes)) == pytest.approx(np.pi, abs=1e-15)
+
+    def solve(turned):
+        cost = warp_cost(q0, turned, np.ones(3), Warp.identity())
+        return ElasticResult(float(np.sqrt(cost.sum())), Warp.identity(), cost, 0, False)
+
+    found, angle, _ = heading._alternate(q0, q1, np.ones(3), planes, solve, 0.0)
+    assert abs(angle) == pytest.approx(np.pi, abs=1e-12) and found.distance == pytest.approx(0.0, abs=1e-7)
