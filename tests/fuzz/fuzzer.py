@@ -279,6 +279,7 @@ def _arguments(command: str, files: list[Path], folder: Path, rng: random.Random
     elif command == "modes":
         args = ["modes", *map(str, files), "-o", out + "_modes", "--report", out + ".json", "--max-iterations", "4"]
         args += rng.choice([[], ["--no-footplants"], ["--keep-last"]])
+        args += ["-k", rng.choice(["1", "1", "1", "3"])]  # each mode is four motions to write: mostly one
     elif command == "index":
         args = ["index", *map(str, files), "-o", out + ".msi", "-j", "1"] + rng.choice([[], ["--skip-bad"]])
     else:  # query: files[0] is the index (mutated or not), files[1] the clip
