@@ -68,7 +68,7 @@ MODULES = {
 }
 
 PYTEST_ARGS = ["-p", "no:cacheprovider", "-x", "-q", "-m", "not slow and not blender", "--hypothesis-seed=0"]
-LINKS = ("mocapshape", "tests", "data", "conftest.py")
+LINKS = ("mocapshape", "tests", "data", "conftest.py", "Makefile", "README.md")  # some tests read the last two
 
 
 def configure(name: str) -> Path:
@@ -83,7 +83,7 @@ def configure(name: str) -> Path:
     settings = {
         "source_paths": ["mocapshape"],
         "only_mutate": [source],
-        "also_copy": ["data", "conftest.py"],
+        "also_copy": ["data", "conftest.py", "Makefile", "README.md"],
         "pytest_add_cli_args": PYTEST_ARGS,
         "pytest_add_cli_args_test_selection": tests,
         "use_git_change_detection": False,
@@ -165,13 +165,16 @@ def report(names: list[str], show: bool = True) -> dict[str, float]:
         killed = [k for k in codes if codes[k] in KILLED]
         alive = [k for k in codes if codes[k] not in KILLED and k not in listed]
         untested = [k for k in alive if codes[k] in (5, 33)]
-        counted = len(codes) - len(equivalent)
-        score = len(killed) / counted if counted else 1.0
+        unchecked = [k for k in alive if codes[k] is None]  # the run stopped (or failed) before them
+        counted = len(codes) - len(equivalent) - len(unchecked)
+        score = len(killed) / counted if counted else float("nan")  # nan: nothing checked yet
         scores[name] = score
         print(
-            f"{name:<12} {len(codes):>7} {len(killed):>6} {len(alive) - len(untested):>8} {len(untested):>8} "
-            f"{len(equivalent):>10} {100 * score:>6.1f}%"
+            f"{name:<12} {len(codes):>7} {len(killed):>6} {len(alive) - len(untested) - len(unchecked):>8} "
+            f"{len(untested):>8} {len(equivalent):>10} {100 * score:>6.1f}%"
+            + (f"  ({len(unchecked)} not checked: the run did not reach them)" if unchecked else "")
         )
+        alive = [k for k in alive if k not in unchecked]
         sources = functions(folder / "mutants" / source) if show else {}
         for key in sorted(alive, key=lambda k: (spans.get(k, [0])[0], k)):
             line = spans.get(key, [0])[0]
