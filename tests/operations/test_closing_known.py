@@ -21,31 +21,13 @@ from mocapshape.operations.closing import (
 )
 from mocapshape.operations.prepared import configuration_for
 
-SKELETON = """HIERARCHY
-ROOT Hips
-{
-\tOFFSET 0 0 0
-\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-\tJOINT Chest
-\t{
-\t\tOFFSET 0 10 0
-\t\tCHANNELS 3 Zrotation Xrotation Yrotation
-\t\tEnd Site
-\t\t{
-\t\t\tOFFSET 0 5 0
-\t\t}
-\t}
-}
-MOTION
-Frames: 1
-Frame Time: 0.0333333
-0 0 0 0 0 0 0 0 0
-"""
+from conftest import TINY_BVH
+
 FRAMES = 31
 
 
 def open_loop(chest_turn: float = 0.4, there_and_back: bool = False) -> Motion:
-    layout = parse_bvh(SKELETON).skeleton
+    layout = parse_bvh(TINY_BVH).skeleton
     t = np.linspace(0.0, 1.0, FRAMES)
     shape = np.sin(np.pi * t) if there_and_back else t  # back where it started, or at constant speed
     values = np.zeros((FRAMES, 9))
