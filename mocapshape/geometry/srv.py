@@ -35,9 +35,11 @@ def weighted_norm(vectors: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
 
 
 def srv_of_velocity(velocity: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-    """``v / sqrt(|v|)`` row by row of ``velocity`` (n, dimension), 0 where ``|v| = 0``."""
+    """``v / sqrt(|v|)`` row by row of ``velocity`` (n, dimension), 0 where ``|v| = 0``, NaN where ``|v|``
+    overflows (so callers that check for finite values see it, instead of a still pose)."""
     speed = weighted_norm(velocity, diagonal)
     scale = np.divide(1.0, np.sqrt(speed), out=np.zeros_like(speed), where=speed > 0)
+    scale[np.isinf(speed)] = np.nan
     return velocity * scale[:, None]
 
 

@@ -187,7 +187,8 @@ def bones(reference: Motion) -> np.ndarray:
     skeleton: Skeleton = reference.skeleton
     parents = skeleton.point_parents
     scale = reference.body_height()
-    lengths = np.linalg.norm(_local_offsets(reference), axis=-1)  # (frames, points)
+    with np.errstate(over="ignore"):  # a root position too large to square is refused later, not a bone
+        lengths = np.linalg.norm(_local_offsets(reference), axis=-1)  # (frames, points)
     varying = np.ptp(lengths, axis=0) > 1e-6 * scale
     joints = np.arange(len(parents)) < skeleton.joint_count
     keep = (parents >= 0) & joints & (lengths[0] > 1e-6 * scale) & ~varying

@@ -22,19 +22,20 @@ spread over every frame. ``"whole"`` closes the whole clip.
 What is closed (``root``): every joint rotation always, and for joints with position channels:
 ``"travel"`` (default) the vertical component only, so a walking loop walks on when repeated;
 ``"closed"`` the whole translation (a loop in place); ``"free"`` none. Factors the metric weighs 0 (excluded
-joints) are left open.
+joints) are left open, and as they were: they take no part in the SRV's speed, so they are the input's, frame for
+frame.
 
 Stopping: at the tolerance (converged), at ``max_iterations``, or when the flow stalls: when the largest closed gap
 has not shrunk by ``STALL_FACTOR`` (to half) over the last ``STALL_ITERATIONS`` (20) iterations, or when no step
 along the gradient lowers the error any more, as at the floating-point floor of a tolerance that cannot be reached
-(``1e-300``; a converging flow halves the gap about every iteration). The best loop met (least largest gap) is
+(``1e-300``; a converging flow shrinks the gap about fourfold every iteration). The best loop met (least largest gap) is
 kept; a stop before the tolerance raises :class:`NotConvergedError` carrying it (the command line writes it, exit 1).
 
 Public names: close, Closure, closure_errors, closure_error_and_gradient, ROOT_MODES, WINDOW_MODES, STALL_FACTOR,
 STALL_ITERATIONS.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -76,20 +77,25 @@ def _closed_mask(configuration: Configuration, root: str, up: int) -> np.ndarray
     return np.concatenate(masks) & (configuration.diagonal > 0)
 
 
+def _per_factor(chosen: np.ndarray, ours: Curve, theirs: Curve, space: ProductSpace) -> Curve:
+    """The curve whose factor k is ``ours``'s where ``chosen[k]`` (factors,) and ``theirs``'s elsewhere (one frame of
+    either broadcasts over the other's frames)."""
+    points, offset = [], 0
+    for family, own, other in zip(space.families, ours.points, theirs.points):
+        mask = chosen[offset : offset + family.count]
+        offset += family.count
+        points.append(np.where(mask.reshape((1, -1) + (1,) * (own.ndim - 2)), own, other))
+    return Curve(tuple(points))
+
+
 def _seam_midpoint(curve: Curve, space: ProductSpace, closed_factors: np.ndarray) -> Curve:
     """The loop's first frame: for every closed rotation or direction, halfway (on its geodesic) between the
     window's first and last frames, so closing splits the seam's gap between both ends of the loop instead of
     piling it on the last frame (each frame then moves at most about half the gap); translations and open factors
     start where the window does."""
     first, last = curve.frames(slice(0, 1)), curve.frames(slice(-1, None))
-    middle = space.geodesic(first, last, 0.5)
-    points, offset = [], 0
-    for family, own, half in zip(space.families, first.points, middle.points):
-        shifted = closed_factors[offset : offset + family.count] & (not family.translational)
-        offset += family.count
-        mask = shifted.reshape((1, -1) + (1,) * (own.ndim - 2))
-        points.append(np.where(mask, half, own))
-    return Curve(tuple(points))
+    rotational = np.concatenate([np.full(family.count, not family.translational) for family in space.families])
+    return _per_factor(closed_factors & rotational, space.geodesic(first, last, 0.5), first, space)
 
 
 def closure_errors(u: np.ndarray, start: Curve, space: ProductSpace, diagonal: np.ndarray) -> list[np.ndarray]:
@@ -138,6 +144,26 @@ def _closed_rotations(rotations: np.ndarray) -> np.ndarray:
     return rotations @ so3.exp(ramp * correction)
 
 
+def _line_search(evaluate, u: np.ndarray, direction: np.ndarray, phi: float, slope: float) -> tuple:
+    """The step along ``-direction`` from u (``slope`` = <gradient, direction> > 0): the first of the steps
+    ``2 phi / slope`` (which closes a linear, isotropic residual exactly), halved, that meets Armijo's condition
+    ``phi(trial) <= phi - 1e-4 step slope``, or the last tried once the step is below 1e-12.
+    Returns the trial point and ``evaluate``'s (phi, gradient) there."""
+    step = 2 * phi / slope
+    while True:
+        trial = u - step * direction
+        trial_phi, trial_gradient = evaluate(trial)
+        if trial_phi <= phi - 1e-4 * step * slope or step < 1e-12:
+            return trial, trial_phi, trial_gradient
+        step *= 0.5
+
+
+def _stopped_shrinking(gaps: list[float]) -> bool:
+    """Whether the last of the largest gaps (one per iteration) is over ``STALL_FACTOR`` times the one
+    ``STALL_ITERATIONS`` iterations before it (the stall rule of the module docstring)."""
+    return len(gaps) > STALL_ITERATIONS and gaps[-1] > STALL_FACTOR * gaps[-1 - STALL_ITERATIONS]
+
+
 SEAM_SECONDS = 0.35  # near the seam, a loop's feet pass from the input's targets to none
 
 
@@ -178,6 +204,9 @@ class Closure:
         Which frames of the input were closed (:func:`~mocapshape.operations.looping.find_loop_window`).
     stalled : bool
         The flow stopped before the tolerance because the gap stopped shrinking (see the module docstring).
+    gap_history : list of float
+        The largest closed gap after each iteration (the first is the input's), in the tolerance's units: what the
+        stall rule watches.
     """
 
     motion: Motion
@@ -191,6 +220,7 @@ class Closure:
     source: Motion | None = None
     window: LoopWindow | None = None
     stalled: bool = False
+    gap_history: list[float] = field(default_factory=list)
 
     def loop_report(self) -> dict[str, Any] | None:
         """The window (file frames and seconds), the seam before and after, and the pose change of the loop from
@@ -221,6 +251,7 @@ class Closure:
             "closure_error_before": self.errors_before,
             "closure_error_after": self.errors_after,
             "phi_history": self.phi_history,
+            "gap_history": self.gap_history,
             "units": "radians for rotations and bone directions, body heights for '<joint> position' (closed axes)",
             "footplants": self.footplants.to_dict() if self.footplants is not None else None,
             "feet": self.feet(),
@@ -342,8 +373,6 @@ def close(
     closed = _closed_mask(configuration, root, motion.up_axis() if up is None else up)
     closed_factors = closed.reshape(-1, 3).any(axis=1)
     start = curve.frames(slice(0, 1))
-    # rotations and directions in radians, translations in body heights
-    scale = np.ones(space.factor_count)
     metric_inverse = np.divide(1.0, diagonal, out=np.zeros_like(diagonal), where=diagonal > 0)
 
     def gaps(u):
@@ -355,7 +384,7 @@ def close(
 
     def largest(u) -> float:
         """The largest closed gap, in units of the tolerance's (radians, body heights)."""
-        closed_gaps = gaps(u)[closed_factors] / scale[closed_factors]
+        closed_gaps = gaps(u)[closed_factors]  # rotations and directions in radians, translations in body heights
         return float(closed_gaps.max()) if closed_gaps.size else 0.0
 
     def done(u):
@@ -364,22 +393,21 @@ def close(
     u = q0.copy()
     if not done(u):  # an open loop starts halfway across its seam (a closed one is left as it is)
         start = _seam_midpoint(curve, space, np.asarray(closed_factors))
-    phi, euclidean = closure_error_and_gradient(u, start, space, diagonal, closed)
+
+    def evaluate(u):
+        return closure_error_and_gradient(u, start, space, diagonal, closed)
+
+    phi, euclidean = evaluate(u)
     history, iterations, stalled = [float(phi)], 0, False
     worst = largest(u)
     worst_history, best = [worst], (worst, u)
     while worst > tolerance and iterations < max_iterations:
         direction = len(u) * metric_inverse * euclidean  # the L2 gradient
         slope = float(np.sum(euclidean * direction))
-        if slope <= 0:
+        if slope <= 0:  # the gradient vanishes above the tolerance: no step can lower the error
+            stalled = True
             break
-        step = 2 * phi / slope  # closes a linear, isotropic residual in one step
-        while True:
-            trial = u - step * direction
-            trial_phi, trial_euclidean = closure_error_and_gradient(trial, start, space, diagonal, closed)
-            if trial_phi <= phi - 1e-4 * step * slope or step < 1e-12:
-                break
-            step *= 0.5
+        trial, trial_phi, trial_euclidean = _line_search(evaluate, u, direction, phi, slope)
         if not trial_phi < phi:  # no step along the gradient lowers the error: the flow cannot go on
             stalled = True
             break
@@ -390,11 +418,14 @@ def close(
         worst_history.append(worst)
         if worst < best[0]:
             best = (worst, u)
-        if len(worst_history) > STALL_ITERATIONS and worst > STALL_FACTOR * worst_history[-1 - STALL_ITERATIONS]:
+        if _stopped_shrinking(worst_history):
             stalled = worst > tolerance
             break
     u = best[1]  # the last iterate when converged (the first within the tolerance), else the least gap met
-    curve = srv_inverse(u, start, space, diagonal)
+    # factors the metric weighs 0 take no part in the SRV's speed, so the flow would rescale their steps: they are
+    # the input's, frame for frame
+    weighted = diagonal.reshape(-1, 3).max(axis=1) > 0
+    curve = _per_factor(weighted, srv_inverse(u, start, space, diagonal), curve, space)
     twists = _closed_rotations(motion.rotations())
     if not keep_last:
         curve, twists = curve.frames(slice(0, -1)), twists[:-1]
@@ -405,14 +436,14 @@ def close(
     if enforced is not None:
         closed_motion = enforced.motion
 
-    def named(u):
-        return {name: float(v) for name, v in zip(space.names, gaps(u))}
+    def named(u):  # the unweighted factors are the input's
+        return {name: float(v) for name, v in zip(space.names, np.where(weighted, gaps(u), gaps(q0)))}
 
     moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
     change = float(moved / max(float(size), 1e-300))
     result = Closure(
         closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion, chosen,
-        stalled,
+        stalled, worst_history,
     )  # fmt: skip
     if stalled:
         raise NotConvergedError(

@@ -3,15 +3,17 @@
 import numpy as np
 import pytest
 
-from mocapshape import Metric
+from mocapshape import Metric, Motion, distance
 from mocapshape.elastic import elastic_distance, parametrized_distance
+from mocapshape.errors import MotionDataError
 from mocapshape.geometry import so3
 from mocapshape.geometry.manifold import Curve, Euclidean, ProductSpace, Rotations, cumulative_product
-from mocapshape.geometry.srv import srv_inverse, srv_transform
+from mocapshape.geometry.srv import srv_inverse, srv_of_velocity, srv_transform
 from mocapshape.io.bvh import read_bvh
+from mocapshape.io.bvh_parse import parse_bvh
 from mocapshape.operations.prepared import configuration_for
 
-from conftest import FIXTURES, shared
+from conftest import FIXTURES, TINY_BVH, shared
 
 ROTATIONS = Metric(geometry="rotations")
 
@@ -137,3 +139,19 @@ def test_srv_of_real_file_with_position_channels_on_every_joint_round_trips():
     rebuilt = srv_inverse(srv_transform(curve, space, weights), curve.frames(slice(0, 1)), space, weights)
     np.testing.assert_allclose(rebuilt.points[1], curve.points[1], atol=1e-10)
     np.testing.assert_allclose(rebuilt.points[0], curve.points[0], atol=1e-9)
+
+
+def test_a_speed_that_overflows_gives_nan_not_a_still_pose():
+    """|v|^2 = 2e600 overflows: without the NaN, v / sqrt(inf) = 0 would read as a pose standing still."""
+    velocity = np.array([[1e300, 1e300, 0.0], [3.0, 4.0, 0.0], [0.0, 0.0, 0.0]])
+    q = srv_of_velocity(velocity, np.ones(3))
+    assert np.isnan(q[0]).all() and np.allclose(q[1], [3 / 5**0.5, 4 / 5**0.5, 0.0]) and (q[2] == 0).all()
+
+
+def test_positions_too_large_to_compute_with_are_refused_not_compared_as_still():
+    """A root 1e300 units away moving at 1e300 units per frame: the distance refuses it with one line."""
+    values = np.zeros((10, 9))
+    values[:, 0] = np.arange(10) * 1e300
+    huge = Motion(parse_bvh(TINY_BVH).skeleton, values, 1 / 30, "huge.bvh")
+    with pytest.raises(MotionDataError, match=r"^huge\.bvh: position values too large to compute with"):
+        distance(huge, huge)

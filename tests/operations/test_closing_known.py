@@ -140,7 +140,7 @@ def test_the_closing_report_by_hand():
     assert list(report) == [
         "window", "seam", "pose_change", "flexion_degrees", "iterations", "converged", "relative_change",
         "max_rotation_error_before", "max_rotation_error_after", "closure_error_before", "closure_error_after",
-        "phi_history", "units", "footplants", "feet",
+        "phi_history", "gap_history", "units", "footplants", "feet",
     ]  # fmt: skip
     window = report["window"]
     assert (window["method"], window["start_frame"], window["stop_frame"], window["frames"]) == ("whole", 0, 31, 31)
