@@ -14,7 +14,14 @@ from mocapshape.elastic.driver import ElasticResult
 from mocapshape.errors import MotionDataError
 from mocapshape.geometry import heading, so3
 from mocapshape.geometry.manifold import Curve, Directions, Euclidean, ProductSpace, Rotations
-from mocapshape.geometry.srv import srv_inverse, srv_inverse_on_grid, srv_nodes, srv_on_grid, srv_transform
+from mocapshape.geometry.srv import (
+    srv_inverse,
+    srv_inverse_on_grid,
+    srv_nodes,
+    srv_nodes_inverse,
+    srv_on_grid,
+    srv_transform,
+)
 
 from conftest import FIXTURES
 
@@ -403,3 +410,47 @@ def test_an_exact_half_turn_has_no_across_term_and_is_still_found():
 
     found, angle, _ = heading._alternate(q0, q1, np.ones(3), planes, solve, 0.0)
     assert abs(angle) == pytest.approx(np.pi, abs=1e-12) and found.distance == pytest.approx(0.0, abs=1e-7)
+
+
+ONE_POINT = ProductSpace((Euclidean(1), Rotations(0)), ("root position",))
+
+
+def test_srv_nodes_inverse_of_a_constant_node_srv_walks_at_constant_speed():
+    """q = c at every node: the velocity is c |c| = (3, 0, 4) * 5 everywhere, so each of the N = 4 steps is a
+    quarter of it, from the start (1, 2, 3)."""
+    q = np.tile([3.0, 0.0, 4.0], (5, 1))
+    start = Curve((np.array([[[1.0, 2.0, 3.0]]]), np.zeros((1, 0, 3, 3))))
+    curve = srv_nodes_inverse(q, start, ONE_POINT, np.ones(3))
+    expected = np.array([1.0, 2.0, 3.0]) + np.arange(5)[:, None] * np.array([15.0, 0.0, 20.0]) / 4
+    np.testing.assert_allclose(curve.points[0][:, 0], expected, rtol=0, atol=1e-12)
+
+
+def test_srv_nodes_inverse_integrates_a_linear_node_srv_exactly():
+    """q(t) = (a + b t) e_x, linear between the nodes t_k = k / N and positive: the velocity q |q| = 2 q^2 e_x under
+    the weight 4 (|q| = 2 q) is quadratic in t, which Simpson's rule integrates exactly, so the step over
+    [t_k, t_k+1] is 2 (q_k^2 + q_k q_k+1 + q_k+1^2) / (3 N)."""
+    nodes = 0.5 + 1.5 * np.linspace(0.0, 1.0, 7)  # N = 6 intervals
+    q = np.zeros((7, 3))
+    q[:, 0] = nodes
+    start = Curve((np.zeros((1, 1, 3)), np.zeros((1, 0, 3, 3))))
+    curve = srv_nodes_inverse(q, start, ONE_POINT, np.full(3, 4.0))
+    steps = 2 * (nodes[:-1] ** 2 + nodes[:-1] * nodes[1:] + nodes[1:] ** 2) / (3 * 6)
+    np.testing.assert_allclose(curve.points[0][:, 0, 0], np.concatenate([[0.0], np.cumsum(steps)]), atol=1e-14)
+    assert np.array_equal(curve.points[0][:, 0, 1:], np.zeros((7, 2)))
+
+
+def test_srv_nodes_inverse_of_a_constant_rotation_srv_is_the_geodesic_about_its_axis():
+    """One joint, q = sqrt(w) e_z at 9 nodes (N = 8): the velocity is w e_z (rad per unit parameter), so the joint
+    turns w / 8 about z per step, from the identity."""
+    w = 1.2
+    q = np.tile([0.0, 0.0, np.sqrt(w)], (9, 1))
+    start = Curve((np.zeros((1, 0, 3)), np.eye(3)[None, None]))
+    curve = srv_nodes_inverse(q, start, ONE_JOINT, np.ones(3))
+    angles = w * np.arange(9) / 8
+    expected = so3.exp(angles[:, None] * np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(curve.points[1][:, 0], expected, atol=1e-14)
+
+
+def test_srv_nodes_inverse_needs_two_nodes():
+    with pytest.raises(MotionDataError, match=r"^a node SRV needs at least two nodes$"):
+        srv_nodes_inverse(np.zeros((1, 3)), Curve((np.zeros((1, 1, 3)), np.zeros((1, 0, 3, 3)))), ONE_POINT, np.ones(3))
