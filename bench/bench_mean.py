@@ -231,6 +231,37 @@ def root_paths(files: list[Path], points: int) -> list[np.ndarray]:
     return paths
 
 
+UNCAPPED_ITERATIONS, UNCAPPED_TOLERANCE = 200, 1e-8
+
+
+def uncapped_fdasrsf_mean(model, start: np.ndarray | None = None):
+    """fdasrsf's own ``fdacurve.karcher_mean`` (rotation off, not in parallel) with its hard-coded caps raised:
+    ``maxit = 20`` to UNCAPPED_ITERATIONS and the energy-change tolerance ``told = 5e-3`` to UNCAPPED_TOLERANCE (its
+    step ``delta = 0.5`` and the rest as they are), to tell its early stop from a different minimum; started from
+    the SRV ``start`` (3, points) instead of its first curve's, if given."""
+    import contextlib
+    import inspect
+    import io
+    import textwrap
+
+    method = type(model).karcher_mean
+    source = textwrap.dedent(inspect.getsource(method))
+    edited = source.replace("maxit = 20", f"maxit = {UNCAPPED_ITERATIONS}").replace(
+        "told = 5 * 1e-3", f"told = {UNCAPPED_TOLERANCE!r}"
+    )
+    if start is not None:
+        edited = edited.replace("mu = self.q[:, :, 0]", "mu = START.copy()")
+    if edited.count(str(UNCAPPED_ITERATIONS)) != 1 or repr(UNCAPPED_TOLERANCE) not in edited:
+        raise RuntimeError("fdasrsf's karcher_mean changed: its caps were not found")
+    if start is not None and "START" not in edited:
+        raise RuntimeError("fdasrsf's karcher_mean changed: its start was not found")
+    namespace = {**vars(sys.modules[method.__module__]), "START": start}
+    exec(compile(edited, "<fdasrsf karcher_mean, caps raised>", "exec"), namespace)
+    with contextlib.redirect_stdout(io.StringIO()):
+        namespace["karcher_mean"](model, rotation=False, parallel=False)
+    return model
+
+
 def fdasrsf_part() -> None:
     try:
         from fdasrsf import fdacurve
@@ -270,6 +301,7 @@ def fdasrsf_part() -> None:
     with contextlib.redirect_stdout(io.StringIO()):
         model.karcher_mean(rotation=False, parallel=False)
     theirs_seconds = time.perf_counter() - started
+    uncapped = uncapped_fdasrsf_mean(fdacurve(beta, mode="O", N=points, scale=False))
     import fdasrsf.curve_functions as cf
     from scipy.interpolate import CubicSpline
 
@@ -290,6 +322,18 @@ def fdasrsf_part() -> None:
         print(f"elastic distance between the two means' unit SRVs ({samples} samples, cubic): {100 * between:.2f}% "
               f"of their norm (target 2%: {'PASS' if between <= 0.02 else 'FAIL'}); the DP's floor there (our "
               f"mean against its own arc-length resampling) {100 * floor:.2f}%")  # fmt: skip
+    uncapped_curve, uncapped_iterations = uncapped.beta_mean.T, len(uncapped.qun) - 1
+
+    for samples in (points, 1000):
+        between = gap(ours_curve, uncapped_curve, samples)
+        print(f"... against fdasrsf's own iteration with its caps raised (maxit {UNCAPPED_ITERATIONS}, told "
+              f"{UNCAPPED_TOLERANCE:g}; it ran {uncapped_iterations} iterations) ({samples} samples): "
+              f"{100 * between:.2f}% (target 2%: {'PASS' if between <= 0.02 else 'FAIL'})")  # fmt: skip
+    ours_q = cf.curve_to_q(cf.resamplecurve(ours_curve.T.copy(), points), scale=True)[0]
+    restarted = uncapped_fdasrsf_mean(fdacurve(beta, mode="O", N=points, scale=False), start=ours_q)
+    print(f"fdasrsf's iteration (caps raised) started at our mean: {len(restarted.qun) - 1} iterations, ends "
+          f"{100 * gap(ours_curve, restarted.beta_mean.T, 1000):.2f}% from it (1000 samples; the floor "
+          f"{100 * gap(ours_curve, arc_length, 1000):.2f}%)")  # fmt: skip
     units = [q / norm(q, diagonal) for q in qs]
 
     def energy(curve: np.ndarray) -> float:
@@ -306,7 +350,8 @@ def fdasrsf_part() -> None:
 
     print(f"energy on our DP: ours {energy(ours_curve):.5f}, fdasrsf's {energy(theirs_curve):.5f}; on fdasrsf's "
           f"elastic_distance_curve (rotation off): ours {their_energy(ours_curve):.5f}, fdasrsf's "
-          f"{their_energy(theirs_curve):.5f}")  # fmt: skip
+          f"{their_energy(theirs_curve):.5f}, fdasrsf's started at ours "
+          f"{their_energy(restarted.beta_mean.T):.5f}")  # fmt: skip
     print(f"time: ours {ours_seconds:.2f} s ({state.iterations} iterations, the medoid's pairs included), "
           f"fdasrsf {theirs_seconds:.2f} s ({len(model.qun) - 1} iterations)")  # fmt: skip
 
