@@ -7,7 +7,7 @@ one thread (threadpoolctl), so that worker processes do not oversubscribe the co
 process that started them (Linux: ``PR_SET_PDEATHSIG``; everywhere: a watchdog thread that polls the parent pid
 every second), leave SIGINT to it, and are stopped at once when it stops early (an error, SIGTERM, Ctrl-C).
 
-Public names: Workload, Row, run_pairs, pair_workers, single_threaded, worker_pool, CONNECT_SECONDS.
+Public names: Workload, Row, run_pairs, pair_workers, single_threaded, worker_pool, dask_client, CONNECT_SECONDS.
 """
 
 import contextlib
@@ -212,30 +212,43 @@ def pair_workers(work: Workload, jobs: int = 1) -> Iterator[Callable[[list[tuple
         yield lambda pairs: pool.submit(_worker_chunk, pairs)
 
 
-def _run_dask(
-    work: Workload, pairs: list[tuple[int, int]], jobs: int, scheduler: str, on_result: Callable[[list[Row]], None]
-) -> None:
+@contextlib.contextmanager
+def dask_client(scheduler: str, jobs: int = 1) -> Iterator[Any]:
+    """A Dask ``distributed.Client``: of an embedded ``LocalCluster`` of ``jobs`` single-threaded worker processes
+    for ``scheduler="local"``, else of the cluster whose scheduler is at that address (tried for
+    ``CONNECT_SECONDS``). The cluster it started is closed at the end.
+
+    Raises MocapshapeError, one line: Dask is not installed, or the scheduler cannot be reached (an OSError while
+    connecting or while the client is in use, such as a scheduler lost on the way; mocapshape's own errors, some of
+    which are OSErrors too, pass through as they are).
+    """
     try:
         from distributed import Client, LocalCluster
-        from distributed import as_completed as dask_completed
     except ImportError:
         raise MocapshapeError("Dask is not installed: pip install 'mocapshape[dask]' (dask[distributed])") from None
-    cluster = (
-        LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
-        if scheduler == "local"
-        else None
-    )
+    cluster = None
     try:
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
         with Client(cluster if cluster is not None else scheduler, timeout=CONNECT_SECONDS) as client:
-            shared = client.scatter(work, broadcast=True)
-            workers = len(client.scheduler_info()["workers"]) or jobs
-            futures = [
-                client.submit(_single_threaded_rows, shared, chunk, pure=False) for chunk in _chunks(pairs, workers)
-            ]
-            for future in dask_completed(futures):
-                on_result(future.result())
+            yield client
+    except MocapshapeError:
+        raise
     except OSError as error:
         raise MocapshapeError(f"cannot reach the Dask scheduler {scheduler}: {error}") from None
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def _run_dask(
+    work: Workload, pairs: list[tuple[int, int]], jobs: int, scheduler: str, on_result: Callable[[list[Row]], None]
+) -> None:
+    with dask_client(scheduler, jobs) as client:
+        from distributed import as_completed as dask_completed
+
+        shared = client.scatter(work, broadcast=True)
+        workers = len(client.scheduler_info()["workers"]) or jobs
+        futures = [client.submit(_single_threaded_rows, shared, chunk, pure=False) for chunk in _chunks(pairs, workers)]
+        for future in dask_completed(futures):
+            on_result(future.result())

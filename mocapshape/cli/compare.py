@@ -27,6 +27,8 @@ from .options import (
     JOBS_HELP,
     analysis_options,
     common_joints_option,
+    dask_options,
+    dask_scheduler,
     force_option,
     landmark_spec,
     landmarks_option,
@@ -98,8 +100,7 @@ def _distance_with_landmarks(
 @click.option("--resume", is_flag=True, help="Continue the run logged in --jsonl; compute only missing pairs.")
 @click.option("--cache", "cache_dir", type=click.Path(file_okay=False), help="Keep SRVs here for faster re-runs.")
 @click.option("-j", "--jobs", type=Integer(1, MAX_JOBS), default=CORES, show_default="all cores", help=JOBS_HELP)
-@click.option("--scheduler", help="Run the pairs on the Dask cluster whose scheduler is at this address.")
-@click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster.")
+@dask_options("Run the pairs on the Dask cluster whose scheduler is at this address.")
 @click.option(
     "--skip-bad", is_flag=True, help="Skip unreadable files (reported by name) instead of failing before any work."
 )
@@ -150,9 +151,8 @@ def distance(
         raise click.UsageError("choose one of --json and --csv")
     if resume and not jsonl:
         raise click.UsageError("--resume needs --jsonl FILE")
-    if scheduler and dask:
-        raise click.UsageError("choose one of --scheduler and --dask")
-    if nearest and (scheduler or dask or resume):
+    scheduler = dask_scheduler(scheduler, dask)
+    if nearest and (scheduler or resume):
         raise click.UsageError(
             "--nearest runs on local workers (-j) and does not resume: drop --scheduler/--dask/--resume"
         )
@@ -203,7 +203,7 @@ def distance(
             frame_range=options["frames"],
             reference=Entry(reference) if reference else None,
             jobs=jobs,
-            scheduler=scheduler or dask,
+            scheduler=scheduler,
             jsonl=jsonl,
             resume=resume,
             cache_dir=cache_dir,

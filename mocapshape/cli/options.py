@@ -1,4 +1,4 @@
-"""Options several commands share, as decorators: strict reading, --force, --plot, joint maps, --match,
+"""Options several commands share, as decorators: strict reading, --force, --plot, joint maps, --match, Dask,
 landmarks, blend's feet and transition options, and the analysis options that become a Metric.
 """
 
@@ -17,12 +17,31 @@ from .types import (
     output_path,
 )
 
+DASK_HELP = "'local': start an embedded local Dask cluster."
 JOBS_HELP = f"Local worker processes (or Dask workers with --dask local), at most {MAX_JOBS}."
 strict_option = click.option(
     "--strict", is_flag=True, help="Refuse files whose 'Frames:' count disagrees with the rows."
 )
 force_option = click.option("--force", is_flag=True, help="Allow writing over an input file.")
 plot_option = click.option("--plot", "plot_path", type=output_path(), help="Also draw what was computed to this PNG.")
+
+
+def dask_options(scheduler_help: str):
+    """--scheduler ADDRESS (``scheduler_help``: what runs on that cluster) and --dask local; the command reads them
+    with :func:`dask_scheduler`."""
+
+    def decorate(function):
+        function = click.option("--dask", type=click.Choice(["local"]), help=DASK_HELP)(function)
+        return click.option("--scheduler", help=scheduler_help)(function)
+
+    return decorate
+
+
+def dask_scheduler(scheduler: str | None, dask: str | None) -> str | None:
+    """The library's ``scheduler`` from --scheduler and --dask (a usage error when both are given)."""
+    if scheduler and dask:
+        raise click.UsageError("choose one of --scheduler and --dask")
+    return scheduler or dask
 
 
 def _set_memory_budget(ctx, param, value):

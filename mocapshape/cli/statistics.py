@@ -8,7 +8,7 @@ import click
 
 from ..io.output import atomic_write, check_outputs, json_text
 from .common import EXIT_CODES_HELP, Failure, read_motion, short, stderr
-from .options import JOBS_HELP, analysis_options, force_option, map_option, metric_from
+from .options import JOBS_HELP, analysis_options, dask_options, dask_scheduler, force_option, map_option, metric_from
 from .types import FILE_PATH, MAX_JOBS, Number
 
 
@@ -39,8 +39,7 @@ def set_options(function):
         ),
         click.option("--no-footplants", is_flag=True, help="Do not hold the planted feet of the result."),
         click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=1, show_default=True, help=JOBS_HELP),
-        click.option("--scheduler", help="Run the registrations on the Dask cluster at this address."),
-        click.option("--dask", type=click.Choice(["local"]), help="'local': start an embedded local Dask cluster."),
+        dask_options("Run the registrations on the Dask cluster at this address."),
         force_option,
         map_option,
         analysis_options,
@@ -62,8 +61,7 @@ def _mean_of(motions, options, tolerance, gradient_tolerance, max_iterations, ke
     from ..errors import NotConvergedError
     from ..statistics.mean import mean
 
-    if scheduler and dask:
-        raise click.UsageError("choose one of --scheduler and --dask")
+    scheduler = dask_scheduler(scheduler, dask)
     try:
         result = mean(
             motions,
@@ -74,7 +72,7 @@ def _mean_of(motions, options, tolerance, gradient_tolerance, max_iterations, ke
             footplants=not no_footplants,
             joint_map=joint_map,
             jobs=jobs,
-            scheduler=scheduler or dask,
+            scheduler=scheduler,
         )
     except NotConvergedError as error:
         if not keep_last:

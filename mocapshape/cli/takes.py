@@ -7,7 +7,17 @@ import click
 
 from ..io.output import atomic_write, check_outputs, json_text
 from .common import EXIT_CODES_HELP, read_motion, short, stderr, stdout_console
-from .options import JOBS_HELP, analysis_options, force_option, map_option, metric_from, plot_option, strict_option
+from .options import (
+    JOBS_HELP,
+    analysis_options,
+    dask_options,
+    dask_scheduler,
+    force_option,
+    map_option,
+    metric_from,
+    plot_option,
+    strict_option,
+)
 from .types import FRAMES, MAX_JOBS
 
 LENGTH_HELP = "seconds (1.5 or 1.5s), or a multiple of the query's duration (0.5x)"
@@ -120,20 +130,22 @@ def cycles_command(source, foot, as_json, as_csv, output, write_dir, frame_range
 @click.option("--retime", is_flag=True, help="With --write: each match retimed onto its query's frames.")
 @click.option("--no-prune", is_flag=True, help="Solve every candidate (the same matches, slower).")
 @click.option("-j", "--jobs", type=click.IntRange(1, MAX_JOBS), default=1, show_default=True, help=JOBS_HELP)
+@dask_options("Search the takes on the Dask cluster whose scheduler is at this address.")
 @map_option
 @force_option
 @plot_option
 @analysis_options
 def search_command(
     query, takes, more_queries, top, min_length, max_length, overlap, as_json, as_csv, with_warp, output, write_dir,
-    retime, no_prune, jobs, joint_map, force, plot_path, **options,
+    retime, no_prune, jobs, scheduler, dask, joint_map, force, plot_path, **options,
 ):  # fmt: skip
     """The TOP best windows of the TAKEs for QUERY (and each --query), by elastic distance: open begin and open
     end on each take, the query's ends fixed, the metric of `distance` (free heading by default).
 
     Windows last --min-length to --max-length (default 0.5 to 2 times the query's duration); two matches in one
     take share at most --overlap of the query's duration. A take shorter than the shortest window is skipped with
-    a warning. Frames are 0-based file frames of each take, START:STOP with STOP exclusive.
+    a warning. Frames are 0-based file frames of each take, START:STOP with STOP exclusive. Takes are searched one
+    after another, on -j local workers, or on Dask (--dask local, --scheduler): one take per task, the same matches.
     """
     from ..takes.engine import search
 
@@ -141,6 +153,7 @@ def search_command(
         raise click.UsageError("give a QUERY and at least one TAKE to search")
     if retime and not write_dir:
         raise click.UsageError("--retime retimes what --write writes: give --write DIR")
+    scheduler = dask_scheduler(scheduler, dask)
     as_json, as_csv = _format_choice(as_json, as_csv, output)
     queries = [query, *more_queries]
     check_outputs([output, plot_path], [*queries, *takes], force=force)
@@ -159,6 +172,7 @@ def search_command(
         joint_map=joint_map,
         prune=not no_prune,
         jobs=jobs,
+        scheduler=scheduler,
     )
     for note in found.skipped:
         stderr.print(f"warning: {note}")

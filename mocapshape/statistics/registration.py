@@ -14,15 +14,15 @@ accepted step of the mean lower the energy (docs/METHOD.md section 15).
 Public names: Registration, Registrar.
 """
 
+import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..batch.backends import CONNECT_SECONDS, Workload, run_pairs, single_threaded, worker_pool
+from ..batch.backends import Workload, dask_client, run_pairs, single_threaded, worker_pool
 from ..elastic import Warp, elastic_distance, warp_cost
-from ..errors import MocapshapeError
 from ..geometry.heading import Heading, rotate
 from ..model.metric import Metric
 from ..operations.comparison import compare_srvs
@@ -178,13 +178,16 @@ class Registrar:
         self._pool: Any = None
         self._pool_context: Any = None
         self._client: Any = None
-        self._cluster: Any = None
+        self._dask: contextlib.ExitStack | None = None
         self._shared: Any = None
         self.comparisons = 0
 
     def __enter__(self) -> "Registrar":
         if self.scheduler is not None:
-            self._open_dask()
+            with contextlib.ExitStack() as stack:  # closed at once if the scatter fails
+                self._client = stack.enter_context(dask_client(self.scheduler, self.jobs))
+                self._shared = self._client.scatter(self.data, broadcast=True)
+                self._dask = stack.pop_all()
         elif self.jobs > 1 and len(self.data.qs) > 2:
             self._pool_context = worker_pool(self.jobs, _init, self.data)
             self._pool = self._pool_context.__enter__()
@@ -193,25 +196,8 @@ class Registrar:
     def __exit__(self, *exc: Any) -> None:
         if self._pool_context is not None:
             self._pool_context.__exit__(*exc)
-        if self._client is not None:
-            self._client.close()
-        if self._cluster is not None:
-            self._cluster.close()
-
-    def _open_dask(self) -> None:
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise MocapshapeError("Dask is not installed: pip install 'mocapshape[dask]' (dask[distributed])") from None
-        try:
-            if self.scheduler == "local":
-                self._cluster = LocalCluster(
-                    n_workers=self.jobs, threads_per_worker=1, processes=True, dashboard_address=None
-                )
-            self._client = Client(self._cluster or self.scheduler, timeout=CONNECT_SECONDS)
-            self._shared = self._client.scatter(self.data, broadcast=True)
-        except OSError as error:
-            raise MocapshapeError(f"cannot reach the Dask scheduler {self.scheduler}: {error}") from None
+        if self._dask is not None:
+            self._dask.__exit__(*exc)
 
     def _chunks(self) -> list[list[int]]:
         n, workers = len(self.data.qs), self.jobs

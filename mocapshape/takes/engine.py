@@ -26,9 +26,12 @@ never solved. Takes searched one after another also stop at the first key above 
 takes before (:func:`search_take`'s ``thresholds``): no later candidate of the take could be among the K best over
 all takes. ``Matches.pruned`` is the share of candidates never solved.
 
-Takes are searched in this process (one after another, with the thresholds) or on ``jobs`` local worker processes
-(one take per task, every query against it; without thresholds), as the batch does; each take is read and prepared
-where it is searched. Queries and takes are compared in the first query's configuration (its bones, as
+Takes are searched in this process (one after another, with the thresholds), or on ``jobs`` local worker processes
+or a Dask cluster (``scheduler``; :func:`~mocapshape.batch.backends.dask_client`), one take per task, every query
+against it, as the batch does; each take is read and prepared where it is searched. A task has no thresholds (the
+takes before it run at the same time), so it records each selection's steps; the takes are then counted in order,
+each cut where the thresholds of the takes before it would have stopped it: the same matches, distances and counts
+as one after another. Queries and takes are compared in the first query's configuration (its bones, as
 ``distance`` compares in its first motion's).
 
 Public names: search, search_take, window_length, Plan, SCREEN_RATE, SCREEN_STEP, EXTRA_CANDIDATES, MARGIN,
@@ -38,7 +41,7 @@ OVERLAP, MIN_LENGTH, MAX_LENGTH.
 import heapq
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -201,6 +204,15 @@ def search_take(
     takes. The selection then stops at the first key above it: every later candidate's distance is at least its
     key, so none of them could be among the k best over all takes (the matches returned are the take's best up to
     there, and the k best over all takes are the same)."""
+    return [(matches, profile) for matches, profile, _ in _traced_take(queries, plans, take, take_index, thresholds)]
+
+
+_Trace = list[tuple[float, int, int]]  # per step of a selection: the least key, candidates solved and windows kept
+_Traced = tuple[list[Match], TakeProfile, _Trace]
+
+
+def _traced_take(queries, plans, take: PreparedMotion, take_index: int, thresholds=None) -> list[_Traced]:
+    """:func:`search_take`, each query's result with the trace of its selection (:func:`_within`)."""
     context = _Take.of(take, take_index)
     limits = list(thresholds) if thresholds is not None else [math.inf] * len(queries)
     return [
@@ -209,10 +221,21 @@ def search_take(
     ]
 
 
-def _search_query(
-    query: _Query, plan: Plan, take: _Take, query_index: int, limit: float = math.inf
-) -> tuple[list[Match], TakeProfile]:
-    """One query against one take: screen, candidates, bounds, then the best-first selection (module docstring)."""
+def _within(result: _Traced, limit: float) -> tuple[list[Match], TakeProfile]:
+    """A query's result in one take as the selection with the threshold ``limit`` would have left it: the
+    selection's steps are the same up to the first whose least key is above ``limit``, where it would have stopped
+    (a selection run without a threshold, as on workers, is cut there; one run with ``limit`` is left as it is)."""
+    matches, profile, trace = result
+    stop = next(((solved, kept) for key, solved, kept in trace if key > limit), None)
+    if stop is None:
+        return matches, profile
+    return matches[: stop[1]], replace(profile, refined=stop[0])
+
+
+def _search_query(query: _Query, plan: Plan, take: _Take, query_index: int, limit: float = math.inf) -> _Traced:
+    """One query against one take: screen, candidates, bounds, then the best-first selection (module docstring);
+    with pruning, the trace of the selection: at each step, the least key and how many candidates were solved and
+    windows kept before it."""
     configuration = take.prepared.configuration
     metric, heading, diagonal = configuration.metric, configuration.heading, configuration.diagonal
     n, step = len(take.prepared.q) - 1, take.step
@@ -224,7 +247,8 @@ def _search_query(
             f"window ({plan.shortest:.3g} s)"
         )
         empty = np.zeros(0)
-        return [], TakeProfile(query_index, take.index, empty, empty, skipped=note, take=take.prepared.motion.source)
+        skipped = TakeProfile(query_index, take.index, empty, empty, skipped=note, take=take.prepared.motion.source)
+        return [], skipped, []
     free = metric.heading == "free" and bool(np.any(heading.factors))
     planes = heading.planes() if free else None
     screen = _screen_query(query.q, step)
@@ -257,7 +281,10 @@ def _search_query(
     for index in range(len(picks)):
         enqueue(index)
     kept: list[Solved] = []
+    trace: _Trace = []
     while queue and len(kept) < plan.k and (not plan.prune or queue[0][0] <= limit):
+        if plan.prune:
+            trace.append((queue[0][0], len(solved), len(kept)))
         _, _, index, window = heapq.heappop(queue)
         if window is None:
             window = take.solve(query, stretches[index], shortest, longest)
@@ -274,7 +301,8 @@ def _search_query(
     seconds = take.origin + np.arange(len(profile)) * step * take.node_seconds
     values = np.sqrt(np.maximum(profile, 0.0))
     source = take.prepared.motion.source
-    return matches, TakeProfile(query_index, take.index, seconds, values, len(picks), len(solved), take=source)
+    summary = TakeProfile(query_index, take.index, seconds, values, len(picks), len(solved), take=source)
+    return matches, summary, trace
 
 
 def _match(window: Solved, query: _Query, take: _Take) -> Match:
@@ -289,33 +317,53 @@ def _match(window: Solved, query: _Query, take: _Take) -> Match:
     )  # fmt: skip
 
 
+@dataclass(frozen=True, eq=False)
+class _Search:
+    """What every take's search needs, sent once to each worker: the queries, their plans, the configuration, the
+    reference motion (the first query) and the joint map."""
+
+    queries: list[_Query]
+    plans: list[Plan]
+    configuration: Configuration
+    reference: Motion
+    joint_map: JointMap
+
+    def take(self, index: int, take, thresholds: Sequence[float] | None = None) -> list[_Traced]:
+        """Read and prepare one take, search it for every query."""
+        motion = as_motion(take)
+        if motion.frame_count < 2:
+            note = f"{motion.source}: skipped: {motion.frame_count} frame(s), shorter than the shortest window"
+            empty = np.zeros(0)
+            return [
+                ([], TakeProfile(k, index, empty, empty, skipped=note, take=motion.source), [])
+                for k in range(len(self.queries))
+            ]
+        _, motion, _ = corresponding(self.reference, motion, self.joint_map)
+        prepared = prepare(motion, configuration=self.configuration)
+        return _traced_take(self.queries, self.plans, prepared, index, thresholds)
+
+
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(queries, plans, configuration, reference, joint_map) -> None:
+def _worker_init(work: _Search) -> None:
     from ..batch.backends import single_threaded
 
     single_threaded()
-    _WORKER.update(queries=queries, plans=plans, configuration=configuration, reference=reference, joint_map=joint_map)
+    _WORKER["work"] = work
 
 
-def _searched(index: int, take) -> list[tuple[list[Match], TakeProfile]]:
-    """In a worker (or here): read and prepare one take, search it for every query."""
-    work = _WORKER
-    return _search_one(work["queries"], work["plans"], work["configuration"], work["reference"], work["joint_map"],
-                       index, take)  # fmt: skip
+def _searched(index: int, take) -> list[_Traced]:
+    """In a local worker: one take searched for every query."""
+    return _WORKER["work"].take(index, take)
 
 
-def _search_one(queries, plans, configuration, reference, joint_map, index, take, thresholds=None):
-    motion = as_motion(take)
-    if motion.frame_count < 2:
-        note = f"{motion.source}: skipped: {motion.frame_count} frame(s), shorter than the shortest window"
-        empty = np.zeros(0)
-        return [
-            ([], TakeProfile(k, index, empty, empty, skipped=note, take=motion.source)) for k in range(len(queries))
-        ]
-    _, motion, _ = corresponding(reference, motion, joint_map)
-    return search_take(queries, plans, prepare(motion, configuration=configuration), index, thresholds)
+def _searched_on_dask(work: _Search, index: int, take) -> list[_Traced]:
+    """On a Dask worker: one take searched for every query, with one BLAS thread."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return work.take(index, take)
 
 
 def search(
@@ -330,6 +378,7 @@ def search(
     joint_map: JointMap = None,
     prune: bool = True,
     jobs: int = 1,
+    scheduler: str | None = None,
 ) -> Matches:
     """The ``k`` best non-overlapping windows of ``takes`` for each query, by elastic distance (module docstring).
 
@@ -354,7 +403,11 @@ def search(
     prune : bool
         Skip candidates by the lower bound (the same matches; ``Matches.pruned`` says how many were skipped).
     jobs : int
-        Local worker processes (one take per task).
+        Local worker processes (one take per task), or with ``scheduler="local"`` the Dask cluster's workers.
+    scheduler : str, optional
+        Search the takes on Dask, one take per task: ``"local"`` for an embedded cluster of ``jobs`` workers, or
+        the address of a Dask scheduler (whose workers must be able to read the takes given as paths). The matches
+        and the counts of the result do not depend on where the takes were searched.
 
     Returns
     -------
@@ -377,17 +430,25 @@ def search(
     prepared = [prepare(m if i == 0 else corresponding(reference, m, joint_map)[1], configuration=configuration)
                 for i, m in enumerate(motions)]  # fmt: skip
     plans = [_plan(prepared_span(p), k, min_length, max_length, overlap, prune) for p in prepared]
-    work = [_Query(p.q, p.anchors, prepared_span(p), p.motion.source) for p in prepared]
-    per_query: list[list[Match]] = [[] for _ in work]
+    work = _Search([_Query(p.q, p.anchors, prepared_span(p), p.motion.source) for p in prepared], plans,
+                   configuration, reference, joint_map)  # fmt: skip
+    per_query: list[list[Match]] = [[] for _ in work.queries]
     profiles: list[TakeProfile] = []
 
     def limits() -> list[float]:  # each query's k-th best distance so far (inf with fewer than k)
         return [sorted(m.distance for m in found)[k - 1] if len(found) >= k else math.inf for found in per_query]
 
-    for _, results in _run(work, plans, configuration, reference, joint_map, takes, jobs, limits):
-        for slot, (matches, profile) in enumerate(results):
-            per_query[slot] += matches
-            profiles.append(profile)
+    waiting: dict[int, list[_Traced]] = {}  # takes searched, not yet counted: some take before them is not in
+    counted = 0  # takes are counted in order, each with the thresholds of the takes before it
+    for index, results in _run(work, takes, jobs, scheduler, limits):
+        waiting[index] = results
+        while counted in waiting:
+            thresholds = limits()
+            for slot, result in enumerate(waiting.pop(counted)):
+                matches, profile = _within(result, thresholds[slot])
+                per_query[slot] += matches
+                profiles.append(profile)
+            counted += 1
     if all(p.skipped for p in profiles):
         longest = min(plan.shortest for plan in plans)
         raise MotionDataError(f"no take is as long as the shortest window ({longest:.3g} s): nothing to search")
@@ -395,7 +456,11 @@ def search(
     for slot, matches in enumerate(per_query):
         best = sorted(matches, key=lambda m: (m.distance, m.take_index, m.start_frame))[:k]
         ranked += [_ranked(m, slot, rank + 1) for rank, m in enumerate(best)]
-    settings = {"queries": [w.source for w in work], **plans[0].to_dict(), "metric": configuration.metric.to_dict()}
+    settings = {
+        "queries": [query.source for query in work.queries],
+        **plans[0].to_dict(),
+        "metric": configuration.metric.to_dict(),
+    }
     settings["per_query"] = [plan.to_dict() for plan in plans] if len(plans) > 1 else None
     return Matches(ranked, sorted(profiles, key=lambda p: (p.query_index, p.take_index)), settings)
 
@@ -428,24 +493,37 @@ def _plan(seconds: float, k: int, shortest, longest, overlap: float, prune: bool
     return Plan(k, low, high, overlap * seconds, prune)
 
 
-def _run(queries, plans, configuration: Configuration, reference: Motion, joint_map, takes, jobs: int, limits):
-    """(take index, results) for every take: in this process one after another, each with the thresholds
-    ``limits()`` of the takes before it (:func:`search_take`), or on ``jobs`` workers (without them)."""
+def _run(work: _Search, takes, jobs: int, scheduler: str | None, limits):
+    """(take index, traced results) for every take: in this process one after another, each with the thresholds
+    ``limits()`` of the takes before it (:func:`search_take`), or on ``jobs`` local workers or on Dask (one take per
+    task, without them; :func:`search` applies them afterwards, :func:`_within`)."""
+    if scheduler is not None:
+        from ..batch.backends import dask_client
+
+        with dask_client(scheduler, jobs) as client:
+            from distributed import as_completed as dask_completed
+
+            shared = client.scatter(work, broadcast=True)
+            futures = {
+                client.submit(_searched_on_dask, shared, index, take, pure=False): index
+                for index, take in enumerate(takes)
+            }
+            for future in dask_completed(futures):
+                yield futures[future], future.result()
+        return
     if jobs <= 1 or len(takes) == 1:
         for index, take in enumerate(takes):
-            yield index, _search_one(queries, plans, configuration, reference, joint_map, index, take, limits())
+            yield index, work.take(index, take, limits())
         return
     from concurrent.futures import as_completed
 
     from ..batch.backends import worker_pool
 
-    with worker_pool(jobs, _worker_init, queries, plans, configuration, reference, joint_map) as pool:
+    with worker_pool(jobs, _worker_init, work) as pool:
         futures = {pool.submit(_searched, index, take): index for index, take in enumerate(takes)}
         for future in as_completed(futures):
             yield futures[future], future.result()
 
 
 def _ranked(match: Match, query_index: int, rank: int) -> Match:
-    from dataclasses import replace
-
     return replace(match, query_index=query_index, rank=rank)

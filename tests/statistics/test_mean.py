@@ -131,6 +131,26 @@ def test_local_workers_register_as_this_process_does():
     assert [r.distance for r in found[0]] == [r.distance for r in found[1]] and found[0][0].distance == 0.0
 
 
+def test_an_embedded_dask_cluster_registers_as_this_process_does():
+    """The registrations on Dask (the set scattered once when the registrar opens) are this process's, to the
+    bit; the cluster is gone when the registrar closes."""
+    pytest.importorskip("distributed")
+    from mocapshape.operations.prepared import prepare
+    from mocapshape.statistics.registration import Registrar
+
+    walk = mocapshape.read(FIXTURES / "cmu_131_01_walk.bvh")
+    prepared = [prepare(walk[k : k + 60]) for k in (300, 360, 420, 480)]
+    configuration = prepared[0].configuration
+    arrays = ([p.q for p in prepared], [p.anchors for p in prepared], configuration.diagonal, configuration.heading)
+    found = []
+    for scheduler in (None, "local"):
+        with Registrar(*arrays, configuration.metric, jobs=2, scheduler=scheduler) as work:
+            found.append(work.register(prepared[0].q, prepared[0].anchors))
+    assert [r.distance for r in found[0]] == [r.distance for r in found[1]]
+    assert [r.angle for r in found[0]] == [r.angle for r in found[1]]
+    assert work._client.status == "closed"
+
+
 def test_a_set_whose_durations_differ_more_than_the_steepest_warp_is_refused_naming_both(walk):
     """A 0.1 s cut beside a clip over 7 (max_step) times as long: refused before any registration (exit 65), with
     both names; with max_step 9 the same set is averaged."""

@@ -1,15 +1,17 @@
 """Elastic search (mocapshape.takes): distorted windows found where they were cut, pruning that keeps the
-matches, the exclusion zone, bad input, and the command."""
+matches, the exclusion zone, bad input, local workers and Dask giving this process's result, and the command."""
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import mocapshape
-from mocapshape.errors import ArgumentError, MotionDataError
+from mocapshape.batch import backends
+from mocapshape.errors import ArgumentError, InputNotFoundError, MotionDataError
 from mocapshape.io.bvh import read_bvh
 from mocapshape.takes import search
 
@@ -65,6 +67,82 @@ def test_pruning_gives_the_same_matches(walk, query):
     assert [m.to_dict(warp=True) for m in pruned] == [m.to_dict(warp=True) for m in full]
     assert full.pruned == 0.0 and 0.3 < pruned.pruned < 1.0
     assert pruned.profiles[1].refined == 0 and full.profiles[1].refined == full.profiles[1].candidates
+
+
+@pytest.fixture(scope="module")
+def hop():
+    return read_bvh(FIXTURES / "cmu_131_03_hop.bvh")[1:]
+
+
+def test_local_workers_give_the_matches_and_counts_of_this_process(walk, hop, query):
+    """The takes searched at the same time have no thresholds; counted in order afterwards, each cut where the
+    takes before it would have stopped it, they give this process's result: the hop is still pruned entirely."""
+    here = search(query, [walk, hop], k=2, joint_map="auto")
+    workers = search(query, [walk, hop], k=2, joint_map="auto", jobs=2)
+    assert workers.to_dict(warp=True) == here.to_dict(warp=True)
+    assert here.profiles[1].refined == workers.profiles[1].refined == 0
+
+
+def test_search_on_an_embedded_dask_cluster_is_the_search_in_this_process(walk, hop, query):
+    """scheduler="local": one task per take, the same matches in the same order, distances equal to the bit,
+    and the same candidates solved and pruned."""
+    pytest.importorskip("distributed")
+    here = search(query, [walk, hop], k=2, joint_map="auto")
+    dask = search(query, [walk, hop], k=2, joint_map="auto", jobs=2, scheduler="local")
+    assert [m.distance for m in dask] == [m.distance for m in here] and len(here) == 2
+    assert dask.to_dict(warp=True) == here.to_dict(warp=True)
+    assert [(p.candidates, p.refined) for p in dask.profiles] == [(p.candidates, p.refined) for p in here.profiles]
+
+
+def test_a_missing_take_on_dask_is_reported_as_missing_not_as_an_unreachable_scheduler(walk, query, tmp_path):
+    """The take is read on a worker; its InputNotFoundError (an OSError) comes back as it is."""
+    pytest.importorskip("distributed")
+    with pytest.raises(InputNotFoundError, match="no such file"):
+        search(query, [walk, tmp_path / "missing.bvh"], k=1, scheduler="local")
+
+
+def test_search_command_on_dask_local_prints_the_same_json(tmp_path, walk, query):
+    pytest.importorskip("distributed")
+    path = tmp_path / "query.bvh"
+    mocapshape.write(query, path)
+    arguments = ("search", path, WALK, FIXTURES / "cmu_131_03_hop.bvh", "-k", "2", "--map", "auto", "--json")
+    here = run_cli(*arguments)
+    dask = run_cli(*arguments, "--dask", "local")
+    assert here.exit_code == 0 and dask.exit_code == 0, dask.stderr
+    assert dask.stdout == here.stdout and len(json.loads(here.stdout)["matches"]) == 2
+
+
+def test_search_command_takes_one_of_scheduler_and_dask(tmp_path, walk):
+    path = tmp_path / "query.bvh"
+    mocapshape.write(walk[100:190], path)
+    result = run_cli("search", path, WALK, "--scheduler", "tcp://127.0.0.1:9", "--dask", "local")
+    assert result.exit_code == 2 and "choose one of --scheduler and --dask" in result.stderr
+
+
+def test_search_command_without_dask_installed_is_one_clear_error(tmp_path, walk, monkeypatch):
+    path = tmp_path / "query.bvh"
+    mocapshape.write(walk[100:190], path)
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    result = run_cli("search", path, WALK, "--dask", "local")
+    assert result.exit_code == 1
+    assert result.stderr.strip() == "Error: Dask is not installed: pip install 'mocapshape[dask]' (dask[distributed])"
+
+
+def test_search_command_with_an_unreachable_scheduler_fails_in_one_line_within_the_connect_timeout(
+    tmp_path, walk, monkeypatch
+):
+    """Exit 1 (error), one line, no traceback, once CONNECT_SECONDS (here 2 s) have passed."""
+    pytest.importorskip("distributed")
+    path = tmp_path / "query.bvh"
+    mocapshape.write(walk[100:190], path)
+    monkeypatch.setattr(backends, "CONNECT_SECONDS", 2)
+    begun = time.perf_counter()
+    result = run_cli("search", path, WALK, "--scheduler", "tcp://127.0.0.1:9", "--json")
+    seconds = time.perf_counter() - begun
+    assert result.exit_code == 1 and result.stdout == ""
+    assert result.stderr.startswith("Error: cannot reach the Dask scheduler tcp://127.0.0.1:9: ")
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert seconds < backends.CONNECT_SECONDS + 5
 
 
 def test_results_are_strict_json_with_one_line_reprs(walk, query):
