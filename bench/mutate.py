@@ -62,9 +62,7 @@ MODULES = {
     "ik": ("mocapshape/feet/ik.py", ["tests/feet/test_footplant.py"]),
     "closing": (
         "mocapshape/operations/closing.py",
-        ["tests/operations/test_closing_known.py", "tests/operations/test_closing_flow.py"]
-        + ["tests/operations/test_loops.py", "tests/feet/test_no_harm.py"]
-        + ["-k", "not blend"],
+        ["tests/operations/test_closing_known.py", "tests/operations/test_closing_flow.py"],
     ),
 }
 

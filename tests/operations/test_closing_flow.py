@@ -280,22 +280,29 @@ def test_a_hand_made_closure_without_a_window_reports_a_zero_cost_whole_window()
     assert Closure(motion, 0, True, errors, errors, 0.0, [0.0]).feet() is None
 
 
+def test_a_closures_window_is_reported_in_file_frames():
+    """A loop of the input's frames 5 to 20 (file frames 5 to 20 of a clip read from its frame 0): the report's
+    window is in file frames, whatever frame the loop's input starts at."""
+    motion = open_loop()
+    source = motion[5:20]
+    errors = {"Hips": 0.0, "Chest": 0.0}
+    window = LoopWindow(5, 20, "range", 0.0, 0.0)
+    closure = Closure(source, 0, True, errors, errors, 0.0, [0.0], source=source, window=window)
+    assert source.first_frame == 5
+    report = closure.loop_report()["window"]
+    assert (report["start_frame"], report["stop_frame"], report["frames"]) == (5, 20, 15)
+    assert report["start_seconds"] == pytest.approx(5 / 30)
+
+
 @pytest.fixture(scope="module")
-def walk_loop():
-    """The fixture walk from its frame 10 on, looped at whole cycles (the window starts after frame 0)."""
-    walk = read(FIXTURES / "cmu_12_01_walk.bvh")[10:]
-    return walk, close(walk)
+def walk_loops():
+    """The first 2 s of a fixture walk closed whole (its seam gap spread over it), with and without footplants."""
+    walk = read(FIXTURES / "cmu_131_01_walk.bvh")[1:240]
+    return close(walk, window="whole"), close(walk, window="whole", footplants=False)
 
 
-def test_a_walk_loops_window_is_reported_in_file_frames(walk_loop):
-    walk, loop = walk_loop
-    window = loop.to_dict()["window"]
-    assert loop.window.start > 0 and walk.first_frame == 10
-    assert window["start_frame"] == 10 + loop.window.start and window["stop_frame"] == 10 + loop.window.stop
-
-
-def test_a_walk_loops_feet_are_measured_against_the_inputs_floor_and_its_footplants_reported(walk_loop):
-    _, loop = walk_loop
+def test_a_walk_loops_feet_are_measured_against_the_inputs_floor_and_its_footplants_reported(walk_loops):
+    loop, _ = walk_loops
     before = measure_feet(loop.source)
     own_floor = measure_feet(loop.motion).to_dict()
     feet = loop.feet()
@@ -303,3 +310,15 @@ def test_a_walk_loops_feet_are_measured_against_the_inputs_floor_and_its_footpla
     assert feet["output"] != own_floor  # the premise: the loop's own floor is not the input's
     assert loop.footplants is not None and loop.to_dict()["footplants"] == loop.footplants.to_dict()
     assert loop.to_dict()["feet"] == feet
+
+
+def test_a_loops_footplants_are_none_at_its_two_ends_and_ramp_in_over_the_seam_time(walk_loops):
+    """The correction is 0 at the loop's first and last frames (the seam stays closed) and rises smoothly from both
+    over SEAM_SECONDS (a smoothstep of the time to the nearer end): a foot is planted from the first frame."""
+    held, plain = walk_loops
+    change = np.abs(held.motion.channel_values - plain.motion.channel_values).max(axis=1)  # degrees, file units
+    assert held.footplants is not None and sum(held.footplants.corrected_frames.values()) > 10 and change.max() > 5
+    assert change[0] == 0.0 and change[-1] == 0.0 and change[-2] > 0.0
+    assert 0 < change[1] <= 1e-2 * change.max() and change[1] < change[5] < change[10] < 0.5 * change.max()
+    assert 10 * held.motion.frame_time < closing.SEAM_SECONDS
+    assert plain.footplants is None
