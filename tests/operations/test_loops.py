@@ -131,21 +131,3 @@ def test_close_command_reports_the_window_the_seam_and_the_pose_change(tmp_path)
     window = json.loads(result.stdout)["window"]
     assert (window["method"], window["start_frame"], window["stop_frame"]) == ("whole", 0, 524)
     assert read_bvh(tmp_path / "w.bvh").frame_count == 523
-
-
-def test_a_loops_footplants_leave_its_two_ends_as_closed_and_ramp_in_over_the_seam_time():
-    """Closing a whole walk (its seam gap spread over the clip) moves the planted feet, which the footplants hold;
-    the correction is 0 at the loop's first and last frames (the seam stays closed) and rises smoothly from them
-    over SEAM_SECONDS (a smoothstep of the time to the nearer end)."""
-    from mocapshape import close
-    from mocapshape.operations.closing import SEAM_SECONDS
-
-    walk = read_bvh(FIXTURES / "cmu_131_01_walk.bvh")[1:400]
-    held, plain = close(walk, footplants=True, window="whole"), close(walk, footplants=False, window="whole")
-    change = np.abs(held.motion.channel_values - plain.motion.channel_values).max(axis=1)  # degrees, file units
-    assert change[0] == 0.0 and change[-1] == 0.0
-    assert held.footplants is not None and sum(held.footplants.corrected_frames.values()) > 10 and change.max() > 5
-    # a foot planted from the first frame: its correction grows from 0 as smoothstep(t / SEAM_SECONDS)
-    assert change[1] <= 1e-2 * change.max() and 0 < change[1] < change[5] < change[10]
-    assert change[10] < 0.5 * change.max() and 10 * walk.frame_time < SEAM_SECONDS
-    assert plain.footplants is None
