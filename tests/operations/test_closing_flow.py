@@ -24,7 +24,7 @@ from mocapshape.operations.closing import (
     close,
     closure_error_and_gradient,
 )
-from mocapshape.operations.looping import LoopWindow, seam_cost, seam_report
+from mocapshape.operations.looping import LoopWindow, find_loop_window, seam_cost, seam_report
 from mocapshape.operations.pose import flexion_ranges
 from mocapshape.operations.prepared import configuration_for
 
@@ -99,6 +99,18 @@ def test_a_line_search_that_cannot_lower_the_error_gives_up_below_a_step_of_1e_1
     assert trial[0] == 5.0 - steps[last] and trial_phi > phi and evaluate.calls == last + 1
 
 
+def test_a_trial_that_lowers_phi_by_less_than_armijos_margin_is_halved():
+    """phi = 1, slope = 1: the first step is 2; a trial at 0.9999 is lower, but not by 1e-4 * 2 * 1 (it would need
+    0.9998), so the step is halved to 1, whose trial (0.5) is taken."""
+    answers = iter([0.9999, 0.5])
+
+    def evaluate(v):
+        return next(answers), np.zeros_like(v)
+
+    trial, trial_phi, _ = _line_search(evaluate, np.array([3.0]), np.array([1.0]), 1.0, 1.0)
+    assert trial[0] == 2.0 and trial_phi == 0.5
+
+
 # the stall rule -------------------------------------------------------------------------------------------------
 
 
@@ -110,6 +122,7 @@ def test_the_stall_rule_compares_the_last_gap_with_the_one_twenty_iterations_bef
     assert _stopped_shrinking([1.0] + [0.5000001] * 20)
     assert not _stopped_shrinking([2.0, 1.0] + [0.6] * 19)  # against the first of the last 21, not the second
     assert not _stopped_shrinking([1.0, 2.0] + [0.6] * 20)  # ... nor the one before it
+    assert not _stopped_shrinking([1.0] * 20 + [0.4])  # the last gap, not the one before it
 
 
 def test_a_flow_that_stops_shrinking_stalls_where_the_rule_says_and_keeps_the_least_gap(monkeypatch):
@@ -167,6 +180,60 @@ def test_the_first_iteration_steps_along_the_metrics_l2_gradient():
     step = next(s for s in steps if phi_at(s) <= phi - 1e-4 * s * slope)
     assert loop.phi_history[0] == pytest.approx(phi, rel=1e-14)
     assert loop.phi_history[1] == pytest.approx(phi_at(step), rel=1e-10)
+
+
+def test_a_flow_whose_gradient_vanishes_above_the_tolerance_stops_as_stalled(monkeypatch):
+    """No direction to descend along (a zero gradient, here forced): the flow stops at once, as stalled."""
+    original = closing.closure_error_and_gradient
+
+    def flat(*arguments):
+        phi, gradient = original(*arguments)
+        return phi, np.zeros_like(gradient)
+
+    monkeypatch.setattr(closing, "closure_error_and_gradient", flat)
+    with pytest.raises(NotConvergedError, match=r"^open: closing stalled above the tolerance 1e-07 rad after 0 "):
+        close(open_loop(), window="whole", footplants=False)
+
+
+def test_a_tolerance_below_the_floating_point_floor_stalls_when_no_step_lowers_phi():
+    """At 1e-300 the gap falls to about 1e-32 and then no step along the gradient lowers phi: the flow stops there,
+    before the 20-iteration rule could have fired, and keeps the least gap."""
+    with pytest.raises(NotConvergedError) as raised:
+        close(open_loop(), window="whole", footplants=False, tolerance=1e-300)
+    result = raised.value.result
+    history = result.gap_history
+    assert result.stalled and len(history) == result.iterations + 1 < closing.STALL_ITERATIONS + 1
+    assert 0 < min(history) < 1e-20 and "stopped shrinking" in str(raised.value)
+
+
+def test_the_relative_change_is_how_far_the_srv_moved():
+    """||sqrt(W) (u - q0)|| / ||sqrt(W) q0||, with u the SRV of the loop (kept whole, its last frame too)."""
+    motion = open_loop()
+    loop = close(motion, window="whole", footplants=False, keep_last=True)
+    configuration = configuration_for(motion, Metric(geometry="rotations"))
+    space, diagonal = configuration.space, configuration.diagonal
+    q0 = srv_transform(configuration.curve(motion), space, diagonal)
+    u = srv_transform(configuration.curve(loop.motion), space, diagonal)
+    expected = np.linalg.norm(np.sqrt(diagonal) * (u - q0)) / np.linalg.norm(np.sqrt(diagonal) * q0)
+    assert 0.05 < loop.relative_change == pytest.approx(expected, rel=1e-6)
+
+
+def test_the_auto_window_is_the_one_find_loop_window_chooses():
+    motion = open_loop()
+    loop = close(motion, footplants=False)
+    assert loop.window == find_loop_window(motion) and loop.window.reason != "the whole clip, as asked"
+
+
+def test_on_directions_a_loops_twist_references_are_ramped_to_close():
+    """The chest twists 0.4 rad about its own bone (y), which bone directions do not see: its rotation is taken
+    from the input ramped to end where it starts, R_f exp(t_f log(R_last^T R_0)), so its twist is 0 throughout;
+    the loop has the input's 31 frames less the last."""
+    values = open_loop().channel_values.copy()
+    values[:, 6], values[:, 8] = 0.0, np.degrees(np.linspace(0.0, 0.4, FRAMES))  # chest Yrotation only
+    motion = Motion(parse_bvh(TINY_BVH).skeleton, values, 1 / 30, "twist")
+    loop = close(motion, window="whole", footplants=False, metric=Metric(geometry="directions"))
+    assert loop.converged and loop.motion.frame_count == FRAMES - 1
+    np.testing.assert_allclose(loop.motion.channel_values[:, 6:9], 0.0, atol=1e-6)
 
 
 # what is closed -------------------------------------------------------------------------------------------------
@@ -281,44 +348,34 @@ def test_a_hand_made_closure_without_a_window_reports_a_zero_cost_whole_window()
 
 
 def test_a_closures_window_is_reported_in_file_frames():
-    """A loop of the input's frames 5 to 20 (file frames 5 to 20 of a clip read from its frame 0): the report's
-    window is in file frames, whatever frame the loop's input starts at."""
-    motion = open_loop()
-    source = motion[5:20]
+    """The window 5 to 20 of an input that starts at file frame 3 (its frames 8 to 23 are the loop's): the report's
+    window is in file frames."""
+    source = open_loop()[8:23]
     errors = {"Hips": 0.0, "Chest": 0.0}
     window = LoopWindow(5, 20, "range", 0.0, 0.0)
     closure = Closure(source, 0, True, errors, errors, 0.0, [0.0], source=source, window=window)
-    assert source.first_frame == 5
+    assert source.first_frame == 8
     report = closure.loop_report()["window"]
-    assert (report["start_frame"], report["stop_frame"], report["frames"]) == (5, 20, 15)
-    assert report["start_seconds"] == pytest.approx(5 / 30)
+    assert (report["start_frame"], report["stop_frame"], report["frames"]) == (8, 23, 15)
+    assert report["start_seconds"] == pytest.approx(8 / 30)
 
 
-@pytest.fixture(scope="module")
-def walk_loops():
-    """The first 2 s of a fixture walk closed whole (its seam gap spread over it), with and without footplants."""
+def test_a_walk_loops_footplants_ramp_in_over_the_seam_time_and_its_feet_are_measured_on_the_inputs_floor():
+    """The first 2 s of a fixture walk closed whole (its seam gap spread over it), with and without footplants
+    (both closed here in the test, not in a fixture, so that mutation testing sees the calls). The footplants'
+    correction is 0 at the loop's first and last frames (the seam stays closed) and rises smoothly from both over
+    SEAM_SECONDS (a smoothstep of the time to the nearer end; a foot is planted from the first frame). The feet of
+    the loop are measured against the input's floor."""
     walk = read(FIXTURES / "cmu_131_01_walk.bvh")[1:240]
-    return close(walk, window="whole"), close(walk, window="whole", footplants=False)
-
-
-def test_a_walk_loops_feet_are_measured_against_the_inputs_floor_and_its_footplants_reported(walk_loops):
-    loop, _ = walk_loops
-    before = measure_feet(loop.source)
-    own_floor = measure_feet(loop.motion).to_dict()
-    feet = loop.feet()
-    assert feet == {"input": before.to_dict(), "output": measure_feet(loop.motion, before.floor).to_dict()}
-    assert feet["output"] != own_floor  # the premise: the loop's own floor is not the input's
-    assert loop.footplants is not None and loop.to_dict()["footplants"] == loop.footplants.to_dict()
-    assert loop.to_dict()["feet"] == feet
-
-
-def test_a_loops_footplants_are_none_at_its_two_ends_and_ramp_in_over_the_seam_time(walk_loops):
-    """The correction is 0 at the loop's first and last frames (the seam stays closed) and rises smoothly from both
-    over SEAM_SECONDS (a smoothstep of the time to the nearer end): a foot is planted from the first frame."""
-    held, plain = walk_loops
+    held, plain = close(walk, window="whole"), close(walk, window="whole", footplants=False)
     change = np.abs(held.motion.channel_values - plain.motion.channel_values).max(axis=1)  # degrees, file units
     assert held.footplants is not None and sum(held.footplants.corrected_frames.values()) > 10 and change.max() > 5
     assert change[0] == 0.0 and change[-1] == 0.0 and change[-2] > 0.0
     assert 0 < change[1] <= 1e-2 * change.max() and change[1] < change[5] < change[10] < 0.5 * change.max()
     assert 10 * held.motion.frame_time < closing.SEAM_SECONDS
-    assert plain.footplants is None
+    assert plain.footplants is None and held.to_dict()["footplants"] == held.footplants.to_dict()
+    before = measure_feet(held.source)
+    feet = held.feet()
+    assert feet == {"input": before.to_dict(), "output": measure_feet(held.motion, before.floor).to_dict()}
+    assert feet["output"] != measure_feet(held.motion).to_dict()  # the premise: the loop's own floor differs
+    assert held.to_dict()["feet"] == feet
