@@ -52,7 +52,8 @@ MODULES = {
     ),
     "bvh_parse": (
         "mocapshape/io/bvh_parse.py",
-        ["tests/io/test_bvh.py", "tests/cli/test_hostile.py", "-k", "not (row01 or row05 or row11 or row12 or row17)"],
+        ["tests/io/test_bvh.py", "tests/io/test_bvh_parse_known.py", "tests/cli/test_hostile.py"]
+        + ["-k", "not (row01 or row05 or row11 or row12 or row17)"],
     ),
     "contacts": (
         "mocapshape/feet/contacts.py",

@@ -359,7 +359,8 @@ def _parse_rows(data: bytes, position: int, channel_count: int, source: str, fir
         try:
             with _warnings.catch_warnings():
                 _warnings.simplefilter("ignore")
-                numbers = np.fromstring(chunk, dtype=np.float64, sep=" ")
+                # a chunk of blank lines only has no numbers (np.fromstring would read a bogus -1.0 from it)
+                numbers = np.fromstring(chunk, dtype=np.float64, sep=" ") if len(starts) else np.zeros(0)
         except ValueError:
             numbers = np.zeros(0)
         if numbers.size != len(starts):
