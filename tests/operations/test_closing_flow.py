@@ -236,7 +236,32 @@ def test_on_directions_a_loops_twist_references_are_ramped_to_close():
     np.testing.assert_allclose(loop.motion.channel_values[:, 6:9], 0.0, atol=1e-6)
 
 
+def test_a_loops_footplants_ramp_in_over_the_seam_seconds_from_both_ends(monkeypatch):
+    """Seven frames 0.1 s apart: the weight of the input's foot targets is smoothstep(min(k, 6 - k) * 0.1 / 0.35),
+    the loop's frames are the input's (0, 1, ..., 6, as floats) and its ends are free."""
+    seen = {}
+
+    def record(loop, source, frames, **options):
+        seen.update(frames=frames, **options)
+        return None
+
+    monkeypatch.setattr(closing, "source_footplants", record)
+    motion = Motion(parse_bvh(TINY_BVH).skeleton, np.zeros((7, 9)), 0.1, "seven")
+    assert closing._loop_footplants(motion, motion) is None
+    x = np.array([0, 1, 2, 3, 2, 1, 0]) * 0.1 / 0.35
+    np.testing.assert_allclose(seen["target_weight"], 3 * x**2 - 2 * x**3, rtol=0, atol=1e-15)
+    assert np.array_equal(seen["frames"], np.arange(7.0)) and seen["free_ends"] is True
+
+
 # what is closed -------------------------------------------------------------------------------------------------
+
+
+def test_translations_start_where_the_window_does():
+    """Only closed rotations start halfway across the seam: the root's position at the loop's first frame is the
+    input's (its height is closed by the flow, its travel left open)."""
+    motion = open_loop()
+    loop = close(motion, window="whole", footplants=False)
+    np.testing.assert_allclose(loop.motion.channel_values[0, :3], motion.channel_values[0, :3], atol=1e-9)
 
 
 def test_an_excluded_joint_is_left_open_and_as_it_was():
