@@ -40,7 +40,7 @@ demo: install
 	@echo "demo outputs are in $(OUT)/"
 
 test: install
-	$(PY) -m pytest -q -rs  # -rs: the reason of every skipped test, at the end
+	$(PY) -m pytest -q -rs -n 2 --dist loadfile  # -rs: why each test skipped; -n 2: two processes, a file in each
 
 # seeded mutation fuzzer of every command (tests/fuzz/); CI runs 200 cases of each within make test
 N ?= 1000
