@@ -436,14 +436,18 @@ def close(
     if enforced is not None:
         closed_motion = enforced.motion
 
-    def named(u):  # the unweighted factors are the input's
-        return {name: float(v) for name, v in zip(space.names, np.where(weighted, gaps(u), gaps(q0)))}
+    input_gaps = gaps(q0)
+
+    def named(values):
+        return {name: float(v) for name, v in zip(space.names, values)}
+
+    before, after = named(input_gaps), named(np.where(weighted, gaps(u), input_gaps))  # unweighted: the input's
 
     moved, size = np.linalg.norm(np.sqrt(diagonal) * (u - q0)), np.linalg.norm(np.sqrt(diagonal) * q0)
     change = float(moved / max(float(size), 1e-300))
     result = Closure(
-        closed_motion, iterations, bool(done(u)), named(q0), named(u), change, history, enforced, motion, chosen,
-        stalled, worst_history,
+        closed_motion, iterations, bool(done(u)), before, after, change, history, enforced, motion, chosen, stalled,
+        worst_history,
     )  # fmt: skip
     if stalled:
         raise NotConvergedError(
